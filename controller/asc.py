@@ -1,0 +1,111 @@
+"""Actuator related singular configurations (paper, section 6).
+
+Two independent tests of an ASC of a non-redundant set S:
+
+* algebraic: det [B_S | Φ_qᵀ] = 0 (the 9x9 matrix of the torque solve). It is proportional to
+  det Ê'_S of the paper with a factor that is the same for all sets at a given q;
+* geometric: the three unactuated joints lie on one line ("common normal"), measured by the
+  signed area of their triangle, ½ (p2 - p1) × (p3 - p1), m².
+
+:func:`crossing_times` finds the sign changes of the determinant along a trajectory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+
+from controller.actuation import NONREDUNDANT_SETS, ActuationSet, system_matrix
+from controller.kinematics import joint_positions
+from controller.params import SystemParams
+
+__all__ = ["asc_measure", "collinearity", "smallest_singular_value", "crossing_times"]
+
+
+def asc_measure(sys: SystemParams, S: ActuationSet, q: npt.ArrayLike) -> np.ndarray:
+    """det [B_S | Φ_qᵀ](q), (...,): changes sign at the ASCs of the non-redundant set S.
+
+    Units: m³ (the three force columns of Φ_qᵀ that survive carry a length each).
+    """
+    if S.redundant:
+        raise ValueError("the ASC determinant is defined for non-redundant (3-joint) sets")
+    return np.linalg.det(system_matrix(sys, S, q))
+
+
+def smallest_singular_value(sys: SystemParams, S: ActuationSet, q: npt.ArrayLike) -> np.ndarray:
+    """Smallest singular value of [B_S | Φ_qᵀ](q): the distance to rank loss, (...,)."""
+    return np.linalg.svd(system_matrix(sys, S, q), compute_uv=False)[..., -1]
+
+
+def collinearity(sys: SystemParams, S: ActuationSet, q: npt.ArrayLike) -> np.ndarray:
+    """Signed area of the triangle of the three unactuated joints of S, m² (section 6)."""
+    if len(S.unactuated) != 3:
+        raise ValueError("the collinearity criterion needs exactly three unactuated joints")
+    pos = joint_positions(sys, q)
+    p1, p2, p3 = (pos[j] for j in S.unactuated)
+    u, v = p2 - p1, p3 - p1
+    return 0.5 * (u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0])
+
+
+def crossing_times(
+    t: npt.ArrayLike,
+    measure: npt.ArrayLike,
+    refine: Callable[[float], float] | None = None,
+    xtol: float = 1e-9,
+) -> list[float]:
+    """Times where a sampled measure changes sign (or is exactly zero), in s.
+
+    Args:
+        t: (N,) sample times.
+        measure: (N,) values.
+        refine: optional continuous measure m(t); each bracket is then refined by bisection to
+            xtol, otherwise by linear interpolation.
+    """
+    t = np.asarray(t, dtype=float)
+    m = np.asarray(measure, dtype=float)
+    out: list[float] = []
+    zero = np.flatnonzero(m == 0.0)
+    for i in zero:
+        if not out or t[i] != out[-1]:
+            out.append(float(t[i]))
+    sgn = np.sign(m)
+    idx = np.flatnonzero(sgn[:-1] * sgn[1:] < 0)
+    for i in idx:
+        lo, hi = float(t[i]), float(t[i + 1])
+        if refine is None:
+            root = lo + (hi - lo) * m[i] / (m[i] - m[i + 1])
+        else:
+            mlo = m[i]
+            while hi - lo > xtol:
+                mid = 0.5 * (lo + hi)
+                mm = refine(mid)
+                if mm == 0.0:
+                    lo = hi = mid
+                    break
+                if np.sign(mm) == np.sign(mlo):
+                    lo, mlo = mid, mm
+                else:
+                    hi = mid
+            root = 0.5 * (lo + hi)
+        out.append(float(root))
+    return sorted(out)
+
+
+def all_crossings(
+    sys: SystemParams,
+    t: npt.ArrayLike,
+    q_of_t: Callable[[np.ndarray], np.ndarray],
+    sets: tuple[ActuationSet, ...] = NONREDUNDANT_SETS,
+) -> dict[str, list[float]]:
+    """ASC crossing times of every set along q(t), refined by bisection on the determinant."""
+    t = np.asarray(t, dtype=float)
+    q = q_of_t(t)
+    out = {}
+    for S in sets:
+        m = asc_measure(sys, S, q)
+        out[S.name] = crossing_times(
+            t, m, refine=lambda tt, S=S: float(asc_measure(sys, S, q_of_t(np.array([tt])))[0])
+        )
+    return out

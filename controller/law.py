@@ -1,0 +1,265 @@
+"""The control law: PD command accelerations, the paper's ASC method, state → torques (section 7).
+
+The chain has 3 degrees of freedom; its independent coordinates are the right arm's joints θR
+(eq. 49 is written in them). Each evaluation takes only (t, θR, θ̇R), rebuilds the consistent
+state of the chain by kinematics, and returns the actuator torques:
+
+1. PD command (section 8): α = θ̈R*(t) + kd (θ̇R* - θ̇R) + kp (θR* - θR).
+2. Outside the neighbourhood (eq. 57): θ̈R = α, F0 = H0 / (a2 a3 sin θ3R).
+3. Inside it (method "paper"): F0 bounded by eq. 58, and θ̈R = α + α̂ with the weighted
+   minimum-norm deviation α̂ = Ŵ⁻¹ K E0 / (Kᵀ Ŵ⁻¹ K) (eq. 56, v_i = Π_{k≠i} w_k), where
+   E0 = a2 a3 F0 sin θ3R - H0 (eq. 51), so that eq. 49 holds with the bounded F0.
+4. Torques: for L12-R1 by the paper's route (eqs. 47-48 for λR, 41-42 for λL, then 34-36),
+   which stays finite at sin θ3R = 0; for any other set by the general solve of
+   :func:`controller.actuation.solve_torques`.
+
+Decision (not in the paper): the neighbourhood with window = "threshold" is the interval
+around each ASC of the planned motion where |F0| of eq. 57, evaluated on the planned motion
+(α = θ̈R*), exceeds F0*; edges refined by bisection to 1e-9 s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from controller.actuation import ActuationSet, solve_torques
+from controller.dynamics import bias, constraint_jacobian, mass_matrix
+from controller.errors import ActuationError, ScenarioError
+from controller.f0 import f0_bounded, f0_raw, h0_coefficients
+from controller.kinematics import right_arm_to_chain
+from controller import scalar
+from controller.params import Scenario
+from controller.trajectory import PlannedMotion
+
+__all__ = ["PAPER_SET", "LawOutput", "ASCLaw", "threshold_windows", "wrap"]
+
+PAPER_SET = ActuationSet(("L1", "L2", "R1"))
+"""The actuation set of section 7 for which the method "paper" is derived."""
+
+
+def wrap(a: npt.ArrayLike) -> np.ndarray:
+    """Angle(s) wrapped to (-π, π]."""
+    a = np.asarray(a, dtype=float)
+    return np.arctan2(np.sin(a), np.cos(a))
+
+
+@dataclass(frozen=True)
+class LawOutput:
+    """Everything one evaluation of the law produces (SI units)."""
+
+    tau: np.ndarray
+    """Actuator torques (n_S,), N m, in the order of the actuation set."""
+    lam: np.ndarray
+    """Wrist forces/moments [λ1L λ2L λ3L λ1R λ2R λ3R], N, N m."""
+    F0_raw: float
+    """F0 of eq. 57 with the command α (±inf exactly at the ASC), N."""
+    F0: float
+    """F0 acting on the chain (eq. 58 in the neighbourhood, eq. 57 outside), N."""
+    in_window: bool
+    """True inside the ASC neighbourhood with method "paper"."""
+    alpha: np.ndarray
+    """PD command accelerations of θR (3,), rad/s²."""
+    alpha_hat: np.ndarray
+    """Deviations α̂ (3,), rad/s² (zero outside the neighbourhood)."""
+    q: np.ndarray
+    """Consistent state (9,) rebuilt from θR."""
+    dq: np.ndarray
+    """Consistent velocities (9,)."""
+    ddq: np.ndarray
+    """Accelerations (9,) that the torques produce."""
+
+
+class ASCLaw:
+    """The law of one scenario: construct once, evaluate every step.
+
+    Args:
+        scenario: the resolved scenario.
+        windows: neighbourhoods [(t0, t1), ...] in s; None computes them as the scenario says
+            (explicit window, or threshold on the planned motion).
+    """
+
+    def __init__(self, scenario: Scenario, windows: list[tuple[float, float]] | None = None):
+        self.scenario = scenario
+        self.sys = scenario.system
+        self.ctrl = scenario.control
+        self.S = ActuationSet(tuple(self.ctrl.actuated))
+        self.plan = PlannedMotion(self.sys, scenario.trajectory)
+        self.sigma_L = int(scenario.trajectory.elbows[0])
+        if self.ctrl.method == "paper" and self.S != PAPER_SET:
+            raise ScenarioError(
+                f"control.method = 'paper' is derived for L1-L2-R1 only (section 7), "
+                f"not for {self.S.name}; use method = 'none' for other sets"
+            )
+        w = np.asarray(self.ctrl.weights, dtype=float)
+        self._winv = 1.0 / w
+        if windows is None:
+            windows = self._default_windows()
+        self.windows = [(float(a), float(b)) for a, b in windows]
+
+    def _default_windows(self) -> list[tuple[float, float]]:
+        if self.ctrl.method != "paper":
+            return []
+        if self.ctrl.window == "threshold":
+            return threshold_windows(self.scenario)
+        t0, t1 = self.ctrl.window
+        return [(float(t0), float(t1))]
+
+    def in_window(self, t: float) -> bool:
+        """True if t lies in one of the neighbourhoods (closed intervals)."""
+        return any(a <= t <= b for a, b in self.windows)
+
+    def planned_joints(self, t: float):
+        """(q*, q̇*, q̈*) of the plan at time t, as 9-lists."""
+        tr = self.scenario.trajectory
+        pose = [p + v * t for p, v in zip(tr.start, tr.velocity)]
+        return scalar.object_ik(self.sys, pose, tr.velocity, (0.0, 0.0, 0.0), tr.elbows, t)
+
+    def command(self, t: float, thR, dthR) -> np.ndarray:
+        """PD command accelerations α of θR, rad/s²."""
+        qs, dqs, ddqs = self.planned_joints(t)
+        kp, kd = self.ctrl.kp, self.ctrl.kd
+        return np.array(
+            [
+                ddqs[3 + i] + kd * (dqs[3 + i] - dthR[i]) + kp * _wrap1(qs[3 + i] - thR[i])
+                for i in range(3)
+            ]
+        )
+
+    def _deviation(self, t: float, K, K0: float, z: float, alpha):
+        """(F0_raw, F0, active, α̂) for the command α at a state with eq. 49 terms K, K0, z."""
+        sys = self.sys
+        H0 = float(K[0] * alpha[0] + K[1] * alpha[1] + K[2] * alpha[2] + K0)
+        F0r = float(f0_raw(sys, H0, z))
+        active = self.ctrl.method == "paper" and self.in_window(t)
+        if not active:
+            return F0r, F0r, False, np.zeros(3)
+        F0 = float(f0_bounded(sys, H0, z, self.ctrl.F0_max))
+        E0 = sys.a2 * sys.a3 * F0 * z - H0  # eq. 51
+        wk = self._winv * np.asarray(K, dtype=float)
+        return F0r, F0, True, wk * (E0 / float(wk @ np.asarray(K, dtype=float)))  # eq. 56
+
+    def evaluate(self, t: float, thR, dthR) -> LawOutput:
+        """Torques and diagnostics at time t for the right-arm state (θR, θ̇R) (fast path).
+
+        Raises:
+            KinematicsError: the left arm cannot close the chain at this state.
+            ActuationError: the general torque solve is singular (an ASC with method "none").
+        """
+        sys = self.sys
+        thR = [float(v) for v in thR]
+        dthR = [float(v) for v in dthR]
+        alpha = self.command(t, thR, dthR)
+        q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha, self.sigma_L, t)
+        K1, K2, K3, K0, z = scalar.h0_terms(sys, q, dq)
+        F0r, F0, active, alpha_hat = self._deviation(t, (K1, K2, K3), K0, z, alpha)
+        if active:
+            q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t)
+        if self.S == PAPER_SET and math.isfinite(F0):
+            tau, lam = scalar.paper_route(sys, q, dq, ddq, F0)
+            tau, lam = np.array(tau), np.array(lam)
+        else:
+            tau, lam = self._general(t, q, dq, ddq)
+        return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, np.array(q), np.array(dq), np.array(ddq))
+
+    def evaluate_reference(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike) -> LawOutput:
+        """The same as :meth:`evaluate` through the vectorised reference modules (slow)."""
+        sys = self.sys
+        thR = np.asarray(thR, dtype=float)
+        dthR = np.asarray(dthR, dtype=float)
+        qs, dqs, ddqs = self.plan.joints(np.asarray(t, dtype=float))
+        k = self.ctrl
+        alpha = ddqs[3:6] + k.kd * (dqs[3:6] - dthR) + k.kp * wrap(qs[3:6] - thR)
+        q, dq, _ = right_arm_to_chain(sys, thR, dthR, np.zeros(3), self.sigma_L, t=t)
+        K, K0, z = h0_coefficients(sys, q, dq)
+        F0r, F0, active, alpha_hat = self._deviation(t, K, float(K0), float(z), alpha)
+        q, dq, ddq = right_arm_to_chain(sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t=t)
+        if self.S == PAPER_SET and np.isfinite(F0):
+            tau, lam = paper_route_torques(self.scenario, q, dq, ddq, F0)
+        else:
+            tau, lam = self._general(t, q, dq, ddq)
+        return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, q, dq, ddq)
+
+    def _general(self, t, q, dq, ddq):
+        tau, lam = solve_torques(self.sys, self.S, np.asarray(q), np.asarray(dq), np.asarray(ddq))
+        if not np.all(np.isfinite(tau)):
+            raise ActuationError(f"torques of {self.S.name} are not finite at t = {t:.4f} s")
+        return tau, lam
+
+
+def _wrap1(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def paper_route_torques(
+    scenario: Scenario, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, F0: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Torques (T1L, T2L, T1R) and λ of L12-R1 for a given F0 (eqs. 34-48), finite at the ASC.
+
+    λ3L = λ3R = 0 (eq. 30 with T3j = 0); λR from eqs. 47-48 with F2R = M2R / a2;
+    λL = -(λR + F) with F = (m3 ẍp, m3 ÿp + m3 g) (eqs. 41-42); the torques are the residuals
+    of the joint rows of M q̈ + h = B τ + Φ_qᵀ λ (eqs. 34-36).
+    """
+    sys = scenario.system
+    b = mass_matrix(sys, q) @ ddq + bias(sys, q, dq)
+    t12 = q[3] + q[4]
+    c12, s12 = np.cos(t12), np.sin(t12)
+    F2R = b[4] / sys.a2
+    lam_R = np.array([-F2R * s12 + F0 * c12, F2R * c12 + F0 * s12])
+    F = np.array([b[6], b[7]])
+    lam_L = -(lam_R + F)
+    lam = np.array([lam_L[0], lam_L[1], 0.0, lam_R[0], lam_R[1], 0.0])
+    gen = constraint_jacobian(sys, q).T @ lam
+    tau = np.array([b[0] - gen[0], b[1] - gen[1], b[3] - gen[3]])
+    return tau, lam
+
+
+def planned_F0(scenario: Scenario, t: npt.ArrayLike) -> np.ndarray:
+    """F0 of eq. 57 on the planned motion (α = θ̈R*), N, at times t (vectorised)."""
+    plan = PlannedMotion(scenario.system, scenario.trajectory)
+    qs, dqs, ddqs = plan.joints(t)
+    K, K0, z = h0_coefficients(scenario.system, qs, dqs)
+    H0 = np.einsum("...i,...i->...", K, ddqs[..., 3:6]) + K0
+    return f0_raw(scenario.system, H0, z)
+
+
+def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple[float, float]]:
+    """Neighbourhoods where |F0| (eq. 57) on the planned motion exceeds F0*, in s.
+
+    Sampled on the simulation grid, each edge refined by bisection to 1e-9 s.
+    """
+    F0_max = scenario.control.F0_max
+    dt = scenario.sim.timestep if dt is None else dt
+    T = scenario.trajectory.duration
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    over = np.abs(planned_F0(scenario, t)) > F0_max
+
+    def g(tt: float) -> bool:
+        return bool(abs(planned_F0(scenario, np.array([tt]))[0]) > F0_max)
+
+    def edge(lo: float, hi: float, rising: bool) -> float:
+        while hi - lo > 1e-9:
+            mid = 0.5 * (lo + hi)
+            if g(mid) == rising:
+                hi = mid
+            else:
+                lo = mid
+        return 0.5 * (lo + hi)
+
+    out = []
+    i, n = 0, len(t)
+    while i < n:
+        if not over[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and over[j + 1]:
+            j += 1
+        t0 = t[0] if i == 0 else edge(t[i - 1], t[i], True)
+        t1 = t[-1] if j == n - 1 else edge(t[j], t[j + 1], False)
+        out.append((float(t0), float(t1)))
+        i = j + 1
+    return out

@@ -1,0 +1,148 @@
+"""System, trajectory, control and simulation parameters (SI units throughout).
+
+The defaults are the paper's system (Özkan & Özgören, section 8). Values the paper does not give
+are marked "not in the paper" with the reason for the choice made here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = [
+    "JOINTS",
+    "ARMS",
+    "SystemParams",
+    "TrajectoryParams",
+    "ControlParams",
+    "SimParams",
+    "Scenario",
+    "PAPER_START",
+]
+
+JOINTS: tuple[str, ...] = ("L1", "L2", "L3", "R1", "R2", "R3")
+"""Joint names in the order of the generalized coordinates q[0:6]."""
+
+ARMS: tuple[str, ...] = ("L", "R")
+
+PAPER_START: tuple[float, float, float] = (0.15, 0.06, 0.0)
+"""Start pose (x_p, y_p, θ_b) in (m, m, rad) of the embedded paper scenario.
+
+Not in the paper (it was only in the lost figures 2-3). Chosen by
+``experiments/find_start_pose.py``: the L12-R1 ASC of the planned motion falls at t = 3.04 s
+and the F0* = 50 N neighbourhood is 2.84-3.24 s (see README, "The paper scenario").
+"""
+
+
+@dataclass(frozen=True)
+class SystemParams:
+    """Geometry and masses of two identical planar 3R arms holding one object.
+
+    Links 1 and 2 are point masses (paper, Ek B); the third links belong to the object, whose
+    combined mass m3 has its centre at P and inertia I3 about P.
+    """
+
+    a0: float = 0.5
+    """Distance between the two arm bases along x, m (paper)."""
+    a1: float = 0.25
+    """Length of link 1, m (paper)."""
+    a2: float = 0.2
+    """Length of link 2, m (paper)."""
+    b1: float = 0.125
+    """Joint 1 to the point mass of link 1, m (not in the paper: midpoint a1/2)."""
+    b2: float = 0.1
+    """Joint 2 to the point mass of link 2, m (not in the paper: midpoint a2/2)."""
+    b3: float = 0.2
+    """Wrist (joint 3) to P, both arms, m (paper). a3 = 2 b3 is the object length."""
+    m1: float = 0.5
+    """Mass of link 1, kg (paper)."""
+    m2: float = 0.4
+    """Mass of link 2, kg (paper)."""
+    m3: float = 0.6
+    """Mass of the object plus both third links, centre at P, kg (paper)."""
+    g: float = 9.81
+    """Gravitational acceleration along -y, m/s² (not in the paper: standard value)."""
+    I3: float | None = None
+    """Inertia of object + third links about P, kg m²; None means m3 a3² / 12 (paper, Ek B)."""
+
+    @property
+    def a3(self) -> float:
+        """Object length between the two wrists, a3 = b3L + b3R = 2 b3, m."""
+        return 2.0 * self.b3
+
+    @property
+    def inertia3(self) -> float:
+        """I3 in kg m², derived as m3 a3² / 12 unless given."""
+        return self.m3 * self.a3**2 / 12.0 if self.I3 is None else float(self.I3)
+
+
+@dataclass(frozen=True)
+class TrajectoryParams:
+    """Planned motion of the object: constant velocities from a start pose (paper, section 8)."""
+
+    start: tuple[float, float, float] = PAPER_START
+    """(x_p, y_p, θ_b) at t = 0, (m, m, rad)."""
+    velocity: tuple[float, float, float] = (0.0416, 0.0208, 0.05)
+    """(ẋ_p, ẏ_p, θ̇_b), (m/s, m/s, rad/s) (paper)."""
+    duration: float = 10.0
+    """Length of the motion, s (paper)."""
+    elbows: tuple[int, int] = (1, 1)
+    """Elbow signs (σ_L, σ_R) = sign of sin θ2j (not in the paper; chosen with the start pose)."""
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    """Actuation set, PD command law and the paper's ASC method (section 7)."""
+
+    actuated: tuple[str, ...] = ("L1", "L2", "R1")
+    """Actuated joints (paper: L12-R1). Three joints: non-redundant; 4-6: minimum-norm torques."""
+    kp: float = 100.0
+    """PD position gain on the right-arm joints, 1/s² (not in the paper)."""
+    kd: float = 20.0
+    """PD velocity gain on the right-arm joints, 1/s (not in the paper; critical damping 2√kp)."""
+    method: str = "paper"
+    """"paper": bounded F0 (eq. 58) with minimum-norm deviations (eq. 56); "none": plain PD."""
+    F0_max: float = 50.0
+    """Saturation value F0* of |F0|, N (paper)."""
+    window: str | tuple[float, float] = "threshold"
+    """"threshold": neighbourhood where |F0| (eq. 57) on the planned motion exceeds F0*;
+    or an explicit [t0, t1] in s."""
+    weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Diagonal of Ŵ_R (eq. 52) for the deviations of θ̈1R, θ̈2R, θ̈3R (paper: identity)."""
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Time stepping of the analytic planner and of MuJoCo."""
+
+    timestep: float = 0.001
+    """Integration step, s."""
+    integrator: str = "RK4"
+    """MuJoCo integrator: "RK4", "implicitfast", "implicit", "Euler" or "discrete"."""
+    solref: tuple[float, float] = (0.002, 1.0)
+    """Weld solref (timeconst s, dampratio); timeconst ≥ 2 timestep as MuJoCo requires."""
+    solimp: tuple[float, float, float] = (0.9999, 0.9999, 0.001)
+    """Weld solimp (dmin, dmax, width m)."""
+    tolerance: float = 1e-12
+    """MuJoCo solver tolerance."""
+    iterations: int = 100
+    """MuJoCo solver iterations."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One fully resolved scenario: everything a run depends on."""
+
+    system: SystemParams = field(default_factory=SystemParams)
+    trajectory: TrajectoryParams = field(default_factory=TrajectoryParams)
+    control: ControlParams = field(default_factory=ControlParams)
+    sim: SimParams = field(default_factory=SimParams)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of time steps of the motion."""
+        return int(round(self.trajectory.duration / self.sim.timestep))
+
+
+def _finite(x: float) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)

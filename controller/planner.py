@@ -1,0 +1,90 @@
+"""The analytic planner: the modified motion integrated without MuJoCo (paper, section 8).
+
+The law is integrated in the independent coordinates θR with classical RK4 at the scenario's
+timestep; the samples are the law's first RK4 stage at each grid point, so a sample holds
+exactly the torques the law commands in that state. The run starts on the planned motion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.asc import all_crossings
+from controller.errors import TestbedError
+from controller.law import ASCLaw, LawOutput
+from controller.params import Scenario
+from controller.result import RunResult
+from controller.trajectory import PlannedMotion
+
+__all__ = ["simulate", "planned_asc_times"]
+
+
+def planned_asc_times(scenario: Scenario, sets=None) -> dict[str, list[float]]:
+    """ASC crossing times of the actuation sets (default: all 20) on the planned motion, s."""
+    from controller.actuation import NONREDUNDANT_SETS
+
+    plan = PlannedMotion(scenario.system, scenario.trajectory)
+    t = plan.times(min(scenario.sim.timestep, 0.01))
+    return all_crossings(
+        scenario.system, t, lambda tt: plan.joints(tt)[0], sets or NONREDUNDANT_SETS
+    )
+
+
+def _active_asc(scenario: Scenario, law: ASCLaw) -> list[float]:
+    if law.S.redundant:
+        return []
+    return planned_asc_times(scenario, (law.S,))[law.S.name]
+
+
+def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
+    """Integrate the closed loop analytically over the scenario's duration.
+
+    A law error (unreachable pose, singular torque solve) ends the run: the result then has
+    completed = False, the reason and time in error, and the samples up to that point.
+    """
+    law = ASCLaw(scenario) if law is None else law
+    plan = law.plan
+    dt = scenario.sim.timestep
+    t_grid = plan.times(dt)
+    q0, dq0, _ = plan.joints(np.asarray(0.0))
+    y = np.concatenate([q0[3:6], dq0[3:6]])
+
+    def f(t: float, y: np.ndarray) -> tuple[np.ndarray, LawOutput]:
+        out = law.evaluate(t, y[:3], y[3:])
+        return np.concatenate([y[3:], out.ddq[3:6]]), out
+
+    rec: list[LawOutput] = []
+    error = None
+    for k, t in enumerate(t_grid):
+        try:
+            k1, out = f(t, y)
+            rec.append(out)
+            if k == len(t_grid) - 1:
+                break
+            k2, _ = f(t + dt / 2, y + dt / 2 * k1)
+            k3, _ = f(t + dt / 2, y + dt / 2 * k2)
+            k4, _ = f(t + dt, y + dt * k3)
+        except TestbedError as exc:
+            error = f"{exc} (analytic run stopped at t = {t:.4f} s)"
+            break
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.isfinite(y)):
+            error = f"state is not finite at t = {t + dt:.4f} s"
+            break
+    n = len(rec)
+    return RunResult(
+        scenario=scenario,
+        t=t_grid[:n],
+        q=np.array([r.q for r in rec]).reshape(n, 9),
+        dq=np.array([r.dq for r in rec]).reshape(n, 9),
+        tau=np.array([r.tau for r in rec]).reshape(n, len(law.S.joints)),
+        lam=np.array([r.lam for r in rec]).reshape(n, 6),
+        F0_raw=np.array([r.F0_raw for r in rec]),
+        F0=np.array([r.F0 for r in rec]),
+        in_window=np.array([r.in_window for r in rec], dtype=bool),
+        alpha_hat=np.array([r.alpha_hat for r in rec]).reshape(n, 3),
+        windows=law.windows,
+        t_asc=_active_asc(scenario, law),
+        completed=error is None,
+        error=error,
+    )

@@ -25,7 +25,7 @@ JOINTS: tuple[str, ...] = ("L1", "L2", "L3", "R1", "R2", "R3")
 
 ARMS: tuple[str, ...] = ("L", "R")
 
-PAPER_START: tuple[float, float, float] = (0.15, 0.06, 0.0)
+PAPER_START: tuple[float, float, float] = (0.1582, 0.0498, 0.0)
 """Start pose (x_p, y_p, θ_b) in (m, m, rad) of the embedded paper scenario.
 
 Not in the paper (it was only in the lost figures 2-3). Chosen by

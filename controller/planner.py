@@ -36,6 +36,23 @@ def _active_asc(scenario: Scenario, law: ASCLaw) -> list[float]:
     return planned_asc_times(scenario, (law.S,))[law.S.name]
 
 
+def unprotected_asc_error(law: ASCLaw, t_asc: list[float], tau: np.ndarray) -> str | None:
+    """The error text for an ASC of the planned motion that no neighbourhood covers, or None.
+
+    There the torques the motion requires are unbounded (they grow like 1/sin θ3R), so the
+    run's torques near that time are not a result, whatever their sampled peak.
+    """
+    bare = [ta for ta in t_asc if not law.in_window(ta)]
+    if not bare:
+        return None
+    peak = float(np.max(np.abs(tau))) if tau.size else float("nan")
+    return (
+        f"ASC of {law.S.name} at t = {bare[0]:.4f} s on the planned motion with no "
+        f"neighbourhood (method {law.ctrl.method!r}): the required torques are unbounded "
+        f"(sampled peak |tau| = {peak:.4g} N m)"
+    )
+
+
 def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
     """Integrate the closed loop analytically over the scenario's duration.
 
@@ -72,6 +89,9 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
             error = f"state is not finite at t = {t + dt:.4f} s"
             break
     n = len(rec)
+    t_asc = _active_asc(scenario, law)
+    if error is None:
+        error = unprotected_asc_error(law, t_asc, np.array([r.tau for r in rec]))
     return RunResult(
         scenario=scenario,
         t=t_grid[:n],
@@ -84,7 +104,7 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
         in_window=np.array([r.in_window for r in rec], dtype=bool),
         alpha_hat=np.array([r.alpha_hat for r in rec]).reshape(n, 3),
         windows=law.windows,
-        t_asc=_active_asc(scenario, law),
+        t_asc=t_asc,
         completed=error is None,
         error=error,
     )

@@ -1,0 +1,283 @@
+"""Scenario files: TOML text + ``section.key=value`` overrides → a validated :class:`Scenario`.
+
+Every key is checked once here (unknown names, types, finiteness, ranges), so the physics code
+can trust its inputs. Errors are :class:`ScenarioError` with one line naming the source, the
+key and the problem.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, fields, replace
+from typing import Any
+
+from controller.actuation import ActuationSet
+from controller.errors import ActuationError, ScenarioError
+from controller.params import (
+    ControlParams,
+    Scenario,
+    SimParams,
+    SystemParams,
+    TrajectoryParams,
+)
+
+__all__ = ["load_scenario", "parse_override", "scenario_to_dict", "scenario_to_toml", "METHODS"]
+
+METHODS = ("paper", "none")
+"""Values of control.method."""
+
+INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
+
+_SECTIONS: dict[str, type] = {
+    "system": SystemParams,
+    "trajectory": TrajectoryParams,
+    "control": ControlParams,
+    "sim": SimParams,
+}
+
+
+def _num(where: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"{where} must be a number, got {v!r}")
+    if not math.isfinite(v):
+        raise ScenarioError(f"{where} must be finite, got {v!r}")
+    return float(v)
+
+
+def _positive(where: str, v: Any) -> float:
+    x = _num(where, v)
+    if x <= 0.0:
+        raise ScenarioError(f"{where} must be > 0, got {v!r}")
+    return x
+
+
+def _nonneg(where: str, v: Any) -> float:
+    x = _num(where, v)
+    if x < 0.0:
+        raise ScenarioError(f"{where} must be >= 0, got {v!r}")
+    return x
+
+
+def _vec(n: int, item: Callable[[str, Any], Any] = _num) -> Callable[[str, Any], tuple]:
+    def conv(where: str, v: Any) -> tuple:
+        if not isinstance(v, (list, tuple)) or len(v) != n:
+            raise ScenarioError(f"{where} must be a list of {n} numbers, got {v!r}")
+        return tuple(item(f"{where}[{i}]", x) for i, x in enumerate(v))
+
+    return conv
+
+
+def _elbow(where: str, v: Any) -> int:
+    if isinstance(v, bool) or v not in (1, -1):
+        raise ScenarioError(f"{where} must be +1 or -1, got {v!r}")
+    return int(v)
+
+
+def _optional_positive(where: str, v: Any) -> float | None:
+    return None if v is None else _positive(where, v)
+
+
+def _actuated(where: str, v: Any) -> tuple[str, ...]:
+    if isinstance(v, str):
+        v = ActuationSet.parse(v).joints if v else []
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+        raise ScenarioError(f"{where} must be a list of joint names, got {v!r}")
+    try:
+        return ActuationSet(tuple(v)).joints
+    except ActuationError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+def _choice(options: tuple[str, ...]) -> Callable[[str, Any], str]:
+    def conv(where: str, v: Any) -> str:
+        if v not in options:
+            raise ScenarioError(f"{where} must be one of {', '.join(options)}, got {v!r}")
+        return str(v)
+
+    return conv
+
+
+def _window(where: str, v: Any) -> str | tuple[float, float]:
+    if v == "threshold":
+        return "threshold"
+    if isinstance(v, (list, tuple)) and len(v) == 2:
+        return _vec(2)(where, v)
+    raise ScenarioError(f'{where} must be "threshold" or [t0, t1] in s, got {v!r}')
+
+
+def _int_positive(where: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
+        raise ScenarioError(f"{where} must be a positive integer, got {v!r}")
+    return v
+
+
+_CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
+    "system": {
+        **{k: _positive for k in ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3")},
+        "g": _nonneg,
+        "I3": _optional_positive,
+    },
+    "trajectory": {
+        "start": _vec(3),
+        "velocity": _vec(3),
+        "duration": _positive,
+        "elbows": _vec(2, _elbow),
+    },
+    "control": {
+        "actuated": _actuated,
+        "kp": _nonneg,
+        "kd": _nonneg,
+        "method": _choice(METHODS),
+        "F0_max": _positive,
+        "window": _window,
+        "weights": _vec(3, _positive),
+    },
+    "sim": {
+        "timestep": _positive,
+        "integrator": _choice(INTEGRATORS),
+        "solref": _vec(2, _positive),
+        "solimp": _vec(3, _positive),
+        "tolerance": _positive,
+        "iterations": _int_positive,
+    },
+}
+assert all(
+    set(_CONVERTERS[s]) == {f.name for f in fields(c)} for s, c in _SECTIONS.items()
+), "every dataclass field needs a converter"
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """``section.key=value`` → (section, key, value); value in TOML syntax, else a bare string."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ScenarioError(f"--set {text!r}: expected section.key=value")
+    name, raw = text.split("=", 1)
+    section, key = name.strip().split(".", 1)
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return section, key, value
+
+
+def load_scenario(
+    text: str | None = None, source: str = "<defaults>", overrides: Iterable[str] = ()
+) -> Scenario:
+    """Parse and validate a scenario.
+
+    Args:
+        text: TOML text, or None for the embedded paper scenario.
+        source: name of the file, used in error messages.
+        overrides: ``section.key=value`` strings applied after the file.
+
+    Raises:
+        ScenarioError: one line naming the source, the key and the problem.
+    """
+    raw: dict[str, dict[str, Any]] = {}
+    origin: dict[tuple[str, str], str] = {}
+    if text is not None:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{source}: malformed TOML: {exc}") from None
+        for section, body in data.items():
+            if section not in _SECTIONS:
+                raise ScenarioError(
+                    f"{source}: unknown section [{section}]; sections are "
+                    + ", ".join(f"[{s}]" for s in _SECTIONS)
+                )
+            if not isinstance(body, dict):
+                raise ScenarioError(f"{source}: [{section}] must be a table")
+            for key, value in body.items():
+                _check_key(source, section, key)
+                raw.setdefault(section, {})[key] = value
+                origin[section, key] = f"{source}: [{section}] {key}"
+    for ov in overrides:
+        section, key, value = parse_override(ov)
+        if section not in _SECTIONS:
+            raise ScenarioError(f"--set {ov}: unknown section [{section}]")
+        _check_key(f"--set {ov}", section, key)
+        raw.setdefault(section, {})[key] = value
+        origin[section, key] = f"--set {ov.strip()}: [{section}] {key}"
+    parts = {}
+    for section, cls in _SECTIONS.items():
+        values = {}
+        for key, value in raw.get(section, {}).items():
+            where = origin[section, key]
+            values[key] = _CONVERTERS[section][key](where, value)
+        parts[section] = cls(**values) if values else cls()
+    scn = Scenario(**parts)
+    _check_consistency(scn, source)
+    return scn
+
+
+def _check_key(source: str, section: str, key: str) -> None:
+    if key not in _CONVERTERS[section]:
+        raise ScenarioError(
+            f"{source}: unknown key {key!r} in [{section}]; keys are "
+            + ", ".join(_CONVERTERS[section])
+        )
+
+
+def _check_consistency(scn: Scenario, source: str) -> None:
+    T = scn.trajectory.duration
+    dt = scn.sim.timestep
+    if dt > T:
+        raise ScenarioError(
+            f"{source}: [sim] timestep = {dt} s is larger than [trajectory] duration = {T} s"
+        )
+    w = scn.control.window
+    if w != "threshold":
+        t0, t1 = w
+        if not (0.0 <= t0 < t1 <= T):
+            raise ScenarioError(
+                f"{source}: [control] window = [{t0}, {t1}] must satisfy 0 <= t0 < t1 <= "
+                f"duration = {T} s"
+            )
+    if scn.control.method == "paper" and scn.control.actuated != ("L1", "L2", "R1"):
+        raise ScenarioError(
+            f"{source}: [control] method = 'paper' is derived for L1-L2-R1 only (section 7), "
+            f"not for {'-'.join(scn.control.actuated)}; use method = 'none'"
+        )
+    if scn.system.b1 > scn.system.a1 or scn.system.b2 > scn.system.a2:
+        raise ScenarioError(f"{source}: [system] b1 <= a1 and b2 <= a2 are required")
+
+
+def scenario_to_dict(scn: Scenario) -> dict[str, dict[str, Any]]:
+    """The resolved scenario as plain data (tuples as lists), in section order."""
+
+    def plain(v: Any) -> Any:
+        return list(v) if isinstance(v, tuple) else v
+
+    return {s: {k: plain(v) for k, v in asdict(getattr(scn, s)).items()} for s in _SECTIONS}
+
+
+def scenario_to_toml(scn: Scenario) -> str:
+    """The resolved scenario as TOML that :func:`load_scenario` reads back to the same object."""
+    lines = []
+    for section, body in scenario_to_dict(scn).items():
+        lines.append(f"[{section}]")
+        for k, v in body.items():
+            if v is None:
+                continue
+            lines.append(f"{k} = {_toml_value(v)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def with_overrides(scn: Scenario, **sections: dict[str, Any]) -> Scenario:
+    """A copy of scn with fields replaced, e.g. with_overrides(s, control={"kp": 10.0})."""
+    parts = {s: replace(getattr(scn, s), **vals) for s, vals in sections.items()}
+    return replace(scn, **parts)

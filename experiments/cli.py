@@ -1,0 +1,141 @@
+"""The ``asc-testbed`` command line.
+
+    asc-testbed plan [SCENARIO.toml] [--set section.key=value ...] --out DIR
+    asc-testbed asc  [SCENARIO.toml] [--set ...] [--json]
+
+Bad input exits with status 2 and one line ``error: ...``; a run that does not complete
+writes its summary with completed = false and exits with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from controller.errors import TestbedError
+from controller.params import Scenario
+from controller.scenario import load_scenario
+from controller.trajectory import PlannedMotion
+
+__all__ = ["main", "scenario_from_args"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, status 2, as for every bad input
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Load SCENARIO (or the embedded paper scenario) with the --set overrides and check
+    that the planned motion stays in both arms' workspaces."""
+    text, source = None, "<paper scenario>"
+    if args.scenario is not None:
+        path = Path(args.scenario)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise TestbedError(f"{path}: cannot read scenario: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise TestbedError(f"{path}: scenario is not UTF-8 text") from None
+        source = str(path)
+    scn = load_scenario(text, source, args.set or [])
+    plan = PlannedMotion(scn.system, scn.trajectory)
+    try:
+        plan.joints(plan.times(min(scn.sim.timestep, 0.01)))
+    except TestbedError as exc:
+        raise TestbedError(f"{source}: the planned motion is not feasible: {exc}") from None
+    return scn
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper scenario)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="SECTION.KEY=VALUE",
+        help="override one key (TOML value syntax; repeatable)",
+    )
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Analytic run of the law (no MuJoCo): summary.json + timeseries.csv in --out."""
+    from controller.planner import simulate
+    from experiments.outputs import write_run
+
+    scn = scenario_from_args(args)
+    result = simulate(scn)
+    out = write_run(result, Path(args.out))
+    s = result.summary()
+    print(_summary_line(s, out))
+    if not result.completed:
+        print(f"run not completed: {result.error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _summary_line(s: dict, out: Path) -> str:
+    tau = ", ".join(f"{j} {v:.3f}" for j, v in s["max_abs_torque_Nm"].items() if v is not None)
+    win = s["window_s"]
+    win_txt = f"[{win[0]:.3f}, {win[1]:.3f}] s" if win else "none"
+    asc = ", ".join(f"{t:.3f}" for t in s["t_asc_s"]) or "none"
+    return (
+        f"{out}: completed={s['completed']} ASC t={asc} s window={win_txt} "
+        f"energy={s['energy_J']:.3f} J max|tau| N m: {tau}; "
+        f"max|F0|={s['max_abs_F0_N']:.3f} N max dev P={s['max_path_deviation_m'] * 1e3:.3f} mm"
+    )
+
+
+def cmd_asc(args: argparse.Namespace) -> int:
+    """ASC crossing times of all 20 non-redundant sets on the planned motion."""
+    from controller.planner import planned_asc_times
+
+    scn = scenario_from_args(args)
+    times = planned_asc_times(scn)
+    if args.json:
+        print(json.dumps({k: [round(t, 9) for t in v] for k, v in times.items()}, indent=2))
+        return 0
+    active = "-".join(scn.control.actuated)
+    print(f"ASC crossings on the planned motion (0-{scn.trajectory.duration:g} s)")
+    print(f"{'set':10s}  times (s)")
+    for k, v in times.items():
+        mark = "  <- active" if k == active else ""
+        print(f"{k:10s}  {', '.join(f'{t:.4f}' for t in v) or '-'}{mark}")
+    return 0
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"plan": cmd_plan, "asc": cmd_asc}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="asc-testbed", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sp = sub.add_parser("plan", help="analytic run of the paper's law (no MuJoCo)")
+    _add_scenario_args(sp)
+    sp.add_argument("--out", required=True, help="output folder")
+    sa = sub.add_parser("asc", help="ASC crossing times of every actuation set")
+    _add_scenario_args(sa)
+    sa.add_argument("--json", action="store_true", help="print JSON")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    np.seterr(all="ignore")
+    try:
+        return COMMANDS[args.command](args)
+    except TestbedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,119 @@
+"""Writers of one run's folder: summary.json, timeseries.csv, scenario.toml, provenance.json.
+
+A run folder is written under a temporary name beside its final name and renamed when every
+file is complete, so an interrupted write never leaves a folder that looks like a result.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from controller.result import RunResult
+from controller.scenario import scenario_to_toml
+
+__all__ = ["write_run", "provenance", "write_json", "read_summary"]
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v)) if np.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
+
+
+def write_json(path: Path, data: object) -> None:
+    """JSON with sorted-free stable layout, non-finite floats as strings."""
+
+    def clean(x):
+        if isinstance(x, float) and not np.isfinite(x):
+            return _fmt(x)
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, np.generic):
+            return clean(x.item())
+        return x
+
+    path.write_text(json.dumps(clean(data), indent=2) + "\n")
+
+
+def read_summary(folder: Path) -> dict:
+    """The summary.json of a run folder."""
+    return json.loads((Path(folder) / "summary.json").read_text())
+
+
+def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
+    """Columns as CSV with a header; floats in shortest round-trip form (byte-deterministic)."""
+    names = list(columns)
+    arrays = [np.asarray(columns[n]) for n in names]
+    with path.open("w") as f:
+        f.write(",".join(names) + "\n")
+        for row in zip(*arrays):
+            f.write(",".join(_fmt(v) if isinstance(v, float | np.floating) else str(v) for v in row))
+            f.write("\n")
+
+
+def git_commit() -> str | None:
+    """The current git commit of the source tree, or None."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def provenance() -> dict[str, object]:
+    """Versions that a result depends on."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def ver(name: str) -> str | None:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return None
+
+    return {
+        "asc_testbed": ver("asc-testbed"),
+        "git_commit": git_commit(),
+        "mujoco": ver("mujoco"),
+        "numpy": ver("numpy"),
+        "python": platform.python_version(),
+    }
+
+
+def _atomic(path: Path, data: bytes) -> None:
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None) -> Path:
+    """Write a run's files into the folder out (created if needed). Returns the folder.
+
+    summary.json marks a complete folder: an old one is removed first and the new one is
+    written last, each file through a temporary name and an atomic rename, so an interrupted
+    write never leaves a summary beside files of another run. Other files in out are kept.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    tmp = out / f".timeseries.csv.tmp-{os.getpid()}"
+    write_csv(tmp, result.columns())
+    os.replace(tmp, out / "timeseries.csv")
+    _atomic(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
+    for name, data in (extra_files or {}).items():
+        _atomic(out / name, data)
+    tmp = out / f".provenance.json.tmp-{os.getpid()}"
+    write_json(tmp, provenance())
+    os.replace(tmp, out / "provenance.json")
+    tmp = out / f".summary.json.tmp-{os.getpid()}"
+    write_json(tmp, result.summary())
+    os.replace(tmp, out / "summary.json")
+    return out

@@ -1,0 +1,39 @@
+"""Shared fixtures: seeded random reachable states of the closed chain."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.errors import KinematicsError
+from controller.kinematics import object_to_joints
+from controller.params import SystemParams
+
+
+def random_states(sys: SystemParams, n: int, seed: int = 0, elbows=None):
+    """n random consistent (q, dq, ddq) with both arms away from their singularities."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        pose = np.array([rng.uniform(-0.05, 0.55), rng.uniform(-0.1, 0.35), rng.uniform(-1, 1)])
+        el = elbows or (int(rng.choice([-1, 1])), int(rng.choice([-1, 1])))
+        try:
+            q, dq, ddq = object_to_joints(
+                sys, pose, rng.normal(0, 0.3, 3), rng.normal(0, 1.0, 3), el
+            )
+        except KinematicsError:
+            continue
+        if min(abs(np.sin(q[1])), abs(np.sin(q[4]))) < 0.2:
+            continue
+        out.append((q, dq, ddq, el))
+    return out
+
+
+@pytest.fixture
+def paper_sys() -> SystemParams:
+    return SystemParams()
+
+
+@pytest.fixture
+def states(paper_sys):
+    return random_states(paper_sys, 25)

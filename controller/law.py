@@ -56,7 +56,8 @@ class LawOutput:
     lam: np.ndarray
     """Wrist forces/moments [λ1L λ2L λ3L λ1R λ2R λ3R], N, N m."""
     F0_raw: float
-    """F0 of eq. 57 with the command α (±inf exactly at the ASC), N."""
+    """F0 of eq. 57 with the command α (±inf exactly at the ASC), N. For sets other than
+    L12-R1: the force of λR along link 2R from the general solve (same meaning)."""
     F0: float
     """F0 acting on the chain (eq. 58 in the neighbourhood, eq. 57 outside), N."""
     in_window: bool
@@ -163,6 +164,7 @@ class ASCLaw:
             tau, lam = np.array(tau), np.array(lam)
         else:
             tau, lam = self._general(t, q, dq, ddq)
+            F0r = F0 = _axial_force(q, lam)
         return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, np.array(q), np.array(dq), np.array(ddq))
 
     def evaluate_reference(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike) -> LawOutput:
@@ -181,6 +183,7 @@ class ASCLaw:
             tau, lam = paper_route_torques(self.scenario, q, dq, ddq, F0)
         else:
             tau, lam = self._general(t, q, dq, ddq)
+            F0r = F0 = _axial_force(q, lam)
         return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, q, dq, ddq)
 
     def _general(self, t, q, dq, ddq):
@@ -188,6 +191,12 @@ class ASCLaw:
         if not np.all(np.isfinite(tau)):
             raise ActuationError(f"torques of {self.S.name} are not finite at t = {t:.4f} s")
         return tau, lam
+
+
+def _axial_force(q, lam) -> float:
+    """λR along link 2R, N: the F0 of eqs. 47-48, read off the actual wrist force (any set)."""
+    t12 = float(q[3] + q[4])
+    return math.cos(t12) * float(lam[3]) + math.sin(t12) * float(lam[4])
 
 
 def _wrap1(a: float) -> float:

@@ -241,7 +241,7 @@ def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple
     Sampled on the simulation grid, each edge refined by bisection to 1e-9 s.
     """
     F0_max = scenario.control.F0_max
-    dt = scenario.sim.timestep if dt is None else dt
+    dt = scenario.sim.plan_timestep if dt is None else dt
     T = scenario.trajectory.duration
     t = np.arange(int(round(T / dt)) + 1) * dt
     over = np.abs(planned_F0(scenario, t)) > F0_max

@@ -6,7 +6,6 @@ are marked "not in the paper" with the reason for the choice made here.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 __all__ = [
@@ -113,20 +112,26 @@ class ControlParams:
 
 @dataclass(frozen=True)
 class SimParams:
-    """Time stepping of the analytic planner and of MuJoCo."""
+    """Time stepping of MuJoCo and of the analytic planner, and MuJoCo's weld settings.
 
-    timestep: float = 0.001
-    """Integration step, s."""
+    The MuJoCo defaults are the measured choice of ``experiments/weld_study.py`` (table in
+    ``mjcf/README.md``): weld violation below 1e-6 m and rad over the paper run.
+    """
+
+    timestep: float = 0.00025
+    """MuJoCo time step, s."""
     integrator: str = "RK4"
     """MuJoCo integrator: "RK4", "implicitfast", "implicit", "Euler" or "discrete"."""
-    solref: tuple[float, float] = (0.002, 1.0)
+    solref: tuple[float, float] = (0.0005, 1.0)
     """Weld solref (timeconst s, dampratio); timeconst ≥ 2 timestep as MuJoCo requires."""
     solimp: tuple[float, float, float] = (0.9999, 0.9999, 0.001)
     """Weld solimp (dmin, dmax, width m)."""
-    tolerance: float = 1e-12
+    tolerance: float = 1e-10
     """MuJoCo solver tolerance."""
     iterations: int = 100
     """MuJoCo solver iterations."""
+    plan_timestep: float = 0.001
+    """RK4 step of the analytic planner (``asc-testbed plan``), s."""
 
 
 @dataclass(frozen=True)
@@ -140,9 +145,5 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of time steps of the motion."""
+        """Number of MuJoCo time steps of the motion."""
         return int(round(self.trajectory.duration / self.sim.timestep))
-
-
-def _finite(x: float) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -24,7 +24,7 @@ def planned_asc_times(scenario: Scenario, sets=None) -> dict[str, list[float]]:
     from controller.actuation import NONREDUNDANT_SETS
 
     plan = PlannedMotion(scenario.system, scenario.trajectory)
-    t = plan.times(min(scenario.sim.timestep, 0.01))
+    t = plan.times(min(scenario.sim.plan_timestep, 0.01))
     return all_crossings(
         scenario.system, t, lambda tt: plan.joints(tt)[0], sets or NONREDUNDANT_SETS
     )
@@ -36,13 +36,15 @@ def _active_asc(scenario: Scenario, law: ASCLaw) -> list[float]:
     return planned_asc_times(scenario, (law.S,))[law.S.name]
 
 
-def unprotected_asc_error(law: ASCLaw, t_asc: list[float], tau: np.ndarray) -> str | None:
+def unprotected_asc_error(
+    law: ASCLaw, t_asc: list[float], tau: np.ndarray, t_last: float | None = None
+) -> str | None:
     """The error text for an ASC of the planned motion that no neighbourhood covers, or None.
 
     There the torques the motion requires are unbounded (they grow like 1/sin θ3R), so the
     run's torques near that time are not a result, whatever their sampled peak.
     """
-    bare = [ta for ta in t_asc if not law.in_window(ta)]
+    bare = [ta for ta in t_asc if not law.in_window(ta) and (t_last is None or ta <= t_last)]
     if not bare:
         return None
     peak = float(np.max(np.abs(tau))) if tau.size else float("nan")
@@ -61,7 +63,7 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
     """
     law = ASCLaw(scenario) if law is None else law
     plan = law.plan
-    dt = scenario.sim.timestep
+    dt = scenario.sim.plan_timestep
     t_grid = plan.times(dt)
     q0, dq0, _ = plan.joints(np.asarray(0.0))
     y = np.concatenate([q0[3:6], dq0[3:6]])
@@ -91,7 +93,8 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
     n = len(rec)
     t_asc = _active_asc(scenario, law)
     if error is None:
-        error = unprotected_asc_error(law, t_asc, np.array([r.tau for r in rec]))
+        t_last = float(t_grid[n - 1]) if n else None
+        error = unprotected_asc_error(law, t_asc, np.array([r.tau for r in rec]), t_last)
     return RunResult(
         scenario=scenario,
         t=t_grid[:n],

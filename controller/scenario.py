@@ -141,6 +141,7 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "solimp": _vec(3, _positive),
         "tolerance": _positive,
         "iterations": _int_positive,
+        "plan_timestep": _positive,
     },
 }
 assert all(
@@ -227,6 +228,11 @@ def _check_consistency(scn: Scenario, source: str) -> None:
     if dt > T:
         raise ScenarioError(
             f"{source}: [sim] timestep = {dt} s is larger than [trajectory] duration = {T} s"
+        )
+    if scn.sim.plan_timestep > T:
+        raise ScenarioError(
+            f"{source}: [sim] plan_timestep = {scn.sim.plan_timestep} s is larger than "
+            f"[trajectory] duration = {T} s"
         )
     w = scn.control.window
     if w != "threshold":

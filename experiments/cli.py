@@ -1,6 +1,7 @@
 """The ``asc-testbed`` command line.
 
     asc-testbed plan [SCENARIO.toml] [--set section.key=value ...] --out DIR
+    asc-testbed run  [SCENARIO.toml] [--set ...] --out DIR
     asc-testbed asc  [SCENARIO.toml] [--set ...] [--json]
 
 Bad input exits with status 2 and one line ``error: ...``; a run that does not complete
@@ -47,7 +48,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     scn = load_scenario(text, source, args.set or [])
     plan = PlannedMotion(scn.system, scn.trajectory)
     try:
-        plan.joints(plan.times(min(scn.sim.timestep, 0.01)))
+        plan.joints(plan.times(min(scn.sim.plan_timestep, 0.01)))
     except TestbedError as exc:
         raise TestbedError(f"{source}: the planned motion is not feasible: {exc}") from None
     return scn
@@ -73,6 +74,28 @@ def cmd_plan(args: argparse.Namespace) -> int:
     out = write_run(result, Path(args.out))
     s = result.summary()
     print(_summary_line(s, out))
+    if not result.completed:
+        print(f"run not completed: {result.error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Closed-loop MuJoCo run: the same outputs as plan, from MuJoCo's state, plus MuJoCo's
+    wrist forces and the weld violation."""
+    from experiments.outputs import write_run
+    from experiments.simulate import run_mujoco
+
+    scn = scenario_from_args(args)
+    result = run_mujoco(scn, progress=not args.quiet)
+    out = write_run(result, Path(args.out))
+    s = result.summary()
+    print(_summary_line(s, out))
+    print(
+        f"  weld violation max {s['max_weld_violation_m']:.3g} m, "
+        f"{s['max_weld_violation_rad']:.3g} rad; wrist force rel. error (outside the "
+        f"neighbourhood) {s['wrist_force_max_rel_error'] if s['wrist_force_max_rel_error'] is not None else float('nan'):.3g}"
+    )
     if not result.completed:
         print(f"run not completed: {result.error}", file=sys.stderr)
         return 1
@@ -109,7 +132,11 @@ def cmd_asc(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {"plan": cmd_plan, "asc": cmd_asc}
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "plan": cmd_plan,
+    "asc": cmd_asc,
+    "run": cmd_run,
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -118,6 +145,10 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("plan", help="analytic run of the paper's law (no MuJoCo)")
     _add_scenario_args(sp)
     sp.add_argument("--out", required=True, help="output folder")
+    sr = sub.add_parser("run", help="closed-loop MuJoCo run with the law in the callback")
+    _add_scenario_args(sr)
+    sr.add_argument("--out", required=True, help="output folder")
+    sr.add_argument("--quiet", action="store_true", help="no progress line")
     sa = sub.add_parser("asc", help="ASC crossing times of every actuation set")
     _add_scenario_args(sa)
     sa.add_argument("--json", action="store_true", help="print JSON")

@@ -23,7 +23,7 @@ REQUIRED_COLUMNS = {
 
 def test_plan_writes_summary_and_timeseries(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["plan", "--set", "trajectory.duration=3.5", "--set", "sim.timestep=0.002", "--out", str(out)])
+    rc = main(["plan", "--set", "trajectory.duration=3.5", "--set", "sim.plan_timestep=0.002", "--out", str(out)])
     assert rc == 0
     s = json.loads((out / "summary.json").read_text())
     assert REQUIRED_SUMMARY <= set(s)

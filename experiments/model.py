@@ -1,0 +1,293 @@
+"""MuJoCo model of the paper's closed chain: two planar 3R arms welded to one object.
+
+The MJCF is generated from a :class:`controller.params.Scenario` by filling an XML template (so
+the checked-in ``mjcf/two_arm_3r.xml`` keeps its comments), and ``build_spec`` parses it into a
+:class:`mujoco.MjSpec`. Conventions (paper, sections 4-5; ``mjcf/README.md`` derives every number):
+
+- vertical x-y plane, gravity (0, -g, 0), every hinge about +z, contacts disabled;
+- qpos = [θ1L θ2L θ3L θ1R θ2R θ3R x_p y_p θb], exactly the analytic q (controller.kinematics);
+- links 1, 2 are point masses m1, m2 at b1, b2 from their joints (Izz = ``POINT_MASS_INERTIA``);
+- link3L, link3R and the object, welded at P, each carry m3/3 at P with an isotropic inertia
+  I3/3, so the welded group has mass m3, centre at P and Izz = I3 about P;
+- link3L's frame has the object's orientation (θ123L = θb); link3R points from D to P
+  (θ123R = θb + π), so its hand site P_R is rotated by π about z to match the object's frame.
+
+Run ``python -m experiments.model`` to regenerate ``mjcf/two_arm_3r.xml`` from the defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from controller.errors import ScenarioError
+from controller.kinematics import object_to_joints
+from controller.params import JOINTS, Scenario, SimParams
+
+__all__ = [
+    "PAPER_MODEL_PATH",
+    "SCENE_PATH",
+    "POINT_MASS_INERTIA",
+    "MEASURED_SIM",
+    "QPOS_NAMES",
+    "WELDS",
+    "to_xml",
+    "build_spec",
+    "build_model",
+    "home_state",
+    "set_state",
+    "weld_violation",
+    "write_paper_model",
+]
+
+MJCF_DIR = Path(__file__).resolve().parent.parent / "mjcf"
+PAPER_MODEL_PATH = MJCF_DIR / "two_arm_3r.xml"
+"""The paper model generated from the default Scenario (checked in)."""
+SCENE_PATH = MJCF_DIR / "scene.xml"
+"""The paper model plus light, camera and floor visuals."""
+
+POINT_MASS_INERTIA = 1e-12
+"""Inertia of the point-mass links 1, 2 about their COM, kg m² (MuJoCo needs it > 0). Relative to
+the smallest paper term m2 b2² = 4e-3 kg m² it is 2.5e-10 (see mjcf/README.md)."""
+
+MEASURED_SIM = SimParams(
+    timestep=0.00025,
+    integrator="RK4",
+    solref=(0.0005, 1.0),
+    solimp=(0.9999, 0.9999, 0.001),
+    tolerance=1e-10,
+    iterations=100,
+)
+"""The settings chosen by ``experiments/weld_study.py`` (table in mjcf/README.md): the weld
+violation stays below 4e-7 m / rad in a 1 s passive fall (joint rates up to 75 rad/s) and
+below 1e-7 over the 10 s paper motion. ``controller.params.SimParams`` should default to these."""
+
+QPOS_NAMES: tuple[str, ...] = JOINTS + ("obj_x", "obj_y", "obj_theta")
+"""Joint names in qpos order, the order of the analytic q."""
+
+WELDS: tuple[tuple[str, str], ...] = (("P_L", "P"), ("P_R", "P"))
+"""(hand site, object site) of the two welds, left then right."""
+
+_INTEGRATORS = {"rk4": "RK4", "euler": "Euler", "implicit": "implicit",
+                "implicitfast": "implicitfast", "discrete": "discrete"}  # fmt: skip
+
+
+def _f(x: float) -> str:
+    """Shortest round-trip text of a float (so the XML reproduces the numbers bit for bit)."""
+    return repr(float(x))
+
+
+def _v(xs: npt.ArrayLike) -> str:
+    return " ".join(_f(x) for x in np.ravel(xs))
+
+
+def _arm(side: str, base_x: float, sc: Scenario) -> str:
+    """XML of one arm (bodies link1 -> link2 -> link3), indented for <worldbody>."""
+    s = sc.system
+    wrist = "B" if side == "L" else "D"
+    # link3R runs from D to P along its x axis, opposite to the object's x axis: P_R is turned
+    # by π about z (quat w=0, z=1) so that its frame coincides with the object's frame at P.
+    hand_quat = "" if side == "L" else ' quat="0 0 0 1"'
+    tiny = _v([POINT_MASS_INERTIA] * 3)
+    i3 = _v([s.inertia3 / 3] * 3)
+    return f"""
+    <body name="{side}_link1" pos="{_f(base_x)} 0 0" childclass="two_arm_3r">
+      <joint name="{side}1"/>
+      <inertial pos="{_f(s.b1)} 0 0" mass="{_f(s.m1)}" diaginertia="{tiny}"/>
+      <geom class="visual_link" fromto="0 0 0 {_f(s.a1)} 0 0"/>
+      <body name="{side}_link2" pos="{_f(s.a1)} 0 0">
+        <joint name="{side}2"/>
+        <site name="{side}_elbow"/>
+        <inertial pos="{_f(s.b2)} 0 0" mass="{_f(s.m2)}" diaginertia="{tiny}"/>
+        <geom class="visual_link" fromto="0 0 0 {_f(s.a2)} 0 0"/>
+        <body name="{side}_link3" pos="{_f(s.a2)} 0 0">
+          <joint name="{side}3"/>
+          <site name="{wrist}"/>
+          <site name="P_{side}" pos="{_f(s.b3)} 0 0"{hand_quat}/>
+          <inertial pos="{_f(s.b3)} 0 0" mass="{_f(s.m3 / 3)}" diaginertia="{i3}"/>
+          <geom class="visual_hand" fromto="0 0 0 {_f(s.b3)} 0 0"/>
+        </body>
+      </body>
+    </body>"""
+
+
+def to_xml(scenario: Scenario | None = None) -> str:
+    """The MJCF text of a scenario's model (system, actuation set, simulation settings).
+
+    Raises:
+        ScenarioError: unknown integrator or actuated joint, or a duplicate actuated joint.
+    """
+    sc = Scenario() if scenario is None else scenario
+    s, sim, actuated = sc.system, sc.sim, tuple(sc.control.actuated)
+    integrator = _INTEGRATORS.get(str(sim.integrator).lower())
+    if integrator is None:
+        raise ScenarioError(f"unknown integrator {sim.integrator!r}; one of {sorted(_INTEGRATORS)}")
+    bad = [j for j in actuated if j not in JOINTS]
+    if bad or len(set(actuated)) != len(actuated):
+        raise ScenarioError(f"actuated joints {actuated!r}: each once, from {JOINTS}")
+    # Keyframe: the planned start pose and velocity, joints by closed-form inverse kinematics.
+    tr = sc.trajectory
+    q, qd, _ = object_to_joints(s, tr.start, tr.velocity, None, tr.elbows)
+    motors = "\n".join(
+        f'    <motor name="{j}" joint="{j}" class="two_arm_3r"/>' for j in JOINTS if j in actuated
+    )
+    sensors = "\n".join(
+        f'    <{kind} name="{site}_{kind}" site="{site}"/>'
+        for site in ("B", "D")
+        for kind in ("force", "torque")
+    )
+    welds = "\n".join(
+        f'    <weld name="weld_{hand[-1]}" site1="{hand}" site2="{obj}" '
+        f'solref="{_v(sim.solref)}" solimp="{_v(sim.solimp)}"/>'
+        for hand, obj in WELDS
+    )
+    return f"""<!-- Generated by experiments/model.py from controller.params; do not edit by hand.
+     Derivation of every value: mjcf/README.md. -->
+<mujoco model="two_arm_3r">
+  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>
+
+  <option timestep="{_f(sim.timestep)}" integrator="{integrator}" gravity="0 {_f(-s.g)} 0"
+          solver="Newton" tolerance="{_f(sim.tolerance)}" iterations="{int(sim.iterations)}">
+    <flag contact="disable"/>
+  </option>
+
+  <default>
+    <default class="two_arm_3r">
+      <joint type="hinge" axis="0 0 1" damping="0" armature="0" frictionloss="0"/>
+      <motor gear="1" ctrllimited="false"/>
+      <site size="0.008" group="4" rgba="0.9 0.2 0.2 1"/>
+      <geom contype="0" conaffinity="0" group="2"/>
+      <default class="visual_link">
+        <geom type="capsule" size="0.01" rgba="0.35 0.45 0.75 1"/>
+      </default>
+      <default class="visual_hand">
+        <geom type="capsule" size="0.008" rgba="0.85 0.6 0.2 1"/>
+      </default>
+      <default class="visual_object">
+        <geom type="box" rgba="0.3 0.7 0.4 0.6"/>
+      </default>
+      <default class="object_slide">
+        <joint type="slide"/>
+      </default>
+    </default>
+  </default>
+
+  <worldbody>{_arm("L", 0.0, sc)}{_arm("R", s.a0, sc)}
+    <body name="object" childclass="two_arm_3r">
+      <joint name="obj_x" class="object_slide" axis="1 0 0"/>
+      <joint name="obj_y" class="object_slide" axis="0 1 0"/>
+      <joint name="obj_theta"/>
+      <site name="P"/>
+      <inertial pos="0 0 0" mass="{_f(s.m3 / 3)}" diaginertia="{_v([s.inertia3 / 3] * 3)}"/>
+      <geom class="visual_object" size="{_f(s.b3)} 0.015 0.015"/>
+    </body>
+  </worldbody>
+
+  <equality>
+    <!-- Rigid grasps: each hand frame welded to the object frame at P.
+         solref: timeconst {_f(sim.solref[0])} s = {sim.solref[0] / sim.timestep:g} timestep \
+(refsafe floor: 2 timestep), dampratio {_f(sim.solref[1])}.
+         solimp: dmin = dmax = {_f(sim.solimp[1])} (MuJoCo's maximum is 0.9999) at any violation.
+         The steady violation is R f / k with R = (1 - d) / d diagApprox and k ~ 1 / timeconst^2,
+         so d is as close to 1 and k as large as RK4 keeps accurate: measured in
+         experiments/weld_study.py, table in mjcf/README.md. -->
+{welds}
+  </equality>
+
+  <actuator>
+    <!-- Ideal torque motors on the actuated joints only: ctrl = joint torque in N m. -->
+{motors}
+  </actuator>
+
+  <sensor>
+    <!-- Wrench of link 2 on link 3 at the wrists, in the wrist site frames (link 3 axes). -->
+{sensors}
+  </sensor>
+
+  <keyframe>
+    <!-- Paper start: pose {_v(tr.start)}, velocity {_v(tr.velocity)}, elbows {_v(tr.elbows)}. -->
+    <key name="home" qpos="{_v(q)}"
+         qvel="{_v(qd)}"/>
+  </keyframe>
+</mujoco>
+"""
+
+
+def build_spec(scenario: Scenario | None = None) -> mujoco.MjSpec:
+    """The scenario's model as an editable :class:`mujoco.MjSpec`."""
+    return mujoco.MjSpec.from_string(to_xml(scenario))
+
+
+def build_model(scenario: Scenario | None = None) -> mujoco.MjModel:
+    """The compiled model of a scenario (default: the paper scenario)."""
+    return build_spec(scenario).compile()
+
+
+def _qpos_adr(model: mujoco.MjModel) -> np.ndarray:
+    return np.array([model.joint(n).qposadr[0] for n in QPOS_NAMES])
+
+
+def home_state(scenario: Scenario | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q̇), each (9,), of the paper start pose: the "home" keyframe."""
+    sc = Scenario() if scenario is None else scenario
+    tr = sc.trajectory
+    q, qd, _ = object_to_joints(sc.system, tr.start, tr.velocity, None, tr.elbows)
+    return q, qd
+
+
+def set_state(
+    model: mujoco.MjModel, data: mujoco.MjData, q: npt.ArrayLike, qd: npt.ArrayLike | None = None
+) -> None:
+    """Write the analytic q, q̇ (each (9,), order of :data:`QPOS_NAMES`) into qpos, qvel.
+
+    q̇ = None sets zero velocities. Derived quantities are not updated: call mj_forward.
+    """
+    adr = _qpos_adr(model)
+    data.qpos[adr] = np.asarray(q, dtype=float)
+    dof = np.array([model.joint(n).dofadr[0] for n in QPOS_NAMES])
+    data.qvel[dof] = 0.0 if qd is None else np.asarray(qd, dtype=float)
+
+
+def weld_violation(
+    model: mujoco.MjModel, data: mujoco.MjData, update: bool = True
+) -> tuple[float, float]:
+    """Largest position (m) and rotation (rad) mismatch of the two welds, from the site frames.
+
+    Args:
+        update: first run mj_kinematics so the sites belong to the current qpos (after mj_step
+            data.site_xpos still holds the pre-step positions). Only kinematic fields change.
+    """
+    if update:
+        mujoco.mj_kinematics(model, data)
+    pos = rot = 0.0
+    qa, qb, qrel = np.empty(4), np.empty(4), np.empty(4)
+    for hand, obj in WELDS:
+        a, b = data.site(hand), data.site(obj)
+        pos = max(pos, float(np.linalg.norm(a.xpos - b.xpos)))
+        mujoco.mju_mat2Quat(qa, a.xmat)
+        mujoco.mju_mat2Quat(qb, b.xmat)
+        mujoco.mju_negQuat(qa, qa)
+        mujoco.mju_mulQuat(qrel, qa, qb)
+        rot = max(rot, 2.0 * float(np.arctan2(np.linalg.norm(qrel[1:]), abs(qrel[0]))))
+    return pos, rot
+
+
+def write_paper_model(path: Path = PAPER_MODEL_PATH) -> Path:
+    """Regenerate the checked-in paper model from the default Scenario."""
+    path.write_text(to_xml(Scenario()))
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=PAPER_MODEL_PATH, help="output MJCF path")
+    args = parser.parse_args(argv)
+    print(f"wrote {write_paper_model(args.out)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,200 @@
+"""One closed-loop MuJoCo run: the analytic law injects torques through a control callback.
+
+The callback (``mujoco.set_mjcb_control``, installed after the model is compiled and removed
+afterwards; process-global, so one run at a time per process) reads only MuJoCo's joint state
+θR, θ̇R and the time, evaluates the law (PD on the planned motion, the paper's method in the
+neighbourhood) and writes data.ctrl. With RK4 it runs four times per step, at each stage's
+state. Nothing of the analytic planner's integration enters the run: the law knows only the
+planned motion.
+
+Samples are taken every ``record_every`` steps after an extra mj_forward at the sampled state,
+so the law's output, MuJoCo's wrist forces (force/torque sensors at B and D) and the weld
+violation all belong to the same MuJoCo state.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from controller.errors import TestbedError
+from controller.law import ASCLaw, LawOutput
+from controller.params import Scenario
+from controller.planner import _active_asc, unprotected_asc_error
+from controller.result import LAMBDA_NAMES, RunResult
+from experiments.model import QPOS_NAMES, build_model, set_state, weld_violation
+from experiments.wrench import wrist_lambda
+
+__all__ = ["run_mujoco", "TorqueSource"]
+
+TorqueSource = Callable[[float, np.ndarray, np.ndarray], LawOutput]
+"""(t, θR, θ̇R) → LawOutput; the law's evaluate, or an open-loop replacement in tests."""
+
+STARTUP_S = 0.01
+"""Samples before this time are left out of wrist_force_max_rel_error (soft-weld start-up)."""
+
+WORKSPACE_LIMIT_M = 2.0
+"""A run whose object leaves |P| < 2 m (four arm lengths) is unstable."""
+
+
+def run_mujoco(
+    scenario: Scenario,
+    law: ASCLaw | None = None,
+    record_dt: float = 0.001,
+    t_end: float | None = None,
+    source: TorqueSource | None = None,
+    progress: bool = False,
+) -> RunResult:
+    """Simulate the scenario in MuJoCo with the law in the loop.
+
+    Args:
+        scenario: resolved scenario (model, timestep, integrator and weld settings from it).
+        law: the law (default ASCLaw(scenario)).
+        record_dt: sampling interval of the results, s (a multiple of the timestep).
+        t_end: stop time, s (default the trajectory's duration).
+        source: replaces law.evaluate as the torque source (e.g. open-loop torques).
+        progress: print a progress line on stderr.
+
+    Returns:
+        RunResult from MuJoCo's state, with extra columns mj_lam_*, weld_pos_m, weld_rot_rad
+        and summary keys max_weld_violation_m/_rad, wrist_force_max_rel_error.
+    """
+    law = ASCLaw(scenario) if law is None else law
+    evaluate = law.evaluate if source is None else source
+    model = build_model(scenario)
+    data = mujoco.MjData(model)
+    dt = model.opt.timestep
+    T = scenario.trajectory.duration if t_end is None else t_end
+    n_steps = int(round(T / dt))
+    every = max(1, int(round(record_dt / dt)))
+    qadr = np.array([model.joint(n).qposadr[0] for n in QPOS_NAMES])
+    vadr = np.array([model.joint(n).dofadr[0] for n in QPOS_NAMES])
+    act = [model.actuator(j).id for j in law.S.joints]
+
+    q0, dq0, _ = law.plan.joints(np.asarray(0.0))
+    set_state(model, data, q0, dq0)
+    data.time = 0.0
+
+    state: dict[str, object] = {"out": None, "error": None}
+
+    def callback(m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        if state["error"] is not None:
+            d.ctrl[:] = 0.0
+            return
+        try:
+            out = evaluate(d.time, d.qpos[qadr[3:6]], d.qvel[vadr[3:6]])
+        except TestbedError as exc:
+            state["error"] = f"{exc}"
+            d.ctrl[:] = 0.0
+            return
+        d.ctrl[act] = out.tau
+        state["out"] = out
+
+    rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld = [], [], [], [], [], []
+    error = None
+    wall0 = time.perf_counter()
+    mujoco.set_mjcb_control(callback)
+    try:
+        for k in range(n_steps + 1):
+            if k % every == 0 or k == n_steps:
+                mujoco.mj_forward(model, data)
+                if state["error"] is not None:
+                    error = str(state["error"])
+                    break
+                rec_t.append(data.time)
+                rec_q.append(data.qpos[qadr].copy())
+                rec_dq.append(data.qvel[vadr].copy())
+                rec_out.append(state["out"])
+                rec_mj.append(wrist_lambda(model, data))
+                rec_weld.append(weld_violation(model, data, update=False))
+                if progress and (k // every) % 500 == 0:
+                    _progress(data.time, T, wall0)
+            if k == n_steps:
+                break
+            mujoco.mj_step(model, data)
+            error = _check(model, data, state, qadr)
+            if error:
+                break
+    finally:
+        mujoco.set_mjcb_control(None)
+    if progress:
+        _progress(data.time, T, wall0, end=True)
+    return _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error)
+
+
+def _check(model, data, state, qadr) -> str | None:
+    if state["error"] is not None:
+        return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s)"
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        return f"MuJoCo state is not finite at t = {data.time:.4f} s"
+    for i in range(len(data.warning)):
+        if data.warning[i].number > 0:
+            return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s"
+    if math.hypot(*data.qpos[qadr[6:8]]) > WORKSPACE_LIMIT_M:
+        return f"the object left the workspace (|P| > {WORKSPACE_LIMIT_M} m) at t = {data.time:.4f} s"
+    return None
+
+
+def _progress(t: float, T: float, wall0: float, end: bool = False) -> None:
+    if not sys.stderr.isatty() and not end:
+        return
+    frac = min(1.0, t / T) if T > 0 else 1.0
+    bar = "#" * int(30 * frac)
+    el = time.perf_counter() - wall0
+    sys.stderr.write(f"\rrun {bar:<30s} {100 * frac:5.1f}%  t = {t:6.3f} s  wall {el:6.1f} s")
+    if end:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error) -> RunResult:
+    n = len(rec_t)
+    nS = len(law.S.joints)
+    t = np.array(rec_t)
+    lam = np.array([o.lam for o in rec_out]).reshape(n, 6)
+    mj = np.array(rec_mj).reshape(n, 6)
+    weld = np.array(rec_weld).reshape(n, 2)
+    in_win = np.array([o.in_window for o in rec_out], dtype=bool)
+    tau = np.array([o.tau for o in rec_out]).reshape(n, nS)
+    t_asc = _active_asc(scenario, law)
+    if error is None:
+        error = unprotected_asc_error(law, t_asc, tau, float(t[-1]) if n else None)
+    extra = {f"mj_{name}": mj[:, i] for i, name in enumerate(LAMBDA_NAMES)}
+    extra["weld_pos_m"] = weld[:, 0]
+    extra["weld_rot_rad"] = weld[:, 1]
+    # outside the neighbourhood, after the start-up transient of the soft welds (the first
+    # forward pass at t = 0 differs by ~1e-3 relative; from 10 ms on by ~1e-6)
+    away = ~in_win & (t >= STARTUP_S) & np.array([not law.in_window(x) for x in t], dtype=bool)
+    rel = np.abs(mj - lam).max(axis=1) / np.maximum(np.abs(lam).max(axis=1), 1e-12)
+    extra_summary = {
+        "max_weld_violation_m": float(weld[:, 0].max()) if n else None,
+        "max_weld_violation_rad": float(weld[:, 1].max()) if n else None,
+        "wrist_force_max_rel_error": float(rel[away].max()) if away.any() else None,
+        "wrist_force_rel_error_t0": float(rel[0]) if n else None,
+        "simulator": f"mujoco {mujoco.__version__}",
+        "timestep_s": float(scenario.sim.timestep),
+        "integrator": scenario.sim.integrator,
+    }
+    return RunResult(
+        scenario=scenario,
+        t=t,
+        q=np.array(rec_q).reshape(n, 9),
+        dq=np.array(rec_dq).reshape(n, 9),
+        tau=tau,
+        lam=lam,
+        F0_raw=np.array([o.F0_raw for o in rec_out]),
+        F0=np.array([o.F0 for o in rec_out]),
+        in_window=in_win,
+        alpha_hat=np.array([o.alpha_hat for o in rec_out]).reshape(n, 3),
+        windows=law.windows,
+        t_asc=t_asc,
+        completed=error is None,
+        error=error,
+        extra=extra,
+        extra_summary=extra_summary,
+    )

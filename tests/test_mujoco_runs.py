@@ -1,0 +1,83 @@
+"""MuJoCo as the judge of the analytic law: closed-loop runs of the paper scenario.
+
+Settings are the measured weld/integrator choice of experiments/model.py (MEASURED_SIM).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.law import ASCLaw
+from controller.params import ControlParams, Scenario
+from controller.planner import planned_asc_times, simulate
+from experiments.model import MEASURED_SIM
+from experiments.simulate import run_mujoco
+
+
+def _scn(**control) -> Scenario:
+    return Scenario(sim=MEASURED_SIM, control=ControlParams(**control))
+
+
+def test_before_the_asc_mujoco_follows_the_plan_and_the_wrist_forces():
+    r = run_mujoco(_scn(method="none"), t_end=2.5)
+    assert r.completed, r.error
+    s = r.summary()
+    assert s["max_path_deviation_m"] < 1e-5  # m (measured 6.8e-9)
+    assert s["max_weld_violation_m"] < 1e-6 and s["max_weld_violation_rad"] < 1e-6
+    assert s["wrist_force_max_rel_error"] < 1e-3  # measured ~2e-6
+
+
+def test_open_loop_analytic_torques_keep_the_plan_for_one_second():
+    """No PD: the torques of the planned motion as a function of time only."""
+    scn = _scn(method="none")
+    law = ASCLaw(scn)
+
+    def open_loop(t, thR, dthR):
+        q, dq, _ = law.plan.joints(np.asarray(t))
+        return law.evaluate(t, q[3:6], dq[3:6])
+
+    r = run_mujoco(scn, law, t_end=1.0, source=open_loop)
+    assert r.completed, r.error
+    assert r.summary()["max_path_deviation_m"] < 1e-4  # m
+
+
+@pytest.fixture(scope="module")
+def paper_runs():
+    scn = _scn()
+    return run_mujoco(scn), simulate(Scenario(control=scn.control))
+
+
+def test_paper_run_in_mujoco_passes_the_asc_with_bounded_torques(paper_runs):
+    r, _ = paper_runs
+    assert r.completed, r.error
+    s = r.summary()
+    assert max(s["max_abs_torque_Nm"].values()) < 25.0  # N m; measured 19.13 (README)
+    assert s["max_abs_F0_N"] <= 50.0 * 1.05
+    assert s["max_weld_violation_m"] < 1e-6 and s["max_weld_violation_rad"] < 1e-6
+    assert s["wrist_force_max_rel_error"] < 1e-3
+
+
+def test_mujoco_confirms_the_analytic_modified_motion(paper_runs):
+    """The large sag of the paper's method is physics, not an artefact of the planner."""
+    r, a = paper_runs
+    idx = np.searchsorted(a.t, r.t - 1e-9)
+    ok = idx < len(a.t)
+    dP = np.hypot(*(r.q[ok, 6:8] - a.q[idx[ok], 6:8]).T)
+    assert dP.max() < 1e-3  # m, against a peak deviation of 0.25 m; measured 2e-4
+    assert r.summary()["energy_J"] == pytest.approx(a.summary()["energy_J"], rel=2e-3)
+    assert r.summary()["max_path_deviation_m"] == pytest.approx(a.summary()["max_path_deviation_m"], rel=1e-2)
+
+
+def test_without_the_method_required_torques_grow_like_one_over_distance():
+    scn = _scn(method="none")
+    t_asc = planned_asc_times(scn)["L1-L2-R1"][0]
+    r = run_mujoco(scn, t_end=t_asc - 0.002)
+    d = t_asc - r.t
+    peak = np.abs(r.tau).max(axis=1)
+    at = [np.argmin(np.abs(d - dd)) for dd in (0.1, 0.02, 0.005, 0.002)]
+    p = peak[at]
+    assert np.all(np.diff(p) > 0)
+    assert p[-1] > 20 * p[0]
+    # peak |tau| · distance tends to a constant: 1/d growth, not a finite bump
+    np.testing.assert_allclose(p[1:] * d[at][1:], p[-1] * d[at][-1], rtol=0.25)

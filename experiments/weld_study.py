@@ -66,10 +66,12 @@ class Setting:
 
     def label(self) -> str:
         extra = " diagexact" if self.diagexact else ""
+        refsafe = " (refsafe off)" if self.tc_factor < 2.0 else ""
+        imp = " (MuJoCo default)" if self.solimp == DEFAULT_IMP else ""
         extra += f" tiny Izz {self.tiny_izz}" if self.tiny_izz else ""
         return (
             f"| {self.integrator} | {self.timestep * 1e3:g} | {self.tc_factor:g} dt, "
-            f"{self.dampratio:g} | {' '.join(f'{v:g}' for v in self.solimp)} | "
+            f"{self.dampratio:g}{refsafe} | {' '.join(f'{v:g}' for v in self.solimp)}{imp} | "
             f"{self.tolerance:g}, {self.iterations}{extra} |"
         )
 
@@ -97,8 +99,9 @@ def _quiet(message: str) -> None:
     """Swallow MuJoCo's warning text (otherwise printed and appended to MUJOCO_LOG.TXT)."""
 
 
-def run_case(setting: Setting, case: str) -> dict:
-    """Simulate one case; max violations, µs per mj_step, max |q̇|, divergence flag."""
+def run_case(setting: Setting, case: str, duration: float | None = None) -> dict:
+    """Simulate one case (default duration: :data:`CASES`); max violations, µs per mj_step,
+    max |q̇|, divergence flag."""
     mujoco.set_mju_user_warning(_quiet)  # divergence is detected from data.warning instead
     sc, model = make_model(setting)
     data = mujoco.MjData(model)
@@ -108,7 +111,7 @@ def run_case(setting: Setting, case: str) -> dict:
     if case == "gravcomp":
         qd = np.zeros(9)
     set_state(model, data, q, qd)
-    n = int(round(CASES[case] / setting.timestep))
+    n = int(round((CASES[case] if duration is None else duration) / setting.timestep))
     freq, phase = 2 * np.pi * np.array([0.5, 0.7, 0.3]), np.arange(3.0)
     pos = rot = vmax = 0.0
     ns = 0

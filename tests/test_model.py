@@ -26,6 +26,7 @@ from experiments.model import (
     to_xml,
     weld_violation,
 )
+from experiments.weld_study import Setting, run_case
 from experiments.wrench import wrist_lambda, wrist_lambda_cfrc
 
 SYS = SystemParams()
@@ -285,3 +286,11 @@ def test_wrist_lambda_dynamic_two_paths(actuated):
     np.testing.assert_allclose(tau_an, d.ctrl, rtol=0, atol=2e-4 * np.abs(d.ctrl).max())
     np.testing.assert_allclose(lam_an, sensed, rtol=0, atol=2e-4 * np.abs(sensed).max())
     np.testing.assert_allclose(wrist_lambda_cfrc(m, d), sensed, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("case", ["passive", "sine", "gravcomp", "paper"])
+def test_weld_study_smoke(case):
+    res = run_case(Setting(), case, duration=0.05)
+    assert not res["diverged"]
+    assert res["pos"] < 1e-6 and res["rot"] < 1e-6, res
+    assert res["us"] > 0

@@ -19,7 +19,8 @@ demo: $(STAMP)
 	$(BIN)/asc-testbed asc
 	$(BIN)/asc-testbed plan --out $(OUT)/plan_F0star50
 	$(BIN)/asc-testbed plan --set 'control.window=[2.64,3.44]' --out $(OUT)/plan_window_2.64_3.44
-	@echo "results: $(OUT)/plan_F0star50 and $(OUT)/plan_window_2.64_3.44 (summary.json, timeseries.csv)"
+	$(BIN)/asc-testbed run --quiet --out $(OUT)/mujoco_F0star50
+	@echo "results: $(OUT)/plan_F0star50, $(OUT)/plan_window_2.64_3.44 (analytic) and $(OUT)/mujoco_F0star50 (MuJoCo): summary.json, timeseries.csv"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -3,6 +3,8 @@
     asc-testbed plan [SCENARIO.toml] [--set section.key=value ...] --out DIR
     asc-testbed run  [SCENARIO.toml] [--set ...] --out DIR
     asc-testbed asc  [SCENARIO.toml] [--set ...] [--json]
+    asc-testbed sweep [SWEEP.toml] [--set ...] --out DIR [--workers N] [--scheduler ADDR] [--force]
+    asc-testbed reproduce --out DIR
 
 Bad input exits with status 2 and one line ``error: ...``; a run that does not complete
 writes its summary with completed = false and exits with status 1.
@@ -21,7 +23,6 @@ import numpy as np
 from controller.errors import TestbedError
 from controller.params import Scenario
 from controller.scenario import load_scenario
-from controller.trajectory import PlannedMotion
 
 __all__ = ["main", "scenario_from_args"]
 
@@ -33,8 +34,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """Load SCENARIO (or the embedded paper scenario) with the --set overrides and check
-    that the planned motion stays in both arms' workspaces."""
+    """Load SCENARIO (or the embedded paper scenario) with the --set overrides
+    (load_scenario also checks that the planned motion stays in both arms' workspaces)."""
     text, source = None, "<paper scenario>"
     if args.scenario is not None:
         path = Path(args.scenario)
@@ -45,13 +46,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         except UnicodeDecodeError:
             raise TestbedError(f"{path}: scenario is not UTF-8 text") from None
         source = str(path)
-    scn = load_scenario(text, source, args.set or [])
-    plan = PlannedMotion(scn.system, scn.trajectory)
-    try:
-        plan.joints(plan.times(min(scn.sim.plan_timestep, 0.01)))
-    except TestbedError as exc:
-        raise TestbedError(f"{source}: the planned motion is not feasible: {exc}") from None
-    return scn
+    return load_scenario(text, source, args.set or [])
 
 
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
@@ -94,12 +89,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(
         f"  weld violation max {s['max_weld_violation_m']:.3g} m, "
         f"{s['max_weld_violation_rad']:.3g} rad; wrist force rel. error (outside the "
-        f"neighbourhood) {s['wrist_force_max_rel_error'] if s['wrist_force_max_rel_error'] is not None else float('nan'):.3g}"
+        f"neighbourhood) {_num(s['wrist_force_max_rel_error']):.3g}"
     )
     if not result.completed:
         print(f"run not completed: {result.error}", file=sys.stderr)
         return 1
     return 0
+
+
+def _num(v: float | None) -> float:
+    return float("nan") if v is None else float(v)
 
 
 def _summary_line(s: dict, out: Path) -> str:
@@ -132,10 +131,56 @@ def cmd_asc(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """One MuJoCo run per neighbourhood width; sweep.csv, the printed table, figures."""
+    from experiments.sweep import format_table, run_sweep
+    from experiments.sweep_spec import load_sweep
+
+    _check_workers(args)
+    spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
+    res = run_sweep(
+        spec,
+        Path(args.out),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        force=args.force,
+        record=not args.no_record,
+        figures=not args.no_figures,
+        progress=not args.quiet,
+    )
+    print(format_table(res.rows))
+    skipped = len(res.rows) - len(res.ran)
+    print(
+        f"{res.folder / 'sweep.csv'}: {len(res.rows)} runs ({len(res.ran)} run now, {skipped} "
+        f"complete already), {sum(not r['completed'] for r in res.rows)} not completed; "
+        f"wall {res.wall_s:.1f} s"
+    )
+    if res.figures:
+        print(f"figures: {res.figures[0].parent}")
+    return 0 if res.all_completed else 1
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """The paper's table beside the testbed's (MuJoCo runs of the two neighbourhoods)."""
+    from experiments.reproduce import reproduce
+
+    _check_workers(args)
+    return reproduce(
+        Path(args.out), workers=args.workers, force=args.force, progress=not args.quiet
+    )
+
+
+def _check_workers(args: argparse.Namespace) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise TestbedError(f"--workers must be >= 1, got {args.workers}")
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "plan": cmd_plan,
     "asc": cmd_asc,
     "run": cmd_run,
+    "sweep": cmd_sweep,
+    "reproduce": cmd_reproduce,
 }
 
 
@@ -152,7 +197,32 @@ def build_parser() -> argparse.ArgumentParser:
     sa = sub.add_parser("asc", help="ASC crossing times of every actuation set")
     _add_scenario_args(sa)
     sa.add_argument("--json", action="store_true", help="print JSON")
+    sw = sub.add_parser(
+        "sweep",
+        help="MuJoCo runs over neighbourhood widths (resumable, parallel)",
+        description="Runs already complete in --out are skipped; an interrupted sweep is "
+        "resumed by the same command. --force redoes every run.",
+    )
+    sw.add_argument("sweep", nargs="?", help="sweep TOML (default: F0* 20-100 N + 2.64-3.44 s)")
+    sw.add_argument(
+        "--set", action="append", metavar="SECTION.KEY=VALUE",
+        help="override one key of the base scenario (repeatable)",
+    )
+    sw.add_argument("--out", required=True, help="sweep folder")
+    _add_exec_args(sw)
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    sw.add_argument("--no-record", action="store_true", help="no rerun recordings")
+    sw.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    rp = sub.add_parser("reproduce", help="the paper's numbers beside the testbed's")
+    rp.add_argument("--out", required=True, help="output folder")
+    _add_exec_args(rp)
     return p
+
+
+def _add_exec_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument("--force", action="store_true", help="redo runs that are complete")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,197 @@
+"""``asc-testbed reproduce``: the paper's reported numbers beside the testbed's.
+
+The paper (section 8) reports: the L12-R1 ASC at t = 3.04 s; for F0* = 50 N the neighbourhood
+2.84-3.24 s; energies of 15.579 J (that neighbourhood) and 13.296 J (the wider 2.64-3.44 s),
+i.e. the wider neighbourhood needs less energy. The testbed runs both neighbourhoods in MuJoCo
+(a two-run sweep, so the runs have folders, recordings and the sweep's figures) on the embedded
+paper scenario, and, if the calibration experiment (experiments/calibrate.py) found a
+physically reasonable set of the paper's unstated parameters, on that calibrated scenario too.
+
+Each value is compared with the paper's at the paper's printed precision; a disagreement is a
+finding of the testbed, not a failure of the command (exit 0 when the runs complete).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from controller.actuation import ActuationSet
+from controller.law import threshold_windows
+from controller.planner import planned_asc_times
+from experiments.sweep import format_table, run_sweep
+from experiments.sweep_spec import PAPER_WINDOW, SweepSpec, build_sweep
+
+__all__ = ["PAPER", "reproduce", "paper_table"]
+
+
+@dataclass(frozen=True)
+class PaperValues:
+    """The numbers the paper reports (section 8)."""
+
+    t_asc_s: float = 3.04
+    window_s: tuple[float, float] = (2.84, 3.24)
+    F0_max_N: float = 50.0
+    wide_window_s: tuple[float, float] = PAPER_WINDOW
+    energy_J: float = 15.579
+    energy_wide_J: float = 13.296
+
+
+PAPER = PaperValues()
+
+
+def _spec(sets: list[str], label: str) -> SweepSpec:
+    return build_sweep(
+        None, "<paper scenario>", sets, [PAPER.F0_max_N], [list(PAPER.wide_window_s)], {},
+        f"<reproduce: {label}>",
+    )
+
+
+def _calibrated() -> tuple[list[str], str] | None:
+    """(overrides, energy definition) of the calibration, or None when it found none."""
+    try:
+        from experiments.calibrate import CALIBRATED
+    except ImportError:
+        return None
+    if not CALIBRATED:
+        return None
+    return list(CALIBRATED["overrides"]), str(CALIBRATED.get("energy_definition", "abs_power"))
+
+
+def paper_table(spec: SweepSpec, rows: list[dict], label: str) -> list[dict[str, str]]:
+    """Rows (quantity, paper, testbed, agreement) for one scenario's two runs."""
+    base = spec.base
+    S = ActuationSet(tuple(base.control.actuated))
+    t_asc = planned_asc_times(base, (S,))[S.name]
+    wins = threshold_windows(base)
+    by = {r["neighbourhood"]: r for r in rows}
+    narrow, wide = by.get("threshold"), by.get("explicit")
+
+    def rel(a: float | None, b: float) -> str:
+        return "-" if a is None else f"{100 * (a - b) / b:+.1f} %"
+
+    out = []
+    ta = t_asc[0] if t_asc else None
+    out.append(
+        {
+            "quantity": "ASC time, s",
+            "paper": f"{PAPER.t_asc_s:.2f}",
+            "testbed": "-" if ta is None else f"{ta:.4f}",
+            "agreement": "-" if ta is None else
+            ("yes (to the paper's 0.01 s)" if abs(ta - PAPER.t_asc_s) <= 0.005 else "no"),
+        }
+    )
+    w = wins[0] if wins else None
+    ok = w is not None and all(abs(a - b) <= 0.005 for a, b in zip(w, PAPER.window_s, strict=True))
+    out.append(
+        {
+            "quantity": f"neighbourhood for F0* = {PAPER.F0_max_N:g} N, s",
+            "paper": f"{PAPER.window_s[0]:.2f}-{PAPER.window_s[1]:.2f}",
+            "testbed": "-" if w is None else f"{w[0]:.4f}-{w[1]:.4f}",
+            "agreement": "yes (to 0.01 s)" if ok else "no",
+        }
+    )
+    e1 = narrow["energy_J"] if narrow and narrow["completed"] else None
+    e2 = wide["energy_J"] if wide and wide["completed"] else None
+    for name, e, ref in (
+        (f"energy, F0* = {PAPER.F0_max_N:g} N neighbourhood, J", e1, PAPER.energy_J),
+        (
+            f"energy, {PAPER.wide_window_s[0]:g}-{PAPER.wide_window_s[1]:g} s neighbourhood, J",
+            e2,
+            PAPER.energy_wide_J,
+        ),
+    ):
+        good = e is not None and abs(e - ref) <= 0.10 * ref
+        out.append(
+            {
+                "quantity": name,
+                "paper": f"{ref:.3f}",
+                "testbed": "-" if e is None else f"{e:.3f}",
+                "agreement": f"{'yes' if good else 'no'} ({rel(e, ref)})",
+            }
+        )
+    paper_trend = (PAPER.energy_wide_J - PAPER.energy_J) / PAPER.energy_J
+    trend = None if e1 is None or e2 is None else (e2 - e1) / e1
+    out.append(
+        {
+            "quantity": "trend: energy of the wider neighbourhood",
+            "paper": f"lower ({100 * paper_trend:+.1f} %)",
+            "testbed": "-" if trend is None else
+            f"{'lower' if trend < 0 else 'higher'} ({100 * trend:+.1f} %)",
+            "agreement": "-" if trend is None else ("yes" if trend < 0 else "no"),
+        }
+    )
+    for r, lab in ((narrow, "F0* = 50 N"), (wide, "wider")):
+        if r and r["max_path_deviation_m"] is not None:
+            out.append(
+                {
+                    "quantity": f"peak path deviation of P, {lab}, mm",
+                    "paper": "'small' (no number)",
+                    "testbed": f"{1e3 * r['max_path_deviation_m']:.1f}",
+                    "agreement": "-",
+                }
+            )
+    for row in out:
+        row["scenario"] = label
+    return out
+
+
+def _markdown(rows: list[dict[str, str]]) -> str:
+    cols = ["scenario", "quantity", "paper", "testbed", "agreement"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(r[c] for c in cols) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def reproduce(out: Path, workers: int | None = None, force: bool = False,
+              progress: bool = True) -> int:
+    """Run the paper's two neighbourhoods (default and calibrated scenario), print and write
+    out/reproduce.md and out/reproduce.csv. Returns the exit status (1 if a run failed)."""
+    out = Path(out)
+    cases: list[tuple[str, list[str]]] = [("paper defaults", [])]
+    cal = _calibrated()
+    if cal is not None:
+        cases.append(("calibrated", cal[0]))
+    table: list[dict[str, str]] = []
+    status = 0
+    for label, sets in cases:
+        spec = _spec(sets, label)
+        folder = out / label.replace(" ", "_")
+        res = run_sweep(spec, folder, workers=workers, force=force, progress=progress)
+        print(f"{label}: {folder}")
+        print(format_table(res.rows))
+        status |= 0 if res.all_completed else 1
+        table += paper_table(spec, res.rows, label)
+    if cal is None:
+        table.append(
+            {
+                "scenario": "calibrated",
+                "quantity": "calibration of the unstated parameters",
+                "paper": "15.579 J, 13.296 J",
+                "testbed": "no physically reasonable choice found",
+                "agreement": "see README, 'Energy calibration'",
+            }
+        )
+    md = _markdown(table)
+    _write(out / "reproduce.md", md)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=["scenario", "quantity", "paper", "testbed", "agreement"],
+                       lineterminator="\n")
+    w.writeheader()
+    w.writerows(table)
+    _write(out / "reproduce.csv", buf.getvalue())
+    print()
+    print(md)
+    print(f"table: {out / 'reproduce.md'} and {out / 'reproduce.csv'}")
+    print(f"recordings: {out}/*/*/recording.rrd (open with: asc-testbed view {out})")
+    print(f"figures: {out}/*/figures/*.png")
+    return status

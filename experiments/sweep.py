@@ -1,0 +1,363 @@
+"""Sweeps: one MuJoCo run per neighbourhood width, in parallel, resumable.
+
+Each run is written to ``DIR/.NAME.tmp-PID`` and renamed to ``DIR/NAME`` only when all its
+files (summary.json, timeseries.csv, scenario.toml, provenance.json, recording.rrd) are
+complete, so an interrupted sweep never leaves a folder that looks like a result. Started
+again with the same command, a sweep skips every run whose folder is complete and whose
+scenario.toml is the run's resolved scenario, and redoes the rest (``force=True`` redoes all).
+
+Executors (results are identical whichever ran them: every run is a deterministic function
+of its resolved scenario):
+
+- ``workers=1``: in this process, one run after the other;
+- ``workers=N`` (default: one per core): a process pool (spawned workers, one run at a time
+  per process, as ``mujoco.set_mjcb_control`` is process-global);
+- ``scheduler="tcp://host:port"``: the runs as tasks on an existing Dask ``distributed``
+  scheduler. The workers must see the same file system (they write the run folders).
+
+A run that fails (diverges, NaN, MuJoCo warning, an ASC met with method "none", arm out of
+reach) is written with ``completed = false`` and its reason and time; the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import fcntl
+import io
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from controller.errors import TestbedError
+from controller.scenario import scenario_to_toml
+from experiments.sweep_spec import RunSpec, SweepSpec
+
+__all__ = ["run_sweep", "run_one", "SweepOutcome", "ROW_COLUMNS", "format_table", "is_complete"]
+
+ROW_COLUMNS: tuple[str, ...] = (
+    "name",
+    "neighbourhood",
+    "width_s",
+    "F0_max_N",
+    "window_s",
+    "energy_J",
+    "max_abs_torque_Nm",
+    "max_path_deviation_m",
+    "max_abs_F0_N",
+    "completed",
+    "error",
+)
+"""Columns of sweep.csv (grid keys follow). width_s is the total length of the
+neighbourhood(s), s; window_s "t0-t1" in s; max_abs_torque_Nm over all actuated joints."""
+
+RECORDING = "recording.rrd"
+LOCK = ".sweep.lock"
+
+
+@dataclass
+class SweepOutcome:
+    """What a sweep did."""
+
+    folder: Path
+    rows: list[dict[str, Any]]
+    """One row per run, in the sweep's order (ROW_COLUMNS plus the grid keys)."""
+    ran: list[str]
+    """Names of the runs executed now (the others were complete already)."""
+    wall_s: float
+    figures: list[Path]
+
+    @property
+    def all_completed(self) -> bool:
+        return all(r["completed"] for r in self.rows)
+
+
+def is_complete(spec: RunSpec, folder: Path, record: bool) -> bool:
+    """True if folder holds a finished run of exactly this scenario."""
+    folder = Path(folder)
+    try:
+        if not (folder / "summary.json").is_file():
+            return False
+        if (folder / "scenario.toml").read_text() != scenario_to_toml(spec.scenario):
+            return False
+    except OSError:
+        return False
+    return not record or (folder / RECORDING).is_file()
+
+
+def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None) -> dict:
+    s = summary or {}
+    wins = s.get("windows_s") or []
+    tau = s.get("max_abs_torque_Nm") or {}
+    tau_vals = [v for v in tau.values() if v is not None]
+    row: dict[str, Any] = {
+        "name": spec.name,
+        "neighbourhood": "threshold" if spec.scenario.control.window == "threshold" else "explicit",
+        "width_s": sum(b - a for a, b in wins) if wins else 0.0,
+        "F0_max_N": spec.scenario.control.F0_max,
+        "window_s": ";".join(f"{a:.4f}-{b:.4f}" for a, b in wins),
+        "energy_J": s.get("energy_J"),
+        "max_abs_torque_Nm": max(tau_vals) if tau_vals else None,
+        "max_path_deviation_m": s.get("max_path_deviation_m"),
+        "max_abs_F0_N": s.get("max_abs_F0_N"),
+        "completed": bool(s.get("completed", False)) and error is None,
+        "error": error if error is not None else s.get("error"),
+    }
+    for k, v in spec.params.items():
+        if k not in ("F0_max_N", "window_s"):
+            row[k] = v
+    return row
+
+
+def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any]:
+    """Run one sweep member in MuJoCo and write its folder atomically. Returns its row.
+
+    Errors of the run itself (TestbedError: out of reach, singular solve ...) are results:
+    the folder is written with completed = false. An unexpected exception (a bug) is
+    reported in the row only, with no folder, so that the next sweep retries it.
+    """
+    from experiments.outputs import read_summary, write_run
+    from experiments.simulate import run_mujoco
+
+    final = Path(sweep_dir) / spec.name
+    tmp = Path(sweep_dir) / f".{spec.name}.tmp-{os.getpid()}"
+    try:
+        shutil.rmtree(tmp, ignore_errors=True)
+        result = run_mujoco(spec.scenario)
+        write_run(result, tmp)
+        if record:
+            from experiments.record import write_recording
+
+            props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
+            write_recording(result, tmp / RECORDING, props, recording_name=spec.name)
+        if final.exists():
+            shutil.rmtree(final)
+        os.rename(tmp, final)
+        return _row(spec, read_summary(final))
+    except TestbedError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        return _row(spec, None, error=str(exc))
+    except Exception as exc:  # noqa: BLE001 - a bug must not stop the other runs
+        shutil.rmtree(tmp, ignore_errors=True)
+        tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        return _row(spec, None, error=f"internal error (not written, retried next time): {tb}")
+
+
+def _lock(folder: Path):
+    f = open(folder / LOCK, "w")  # noqa: SIM115 - held for the sweep's lifetime
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        raise TestbedError(f"{folder}: another sweep is writing into this folder") from None
+    f.write(f"{os.getpid()}\n")
+    f.flush()
+    return f
+
+
+def _clean_stale(folder: Path) -> None:
+    for p in folder.glob(".*.tmp-*"):
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _executor_serial(todo, folder, record, done: Callable[[int, dict], None]) -> None:
+    for i, spec in todo:
+        done(i, run_one(spec, str(folder), record))
+
+
+def _executor_pool(todo, folder, record, done, workers: int) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = {ex.submit(run_one, spec, str(folder), record): i for i, spec in todo}
+        try:
+            for fut in cf.as_completed(futs):
+                done(futs[fut], fut.result())
+        except BaseException:
+            ex.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _executor_dask(todo, folder, record, done, scheduler: str) -> None:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise TestbedError(
+            "--scheduler needs dask distributed: pip install -c constraints.txt -e '.[dask]'"
+        ) from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
+    try:
+        specs = [spec for _, spec in todo]
+        futs = client.map(
+            run_one, specs, [str(folder)] * len(specs), [record] * len(specs), pure=False
+        )
+        index = {f.key: i for f, (i, _) in zip(futs, todo, strict=True)}
+        for fut in as_completed(futs):
+            done(index[fut.key], fut.result())
+    finally:
+        client.close()
+
+
+def run_sweep(
+    sweep: SweepSpec,
+    out: Path,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    record: bool = True,
+    figures: bool = True,
+    progress: bool = True,
+) -> SweepOutcome:
+    """Run every member of the sweep that is not complete in out; write out/sweep.csv.
+
+    Args:
+        sweep: validated sweep (experiments.sweep_spec.load_sweep).
+        out: sweep folder; one subfolder per run.
+        workers: processes (default: one per core; 1 runs in this process).
+        scheduler: address of a Dask distributed scheduler (overrides workers).
+        force: redo complete runs too.
+        record: write a rerun recording per run.
+        figures: write the sweep's figures into out/figures.
+        progress: a progress bar over runs on stderr.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    lock = _lock(out)
+    t0 = time.perf_counter()
+    try:
+        _clean_stale(out)
+        from experiments.outputs import read_summary
+
+        rows: list[dict | None] = [None] * len(sweep.runs)
+        todo = []
+        for i, spec in enumerate(sweep.runs):
+            if not force and is_complete(spec, out / spec.name, record):
+                rows[i] = _row(spec, read_summary(out / spec.name))
+            else:
+                todo.append((i, spec))
+        bar = _bar(len(sweep.runs), len(sweep.runs) - len(todo), progress)
+
+        def done(i: int, row: dict) -> None:
+            rows[i] = row
+            bar.update(1)
+            bar.set_postfix_str(f"{row['name']}: {'ok' if row['completed'] else 'FAILED'}")
+
+        n = workers if workers is not None else (os.cpu_count() or 1)
+        try:
+            if not todo:
+                pass
+            elif scheduler:
+                _executor_dask(todo, out, record, done, scheduler)
+            elif n <= 1 or len(todo) == 1:
+                _executor_serial(todo, out, record, done)
+            else:
+                _executor_pool(todo, out, record, done, min(n, len(todo)))
+        finally:
+            bar.close()
+        final_rows = [r for r in rows if r is not None]
+        _write_csv(out / "sweep.csv", final_rows)
+        figs = _figures(sweep, out, final_rows) if figures else []
+    finally:
+        lock.close()
+    return SweepOutcome(out, final_rows, [s.name for _, s in todo], time.perf_counter() - t0, figs)
+
+
+def _bar(total: int, initial: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total, initial=initial, desc="sweep", unit="run", file=sys.stderr,
+        disable=None if enabled else True, dynamic_ncols=True,
+    )
+
+
+def _csv_text(rows: list[dict]) -> str:
+    cols = list(ROW_COLUMNS) + sorted({k for r in rows for k in r} - set(ROW_COLUMNS))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: _cell(r.get(k)) for k in cols})
+    return buf.getvalue()
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return " ".join(_cell(x) for x in v)
+    return str(v)
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(_csv_text(rows))
+    os.replace(tmp, path)
+
+
+def format_table(rows: Iterable[dict]) -> str:
+    """The sweep table as fixed-width text (what `asc-testbed sweep` prints)."""
+    rows = list(rows)
+    nw = max([24] + [len(r["name"]) for r in rows])
+    head = (
+        f"{'run':{nw}s} {'width s':>8s} {'F0* N':>6s} {'window s':>15s} {'energy J':>9s} "
+        f"{'max|τ| N m':>10s} {'max dev mm':>10s} {'max|F0| N':>9s}  completed"
+    )
+    lines = [head, "-" * len(head)]
+
+    def f(v, fmt):
+        return format(v, fmt) if isinstance(v, (int, float)) and v is not None else "-"
+
+    for r in rows:
+        dev = r["max_path_deviation_m"]
+        lines.append(
+            f"{r['name']:{nw}s} {f(r['width_s'], '8.4f')} {f(r['F0_max_N'], '6.0f')} "
+            f"{(r['window_s'] or '-')[:15]:>15s} {f(r['energy_J'], '9.3f')} "
+            f"{f(r['max_abs_torque_Nm'], '10.3f')} "
+            f"{f(dev * 1e3 if dev is not None else None, '10.2f')} "
+            f"{f(r['max_abs_F0_N'], '9.2f')}  "
+            + ("yes" if r["completed"] else f"NO: {r['error']}")
+        )
+    return "\n".join(lines)
+
+
+def _pick_pair(sweep: SweepSpec, rows: list[dict]) -> tuple[RunSpec, RunSpec] | None:
+    """The two runs shown in the paper-style figures: the threshold run at the base F0*
+    (else the first threshold run) and the first explicit window (else the next run)."""
+    runs = list(sweep.runs)
+    thr = [s for s in runs if s.scenario.control.window == "threshold"]
+    exp = [s for s in runs if s.scenario.control.window != "threshold"]
+    a = next((s for s in thr if s.scenario.control.F0_max == sweep.base.control.F0_max), None)
+    a = a or (thr[0] if thr else None)
+    b = exp[0] if exp else next((s for s in runs if s is not a), None)
+    if a is None or b is None:
+        return None
+    return a, b
+
+
+def _figures(sweep: SweepSpec, out: Path, rows: list[dict]) -> list[Path]:
+    try:
+        from experiments import figures
+    except ImportError:
+        return []
+    fig_dir = out / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    paths = [figures.tradeoff_figure(rows, fig_dir / "energy_vs_deviation.png")]
+    pair = _pick_pair(sweep, rows)
+    if pair and all((out / s.name / "summary.json").is_file() for s in pair):
+        paths += figures.paper_figures(sweep.base, out / pair[0].name, out / pair[1].name, fig_dir)
+    return paths

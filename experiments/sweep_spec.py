@@ -1,0 +1,225 @@
+"""Sweep files: which runs a sweep consists of, validated before anything runs.
+
+A sweep is a base scenario and a list of neighbourhood widths, each given as an F0* value
+(threshold neighbourhood, ``control.window = "threshold"``) or as an explicit window [t0, t1],
+optionally crossed with a grid of other keys (gains, weights, masses ...)::
+
+    [sweep]
+    scenario = "my_scenario.toml"        # optional, relative to this file; default: paper
+    set = ["control.kd=15"]               # optional overrides applied to the base
+    F0_max = [20, 30, 40, 50, 60, 70, 80, 100]   # N, threshold neighbourhoods
+    windows = [[2.64, 3.44]]              # s, explicit neighbourhoods (at the base F0*)
+
+    [sweep.grid]                          # optional: every run for every combination
+    "control.kp" = [50.0, 100.0]
+
+Every run's scenario is resolved and validated when the sweep file is read, so a typo in the
+100th run fails at once with one line naming the sweep file, the run and the key.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from controller.errors import ScenarioError
+from controller.params import Scenario
+from controller.scenario import _toml_value, load_scenario
+
+__all__ = ["RunSpec", "SweepSpec", "load_sweep", "default_sweep", "DEFAULT_F0_MAX", "PAPER_WINDOW"]
+
+DEFAULT_F0_MAX: tuple[float, ...] = (20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 100.0)
+"""F0* values of the default sweep, N (the paper's 50 N among them)."""
+
+PAPER_WINDOW: tuple[float, float] = (2.64, 3.44)
+"""The paper's wider neighbourhood, s (section 8)."""
+
+_SWEEP_KEYS = {"scenario", "set", "F0_max", "windows", "grid"}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: its folder name, the swept values and the resolved scenario."""
+
+    name: str
+    """Folder name, made of the swept parameters (e.g. ``F0star_50__control.kp_100``)."""
+    overrides: tuple[str, ...]
+    """The ``section.key=value`` strings applied to the base scenario for this run."""
+    params: dict[str, Any]
+    """Swept values of this run: F0_max_N or window_s, plus the grid keys."""
+    scenario: Scenario
+    """Fully resolved scenario."""
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep: base scenario text and the runs."""
+
+    base_text: str | None
+    base_source: str
+    base_sets: tuple[str, ...]
+    runs: tuple[RunSpec, ...]
+    source: str = "<default sweep>"
+    base: Scenario = field(default_factory=Scenario)
+
+
+def _num_list(where: str, v: Any) -> list[float]:
+    if not isinstance(v, list):
+        raise ScenarioError(f"{where} must be a list of numbers, got {v!r}")
+    out = []
+    for i, x in enumerate(v):
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise ScenarioError(f"{where}[{i}] must be a finite number, got {x!r}")
+        out.append(float(x))
+    return out
+
+
+def _fmt_num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._+-]+", "_", text).strip("_")
+
+
+def _grid_label(key: str, value: Any) -> str:
+    if isinstance(value, float):
+        v = _fmt_num(value)
+    elif isinstance(value, list):
+        v = "-".join(_fmt_num(x) if isinstance(x, float) else str(x) for x in value)
+    else:
+        v = str(value)
+    return _slug(f"{key}_{v}")
+
+
+def _widths(
+    where: str, F0s: list[float], windows: list[list[float]]
+) -> list[tuple[str, list[str], dict[str, Any]]]:
+    out = []
+    for F in F0s:
+        out.append(
+            (
+                _slug(f"F0star_{_fmt_num(F)}"),
+                [f"control.F0_max={F!r}", 'control.window="threshold"'],
+                {"F0_max_N": F, "window_s": None},
+            )
+        )
+    for i, w in enumerate(windows):
+        if not isinstance(w, list) or len(w) != 2:
+            raise ScenarioError(f"{where}: windows[{i}] must be [t0, t1] in s, got {w!r}")
+        t0, t1 = _num_list(f"{where}: windows[{i}]", w)
+        out.append(
+            (
+                _slug(f"window_{_fmt_num(t0)}-{_fmt_num(t1)}"),
+                [f"control.window=[{t0!r}, {t1!r}]"],
+                {"F0_max_N": None, "window_s": (t0, t1)},
+            )
+        )
+    return out
+
+
+def build_sweep(
+    base_text: str | None,
+    base_source: str,
+    base_sets: list[str],
+    F0s: list[float],
+    windows: list[list[float]],
+    grid: dict[str, list[Any]],
+    source: str,
+) -> SweepSpec:
+    """Resolve every run of a sweep (raises ScenarioError naming the source and the run)."""
+    try:
+        base = load_scenario(base_text, base_source, base_sets)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: base scenario: {exc}") from None
+    widths = _widths(source, F0s, windows)
+    if not widths:
+        raise ScenarioError(f"{source}: [sweep] needs at least one F0_max value or window")
+    keys = list(grid)
+    for k in keys:
+        if not isinstance(grid[k], list) or not grid[k]:
+            raise ScenarioError(f"{source}: [sweep.grid] {k!r} must be a non-empty list")
+    runs: list[RunSpec] = []
+    names: set[str] = set()
+    for wname, wsets, wparams in widths:
+        for combo in itertools.product(*(grid[k] for k in keys)) if keys else [()]:
+            pairs = list(zip(keys, combo, strict=True))
+            gsets = [f"{k}={_toml_value(v)}" for k, v in pairs]
+            name = "__".join([wname] + [_grid_label(k, v) for k, v in pairs])
+            if name in names:
+                raise ScenarioError(f"{source}: run {name!r} appears twice")
+            names.add(name)
+            overrides = tuple(base_sets) + tuple(wsets) + tuple(gsets)
+            try:
+                scn = load_scenario(base_text, base_source, overrides)
+            except ScenarioError as exc:
+                raise ScenarioError(f"{source}: run {name}: {exc}") from None
+            params = dict(wparams)
+            params.update(dict(pairs))
+            runs.append(RunSpec(name, overrides, params, scn))
+    return SweepSpec(base_text, base_source, tuple(base_sets), tuple(runs), source, base)
+
+
+def default_sweep(base_text: str | None = None, base_source: str = "<paper scenario>",
+                  base_sets: list[str] | None = None) -> SweepSpec:
+    """The default sweep: F0* over DEFAULT_F0_MAX plus the paper's window 2.64-3.44 s."""
+    return build_sweep(
+        base_text, base_source, list(base_sets or []), list(DEFAULT_F0_MAX),
+        [list(PAPER_WINDOW)], {}, "<default sweep>",
+    )
+
+
+def load_sweep(path: Path | None, extra_sets: list[str] | None = None) -> SweepSpec:
+    """Read a sweep file (None: the default sweep) and apply --set overrides to its base."""
+    extra = list(extra_sets or [])
+    if path is None:
+        return default_sweep(base_sets=extra)
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read sweep file: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: sweep file is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: malformed TOML: {exc}") from None
+    unknown = set(data) - {"sweep"}
+    if unknown or "sweep" not in data or not isinstance(data["sweep"], dict):
+        raise ScenarioError(
+            f"{path}: a sweep file has one table [sweep] (got {', '.join(sorted(data)) or 'none'})"
+        )
+    body = data["sweep"]
+    bad = set(body) - _SWEEP_KEYS
+    if bad:
+        raise ScenarioError(
+            f"{path}: unknown key(s) {', '.join(sorted(bad))} in [sweep]; keys are "
+            + ", ".join(sorted(_SWEEP_KEYS))
+        )
+    base_text, base_source = None, "<paper scenario>"
+    if "scenario" in body:
+        if not isinstance(body["scenario"], str):
+            raise ScenarioError(f"{path}: [sweep] scenario must be a file name")
+        bpath = (path.parent / body["scenario"]).resolve()
+        try:
+            base_text = bpath.read_text()
+        except OSError as exc:
+            raise ScenarioError(f"{path}: [sweep] scenario {bpath}: {exc.strerror}") from None
+        base_source = str(bpath)
+    sets = body.get("set", [])
+    if not isinstance(sets, list) or not all(isinstance(s, str) for s in sets):
+        raise ScenarioError(f"{path}: [sweep] set must be a list of 'section.key=value' strings")
+    F0s = _num_list(f"{path}: [sweep] F0_max", body.get("F0_max", []))
+    windows = body.get("windows", [])
+    if not isinstance(windows, list):
+        raise ScenarioError(f"{path}: [sweep] windows must be a list of [t0, t1]")
+    grid = body.get("grid", {})
+    if not isinstance(grid, dict):
+        raise ScenarioError(f"{path}: [sweep.grid] must be a table of key = [values]")
+    return build_sweep(base_text, base_source, sets + extra, F0s, windows, grid, str(path))

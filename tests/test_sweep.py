@@ -1,0 +1,223 @@
+"""Sweeps: the run list, the table, failures that do not stop the others, resume after a
+kill, and identical results whichever executor ran them.
+
+Runs are short MuJoCo runs (0.3-0.6 s of motion) so the whole file costs ~1 min of CPU.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.errors import ScenarioError
+from experiments.cli import main
+from experiments.outputs import read_summary
+from experiments.sweep import ROW_COLUMNS, run_sweep
+from experiments.sweep_spec import DEFAULT_F0_MAX, PAPER_WINDOW, default_sweep, load_sweep
+
+
+def _sweep_file(tmp_path: Path, body: str, name: str = "s.toml") -> Path:
+    p = tmp_path / name
+    p.write_text("[sweep]\n" + body)
+    return p
+
+
+def _bytes(folder: Path) -> dict[str, bytes]:
+    """Every result file of a sweep folder (provenance.json is left out: it holds no result)."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if p.is_file() and p.name in ("summary.json", "timeseries.csv", "scenario.toml"):
+            out[str(p.relative_to(folder))] = p.read_bytes()
+    out["sweep.csv"] = (folder / "sweep.csv").read_bytes()
+    return out
+
+
+def test_default_sweep_has_the_paper_cases_and_eight_widths():
+    spec = default_sweep()
+    assert len(DEFAULT_F0_MAX) >= 8 and min(DEFAULT_F0_MAX) <= 20 and max(DEFAULT_F0_MAX) >= 100
+    names = [r.name for r in spec.runs]
+    assert "F0star_50" in names and "window_2.64-3.44" in names
+    wide = spec.runs[names.index("window_2.64-3.44")].scenario.control
+    assert wide.window == PAPER_WINDOW and wide.method == "paper"
+    assert len(set(names)) == len(names) == len(DEFAULT_F0_MAX) + 1
+
+
+def test_grid_crosses_every_width_and_names_runs_by_their_parameters(tmp_path):
+    f = _sweep_file(
+        tmp_path,
+        'F0_max = [40, 60]\nwindows = [[2.7, 3.3]]\n[sweep.grid]\n"control.kp" = [50.0, 150.0]\n',
+    )
+    spec = load_sweep(f)
+    assert [r.name for r in spec.runs] == [
+        "F0star_40__control.kp_50",
+        "F0star_40__control.kp_150",
+        "F0star_60__control.kp_50",
+        "F0star_60__control.kp_150",
+        "window_2.7-3.3__control.kp_50",
+        "window_2.7-3.3__control.kp_150",
+    ]
+    kp = [r.scenario.control.kp for r in spec.runs]
+    assert kp == [50.0, 150.0] * 3
+    assert spec.runs[1].scenario.control.F0_max == 40.0
+    assert spec.runs[4].scenario.control.window == (2.7, 3.3)
+
+
+@pytest.mark.parametrize(
+    "body, fragment",
+    [
+        ("F0_max = [50]\nbogus = 1\n", "unknown key(s) bogus"),
+        ("F0_max = [50, -1]\n", "F0_max must be > 0"),
+        ('F0_max = ["a"]\n', "F0_max[0] must be a finite number"),
+        ("windows = [[3.5, 2.0]]\n", "window"),
+        ("windows = [[1.0]]\n", "windows[0] must be [t0, t1]"),
+        ('F0_max = [50]\n[sweep.grid]\n"control.nokey" = [1]\n', "unknown key 'nokey'"),
+        ("", "at least one F0_max value or window"),
+    ],
+)
+def test_bad_sweep_files_fail_before_anything_runs(tmp_path, capsys, body, fragment):
+    f = _sweep_file(tmp_path, body)
+    out = tmp_path / "out"
+    assert main(["sweep", str(f), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and fragment in err[0], err
+    assert str(f) in err[0]
+    assert not out.exists()
+
+
+def test_sweep_table_failures_and_resume(tmp_path, capsys):
+    """One run diverges (kp far beyond what the step can integrate); the others complete.
+    The table shows the failure; a second call runs nothing; --force reruns everything."""
+    f = _sweep_file(
+        tmp_path,
+        'set = ["trajectory.duration=0.3"]\nF0_max = [50]\nwindows = [[0.1, 0.2]]\n'
+        '[sweep.grid]\n"control.kp" = [100.0, 1e9]\n',
+    )
+    out = tmp_path / "out"
+    assert main(["sweep", str(f), "--out", str(out), "--quiet", "--workers", "1"]) == 1
+    printed = capsys.readouterr().out
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    assert list(rows[0])[: len(ROW_COLUMNS)] == list(ROW_COLUMNS)
+    assert [r["completed"] for r in rows] == ["true", "false", "true", "false"]
+    for r in rows:
+        s = read_summary(out / r["name"])
+        assert r["completed"] == ("true" if s["completed"] else "false")
+        if s["completed"]:
+            # energy in the table from the run's own time series, independently integrated
+            ts = np.genfromtxt(out / r["name"] / "timeseries.csv", delimiter=",", names=True)
+            p = sum(np.abs(ts[f"tau_{j}"] * ts[f"dq_{j}"]) for j in ("L1", "L2", "R1"))
+            e = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(ts["t"])))
+            assert float(r["energy_J"]) == pytest.approx(e, rel=1e-9)
+        else:
+            assert "t = " in s["error"] and r["error"] == s["error"]
+            assert "NO:" in printed
+    assert float(rows[2]["width_s"]) == pytest.approx(0.1, abs=1e-12)
+    assert rows[2]["window_s"] == "0.1000-0.2000"
+
+    before = _bytes(out)
+    assert main(["sweep", str(f), "--out", str(out), "--quiet", "--workers", "1"]) == 1
+    assert "(0 run now, 4 complete already)" in capsys.readouterr().out
+    assert _bytes(out) == before
+    (out / rows[0]["name"] / "summary.json").unlink()
+    res = run_sweep(load_sweep(f), out, workers=1, progress=False, figures=False)
+    assert res.ran == [rows[0]["name"]]
+    assert _bytes(out) == before
+    res = run_sweep(load_sweep(f), out, workers=1, force=True, progress=False, figures=False)
+    assert len(res.ran) == 4 and _bytes(out) == before
+
+
+SLOW = (
+    'set = ["trajectory.duration=0.8"]\nF0_max = [30, 50, 70]\nwindows = [[0.1, 0.2], [0.2, 0.4]]\n'
+)
+
+
+def test_killed_sweep_resumes_and_matches_an_uninterrupted_one(tmp_path):
+    f = _sweep_file(tmp_path, SLOW)
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "experiments.cli", "sweep", str(f), "--out", str(out),
+           "--quiet", "--workers", "1", "--no-figures"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+
+    def finished() -> set[str]:  # pathlib's glob also matches the hidden .NAME.tmp-PID folders
+        return {p.parent.name for p in out.glob("*/summary.json")
+                if not p.parent.name.startswith(".")}
+
+    while time.monotonic() < deadline:
+        if len(finished()) >= 2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = finished()
+    assert 2 <= len(done) < 5, done
+    # every visible run folder is complete; unfinished work is only under .NAME.tmp-PID
+    visible = {p.name for p in out.iterdir() if p.is_dir() and not p.name.startswith(".")}
+    assert visible == done
+    assert not (out / "sweep.csv").exists()
+    mtimes = {n: (out / n / "summary.json").stat().st_mtime_ns for n in done}
+
+    res = run_sweep(load_sweep(f), out, workers=1, progress=False, figures=False)
+    assert set(res.ran) == {r.name for r in load_sweep(f).runs} - done
+    assert {n: (out / n / "summary.json").stat().st_mtime_ns for n in done} == mtimes
+    assert not [p for p in out.iterdir() if ".tmp-" in p.name]
+
+    clean = tmp_path / "clean"
+    run_sweep(load_sweep(f), clean, workers=2, progress=False, figures=False)
+    assert _bytes(out) == _bytes(clean)
+
+
+def test_dask_local_cluster_gives_the_same_results_as_the_process_pool(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n'
+                    "windows = [[0.1, 0.2]]\n")
+    pool = tmp_path / "pool"
+    run_sweep(load_sweep(f), pool, workers=2, progress=False, figures=False)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
+        processes=True,
+    ) as cluster:
+        dask_dir = tmp_path / "dask"
+        assert main(["sweep", str(f), "--out", str(dask_dir), "--quiet", "--no-figures",
+                     "--scheduler", cluster.scheduler_address]) == 0
+    assert _bytes(dask_dir) == _bytes(pool)
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
+    code = main(["sweep", str(f), "--out", str(tmp_path / "o"), "--quiet",
+                 "--scheduler", "tcp://127.0.0.1:9"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "Dask scheduler tcp://127.0.0.1:9" in err[0]
+
+
+def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path):
+    import fcntl
+
+    out = tmp_path / "o"
+    out.mkdir()
+    with open(out / ".sweep.lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
+        r = subprocess.run(
+            [sys.executable, "-m", "experiments.cli", "sweep", str(f), "--out", str(out),
+             "--quiet"], capture_output=True, text=True, env={**os.environ},
+        )
+    assert r.returncode == 2 and "another sweep is writing" in r.stderr
+    assert not (out / "sweep.csv").exists()
+
+
+def test_bad_set_names_the_override(tmp_path, capsys):
+    assert main(["sweep", "--set", "control.kq=3", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "control.kq=3" in err and "unknown key 'kq'" in err
+    with pytest.raises(ScenarioError, match="windows"):
+        load_sweep(_sweep_file(tmp_path, "windows = 3\n"))

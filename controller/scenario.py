@@ -13,8 +13,11 @@ from collections.abc import Callable, Iterable
 from dataclasses import asdict, fields, replace
 from typing import Any
 
+import numpy as np
+
 from controller.actuation import ActuationSet
-from controller.errors import ActuationError, ScenarioError
+from controller.errors import ActuationError, KinematicsError, ScenarioError
+from controller.kinematics import arm_inverse, wrist_motion
 from controller.params import (
     ControlParams,
     Scenario,
@@ -29,6 +32,10 @@ METHODS = ("paper", "none")
 """Values of control.method."""
 
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
+
+MAX_STEPS = 10_000_000
+"""Most time steps a run may take (duration / timestep, duration / plan_timestep); more is
+refused as bad input instead of failing later for lack of memory."""
 
 _SECTIONS: dict[str, type] = {
     "system": SystemParams,
@@ -80,12 +87,10 @@ def _optional_positive(where: str, v: Any) -> float | None:
 
 
 def _actuated(where: str, v: Any) -> tuple[str, ...]:
-    if isinstance(v, str):
-        v = ActuationSet.parse(v).joints if v else []
-    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+    if not isinstance(v, (str, list, tuple)) or not all(isinstance(x, str) for x in v):
         raise ScenarioError(f"{where} must be a list of joint names, got {v!r}")
     try:
-        return ActuationSet(tuple(v)).joints
+        return ActuationSet.parse(v).joints
     except ActuationError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
 
@@ -105,6 +110,14 @@ def _window(where: str, v: Any) -> str | tuple[float, float]:
     if isinstance(v, (list, tuple)) and len(v) == 2:
         return _vec(2)(where, v)
     raise ScenarioError(f'{where} must be "threshold" or [t0, t1] in s, got {v!r}')
+
+
+def _solimp(where: str, v: Any) -> tuple[float, float, float]:
+    out = _vec(3, _positive)(where, v)
+    for i in (0, 1):  # MuJoCo clamps dmin, dmax silently to [0.0001, 0.9999]
+        if not 0.0001 <= out[i] <= 0.9999:
+            raise ScenarioError(f"{where}[{i}] must be in [0.0001, 0.9999], got {v[i]!r}")
+    return out
 
 
 def _int_positive(where: str, v: Any) -> int:
@@ -138,7 +151,7 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "timestep": _positive,
         "integrator": _choice(INTEGRATORS),
         "solref": _vec(2, _positive),
-        "solimp": _vec(3, _positive),
+        "solimp": _solimp,
         "tolerance": _positive,
         "iterations": _int_positive,
         "plan_timestep": _positive,
@@ -178,6 +191,7 @@ def load_scenario(
     """
     raw: dict[str, dict[str, Any]] = {}
     origin: dict[tuple[str, str], str] = {}
+    given: dict[tuple[str, str], str] = {}  # (section, key) -> the file or --set that set it
     if text is not None:
         try:
             data = tomllib.loads(text)
@@ -195,6 +209,7 @@ def load_scenario(
                 _check_key(source, section, key)
                 raw.setdefault(section, {})[key] = value
                 origin[section, key] = f"{source}: [{section}] {key}"
+                given[section, key] = source
     for ov in overrides:
         section, key, value = parse_override(ov)
         if section not in _SECTIONS:
@@ -202,6 +217,7 @@ def load_scenario(
         _check_key(f"--set {ov}", section, key)
         raw.setdefault(section, {})[key] = value
         origin[section, key] = f"--set {ov.strip()}: [{section}] {key}"
+        given[section, key] = f"--set {ov.strip()}"
     parts = {}
     for section, cls in _SECTIONS.items():
         values = {}
@@ -210,7 +226,8 @@ def load_scenario(
             values[key] = _CONVERTERS[section][key](where, value)
         parts[section] = cls(**values) if values else cls()
     scn = Scenario(**parts)
-    _check_consistency(scn, source)
+    _check_consistency(scn, source, given)
+    _check_workspace(scn, source, given)
     return scn
 
 
@@ -222,33 +239,80 @@ def _check_key(source: str, section: str, key: str) -> None:
         )
 
 
-def _check_consistency(scn: Scenario, source: str) -> None:
+def _sources(source: str, given: dict[tuple[str, str], str], *keys: str) -> str:
+    """The files/--set options that gave any of keys ("section.key"), else source."""
+    found = [given[tuple(k.split("."))] for k in keys if tuple(k.split(".")) in given]
+    return ", ".join(dict.fromkeys(found)) or source
+
+
+def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """Checks across keys, after all of them are read; errors name where the keys came from."""
     T = scn.trajectory.duration
-    dt = scn.sim.timestep
-    if dt > T:
-        raise ScenarioError(
-            f"{source}: [sim] timestep = {dt} s is larger than [trajectory] duration = {T} s"
-        )
-    if scn.sim.plan_timestep > T:
-        raise ScenarioError(
-            f"{source}: [sim] plan_timestep = {scn.sim.plan_timestep} s is larger than "
-            f"[trajectory] duration = {T} s"
-        )
+    for key in ("timestep", "plan_timestep"):
+        dt = getattr(scn.sim, key)
+        src = _sources(source, given, f"sim.{key}", "trajectory.duration")
+        if dt > T:
+            raise ScenarioError(
+                f"{src}: [sim] {key} = {dt} s is larger than [trajectory] duration = {T} s"
+            )
+        if T / dt > MAX_STEPS:
+            raise ScenarioError(
+                f"{src}: [sim] {key} = {dt} s over [trajectory] duration = {T} s is "
+                f"{T / dt:.3g} steps, more than the limit of {MAX_STEPS}"
+            )
     w = scn.control.window
     if w != "threshold":
         t0, t1 = w
         if not (0.0 <= t0 < t1 <= T):
+            src = _sources(source, given, "control.window", "trajectory.duration")
             raise ScenarioError(
-                f"{source}: [control] window = [{t0}, {t1}] must satisfy 0 <= t0 < t1 <= "
+                f"{src}: [control] window = [{t0}, {t1}] must satisfy 0 <= t0 < t1 <= "
                 f"duration = {T} s"
             )
     if scn.control.method == "paper" and scn.control.actuated != ("L1", "L2", "R1"):
+        src = _sources(source, given, "control.method", "control.actuated")
         raise ScenarioError(
-            f"{source}: [control] method = 'paper' is derived for L1-L2-R1 only (section 7), "
+            f"{src}: [control] method = 'paper' is derived for L1-L2-R1 only (section 7), "
             f"not for {'-'.join(scn.control.actuated)}; use method = 'none'"
         )
     if scn.system.b1 > scn.system.a1 or scn.system.b2 > scn.system.a2:
-        raise ScenarioError(f"{source}: [system] b1 <= a1 and b2 <= a2 are required")
+        src = _sources(source, given, "system.b1", "system.b2", "system.a1", "system.a2")
+        raise ScenarioError(f"{src}: [system] b1 <= a1 and b2 <= a2 are required")
+
+
+_MOTION_KEYS = (
+    "trajectory.start", "trajectory.velocity", "trajectory.duration", "trajectory.elbows",
+    "system.a0", "system.a1", "system.a2", "system.b3",
+)
+
+
+def _check_workspace(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """The planned motion must stay in both arms' workspaces, away from their singularities.
+
+    Sampled every min(plan_timestep, 10 ms) (at most 10^6 samples); the error names the arm
+    and the first sample time at which either arm fails.
+    """
+    tr = scn.trajectory
+    T = tr.duration
+    n = max(1, min(math.ceil(T / min(scn.sim.plan_timestep, 0.01)), 1_000_000))
+    t = np.linspace(0.0, T, n + 1)
+    v = np.asarray(tr.velocity, dtype=float)
+    pose = np.asarray(tr.start, dtype=float) + v * t[:, None]
+    wm = wrist_motion(scn.system, pose, np.broadcast_to(v, pose.shape), np.zeros_like(pose))
+    first: KinematicsError | None = None
+    for arm, sigma in zip("LR", tr.elbows, strict=True):
+        m = len(t)
+        while m > 0:  # arm_inverse reports reach before singularity: look again before it
+            try:
+                arm_inverse(scn.system, *(a[:m] for a in wm[arm]), sigma=sigma, arm=arm, t=t[:m])
+                break
+            except KinematicsError as exc:
+                if first is None or exc.t < first.t:
+                    first = exc
+                m = int(np.searchsorted(t, exc.t))
+    if first is not None:
+        src = _sources(source, given, *_MOTION_KEYS)
+        raise ScenarioError(f"{src}: the planned motion is not feasible: {first}")
 
 
 def scenario_to_dict(scn: Scenario) -> dict[str, dict[str, Any]]:

@@ -175,12 +175,20 @@ def _check_workers(args: argparse.Namespace) -> None:
         raise TestbedError(f"--workers must be >= 1, got {args.workers}")
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """Open the rerun viewer on run or sweep folders (experiments/record.py)."""
+    from experiments.record import cmd_view as view
+
+    return view(args)
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "plan": cmd_plan,
     "asc": cmd_asc,
     "run": cmd_run,
     "sweep": cmd_sweep,
     "reproduce": cmd_reproduce,
+    "view": cmd_view,
 }
 
 
@@ -216,6 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("reproduce", help="the paper's numbers beside the testbed's")
     rp.add_argument("--out", required=True, help="output folder")
     _add_exec_args(rp)
+    from experiments.record import add_view_parser
+
+    add_view_parser(sub)
     return p
 
 

@@ -1,0 +1,447 @@
+"""rerun recordings of one run (one ``.rrd`` per run) and the ``view`` command.
+
+Each run gets its own :class:`rerun.RecordingStream` (never the global recording) with a
+common application id, a recording id derived from the run's parameters (uuid5, so a rerun of
+the same scenario gets the same id), the swept parameters as recording properties, and a
+default blueprint. Every entity is sent as buffered columns, one ``send_columns`` call per
+entity (F0 raw: two, see below), on the duration timeline ``time``:
+
+=============================  ============================================================
+entity                         content
+=============================  ============================================================
+``wrist/{L,R}/force/analytic``  λx, λy of each wrist from the analytic law, N
+``wrist/{L,R}/force/mujoco``    the same from MuJoCo's wrist sensors (MuJoCo runs only), N
+``wrist/{L,R}/moment/...``      λm, analytic and MuJoCo, N m
+``F0/raw``                      F0 of eq. 57, N. Non-finite samples (±inf at an ASC) are
+                                not sent as values: each is a ``Clear`` at its time, which
+                                rerun's plots draw as a hole in the line.
+``F0/applied``                  F0 acting (eq. 58 inside the neighbourhood), N
+``F0/in_window``                neighbourhood flag, 1 inside, 0 outside
+``deviation/P``                 path deviation \\|P − P*\\|, m
+``torques``                     actuator torques, one series per actuated joint, N m
+``energy``                      energy so far ∫Σ\\|τω\\|dt (as ``controller.energy``), J
+``scene/world/arms``            both arms and the object (B-P-D) as 2D line strips, m
+``scene/world/joints``          joint axes, wrists and P as points, m
+``scene/world/path_actual``     the path of P travelled so far, m
+``scene/world/path_planned``    the planned path of P (static), m
+=============================  ============================================================
+
+The 2D drawing is down-sampled to ``scene_rate_hz`` (50 Hz). The data are logged in world
+coordinates (y up); ``scene/world`` carries a static transform that flips y, because rerun's
+2D view draws +y downwards.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import uuid
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from controller.energy import power
+from controller.errors import TestbedError
+from controller.kinematics import joint_positions
+from controller.result import LAMBDA_NAMES, RunResult
+from controller.scenario import scenario_to_toml
+
+__all__ = [
+    "RECORDING_NAME",
+    "APPLICATION_ID",
+    "write_recording",
+    "recording_id",
+    "energy_so_far",
+    "scene_indices",
+    "find_recordings",
+    "view_command",
+    "view",
+    "add_view_parser",
+    "cmd_view",
+]
+
+RECORDING_NAME = "recording.rrd"
+"""File name of the recording inside a run folder."""
+
+APPLICATION_ID = "asc-testbed"
+"""Common application id of every recording (one blueprint for all runs in the viewer)."""
+
+_NAMESPACE = uuid.UUID("6f1d3c9e-2b4a-5c8d-9e0f-a1b2c3d4e5f6")
+"""uuid5 namespace of the recording ids (arbitrary, fixed)."""
+
+_ARM_COLOURS = {"L": (31, 119, 180), "R": (214, 39, 40), "object": (60, 60, 60)}
+
+
+def recording_id(
+    result: RunResult, properties: Mapping[str, object], application_id: str = APPLICATION_ID
+) -> str:
+    """Deterministic recording id: uuid5 of the application id, the properties, the fully
+    resolved scenario and the simulator (analytic or MuJoCo)."""
+    key = json.dumps(
+        {
+            "application_id": application_id,
+            "properties": {k: _jsonable(v) for k, v in properties.items()},
+            "scenario": scenario_to_toml(result.scenario),
+            "source": _source(result),
+        },
+        sort_keys=True,
+    )
+    return str(uuid.uuid5(_NAMESPACE, key))
+
+
+def energy_so_far(result: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """(t, E(t)): cumulative ∫Σ|τ_i ω_i| dt by the trapezoidal rule, J.
+
+    Over the samples with finite torques, as :func:`controller.energy.actuator_energy` in the
+    summary, so E at the last sample equals summary()["energy_J"].
+    """
+    ok = np.all(np.isfinite(result.tau), axis=1)
+    t = result.t[ok]
+    p = np.abs(power(result.tau[ok], result.omega()[ok])).sum(axis=-1)
+    e = np.zeros_like(t)
+    if t.size > 1:
+        e[1:] = np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))
+    return t, e
+
+
+def write_recording(
+    result: RunResult,
+    path: Path,
+    properties: dict[str, object],
+    application_id: str = APPLICATION_ID,
+    recording_name: str | None = None,
+    *,
+    scene_rate_hz: float = 50.0,
+) -> Path:
+    """Write one run as a rerun recording to ``path`` (.rrd). Returns the path.
+
+    Args:
+        result: the run.
+        path: the .rrd file; written under a temporary name beside it and renamed when
+            complete, so a half-written file never exists under this name.
+        properties: the swept parameters (name → number, string, bool or list), stored as
+            the recording property ``parameters``.
+        application_id: rerun application id shared by all runs.
+        recording_name: name shown in the viewer (default: the name of path's folder).
+        scene_rate_hz: rate of the 2D drawing, Hz.
+    """
+    import rerun as rr
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    name = recording_name or path.resolve().parent.name
+    rec = rr.RecordingStream(
+        application_id, recording_id=recording_id(result, properties, application_id)
+    )
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    try:
+        rec.save(tmp, default_blueprint=_blueprint(result))
+        rec.send_recording_name(name)
+        rec.send_property("parameters", rr.AnyValues(**_property_values(properties)))
+        rec.send_property("summary", rr.AnyValues(**_summary_values(result)))
+        _send_series(rec, result)
+        _send_scene(rec, result, scene_rate_hz)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, path)
+    except BaseException:
+        rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+# --- series -----------------------------------------------------------------------------
+
+
+def _send_series(rec, result: RunResult) -> None:
+    import rerun as rr
+
+    t = result.t
+    idx = [rr.TimeColumn("time", duration=t)]
+
+    def scalars(entity: str, values: np.ndarray, names: Sequence[str], index=None) -> None:
+        values = np.asarray(values, dtype=float)
+        rec.send_columns(entity, indexes=index or idx, columns=rr.Scalars.columns(scalars=values))
+        rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+
+    lam = {n: result.lam[:, i] for i, n in enumerate(LAMBDA_NAMES)}
+    for src, cols in (("analytic", lam), ("mujoco", _mujoco_lambda(result))):
+        if cols is None:
+            continue
+        for arm in ("L", "R"):
+            scalars(
+                f"wrist/{arm}/force/{src}",
+                np.column_stack([cols[f"lam_{arm}_x"], cols[f"lam_{arm}_y"]]),
+                [f"λx {arm} {src} (N)", f"λy {arm} {src} (N)"],
+            )
+            scalars(
+                f"wrist/{arm}/moment/{src}",
+                cols[f"lam_{arm}_m"],
+                [f"λm {arm} {src} (N m)"],
+            )
+
+    raw = np.asarray(result.F0_raw, dtype=float)
+    fin = np.isfinite(raw)
+    scalars(
+        "F0/raw",
+        raw[fin],
+        ["F0 raw, eq. 57 (N)"],
+        index=[rr.TimeColumn("time", duration=t[fin])],
+    )
+    if (~fin).any():  # holes in the plotted line where eq. 57 is not finite
+        rec.send_columns(
+            "F0/raw",
+            indexes=[rr.TimeColumn("time", duration=t[~fin])],
+            columns=rr.Clear.columns(is_recursive=np.zeros(int((~fin).sum()), dtype=bool)),
+        )
+    scalars("F0/applied", result.F0, ["F0 applied, eq. 58 (N)"])
+    scalars("F0/in_window", result.in_window.astype(float), ["in neighbourhood (1/0)"])
+    scalars("deviation/P", result.path_deviation(), ["|P − P*| (m)"])
+    scalars("torques", result.tau, [f"τ {j} (N m)" for j in result.actuation.joints])
+    te, e = energy_so_far(result)
+    scalars("energy", e, ["energy ∫Σ|τω|dt (J)"], index=[rr.TimeColumn("time", duration=te)])
+
+
+def _mujoco_lambda(result: RunResult) -> dict[str, np.ndarray] | None:
+    keys = [f"mj_{n}" for n in LAMBDA_NAMES]
+    if not all(k in result.extra for k in keys):
+        return None
+    return {n: np.asarray(result.extra[f"mj_{n}"], dtype=float) for n in LAMBDA_NAMES}
+
+
+# --- 2D scene ---------------------------------------------------------------------------
+
+
+def scene_indices(t: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Sample indices of the 2D drawing: every k-th sample for about rate_hz, and the last."""
+    n = len(t)
+    if n == 0:
+        return np.zeros(0, dtype=int)
+    dt = float(np.median(np.diff(t))) if n > 1 else 1.0
+    step = max(1, int(round(1.0 / (rate_hz * dt)))) if dt > 0 else 1
+    idx = np.arange(0, n, step)
+    return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+
+def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
+    import rerun as rr
+
+    sys_ = result.scenario.system
+    rec.log(
+        "scene/world",
+        rr.Transform3D(mat3x3=[[1, 0, 0], [0, -1, 0], [0, 0, 1]]),
+        static=True,
+    )
+    pose, _ = result.planned()
+    if len(pose):
+        rec.log(
+            "scene/world/path_planned",
+            rr.LineStrips2D([pose[:, :2]], colors=[(150, 150, 150)], radii=0.002),
+            static=True,
+        )
+    k = scene_indices(result.t, rate_hz)
+    if k.size == 0:
+        return
+    q = result.q[k]
+    jp = joint_positions(sys_, q)
+    n = len(k)
+    strips = []
+    for i in range(n):
+        strips.append(np.stack([jp["L1"][i], jp["L2"][i], jp["L3"][i]]))
+        strips.append(np.stack([jp["R1"][i], jp["R2"][i], jp["R3"][i]]))
+        strips.append(np.stack([jp["L3"][i], jp["P"][i], jp["R3"][i]]))
+    idx = [rr.TimeColumn("time", duration=result.t[k])]
+    rec.send_columns(
+        "scene/world/arms",
+        indexes=idx,
+        columns=rr.LineStrips2D.columns(strips=strips).partition([3] * n),
+    )
+    rec.log(
+        "scene/world/arms",
+        rr.LineStrips2D.from_fields(
+            colors=[_ARM_COLOURS["L"], _ARM_COLOURS["R"], _ARM_COLOURS["object"]],
+            radii=0.005,
+            labels=["arm L", "arm R", "object"],
+        ),
+        static=True,
+    )
+    names = ("L1", "L2", "L3", "R1", "R2", "R3", "P")
+    pts = np.stack([jp[j] for j in names], axis=1).reshape(-1, 2)
+    rec.send_columns(
+        "scene/world/joints",
+        indexes=idx,
+        columns=rr.Points2D.columns(positions=pts).partition([len(names)] * n),
+    )
+    rec.log("scene/world/joints", rr.Points2D.from_fields(radii=0.008), static=True)
+    P = q[:, 6:8]
+    rec.send_columns(
+        "scene/world/path_actual",
+        indexes=idx,
+        columns=rr.LineStrips2D.columns(strips=[P[: i + 1] for i in range(n)]),
+    )
+    rec.log(
+        "scene/world/path_actual",
+        rr.LineStrips2D.from_fields(colors=[(44, 160, 44)], radii=0.002),
+        static=True,
+    )
+
+
+# --- blueprint, properties ----------------------------------------------------------------
+
+
+def _blueprint(result: RunResult):
+    import rerun.blueprint as rrb
+
+    def ts(origin: str, name: str, contents: str = "$origin/**"):
+        return rrb.TimeSeriesView(origin=origin, contents=contents, name=name)
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial2DView(origin="scene", name="arms, object, path of P (m)"),
+                rrb.Tabs(
+                    ts("deviation", "path deviation |P − P*| (m)"),
+                    ts("energy", "energy so far (J)"),
+                ),
+                row_shares=[3, 2],
+            ),
+            rrb.Vertical(
+                rrb.Tabs(
+                    ts("wrist/L/force", "wrist L force (N)"),
+                    ts("wrist/R/force", "wrist R force (N)"),
+                    ts("wrist", "wrist moments (N m)", "$origin/*/moment/**"),
+                ),
+                rrb.Tabs(
+                    ts(
+                        "F0",
+                        "F0 raw (eq. 57) and applied (eq. 58) (N)",
+                        ["$origin/raw", "$origin/applied"],
+                    ),
+                    ts("F0/in_window", "neighbourhood flag"),
+                ),
+                ts("torques", "actuator torques (N m)"),
+            ),
+            column_shares=[2, 3],
+        ),
+        collapse_panels=False,
+    )
+
+
+def _jsonable(v: object) -> object:
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    return v
+
+
+def _property_values(properties: Mapping[str, object]) -> dict[str, object]:
+    """Property values as Arrow arrays: bool, float64 (numbers), list of float64 (lists of
+    numbers) or string (None as "none", anything else as its JSON text).
+
+    Passing Arrow arrays bypasses rerun's process-wide AnyValues type cache, which would drop
+    a value whose type differs from an earlier recording's (e.g. window "" then [t0, t1]).
+    """
+    import pyarrow as pa
+
+    out: dict[str, object] = {}
+    for k, v in properties.items():
+        v = _jsonable(v)
+        if isinstance(v, bool):
+            out[k] = pa.array([v], type=pa.bool_())
+        elif isinstance(v, (int, float)):
+            out[k] = pa.array([float(v)], type=pa.float64())
+        elif (
+            isinstance(v, list)
+            and v
+            and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+        ):
+            out[k] = pa.array([float(x) for x in v], type=pa.float64())
+        else:
+            text = "none" if v is None else v if isinstance(v, str) else json.dumps(v)
+            out[k] = pa.array([text], type=pa.string())
+    return out
+
+
+def _source(result: RunResult) -> str:
+    return "mujoco" if _mujoco_lambda(result) is not None else "analytic"
+
+
+def _summary_values(result: RunResult) -> dict[str, object]:
+    s = result.summary()
+    win = s["window_s"]
+    return _property_values(
+        {
+            "source": _source(result),
+            "completed": bool(s["completed"]),
+            "n_samples": int(s["n_samples"]),
+            "energy_J": float(s["energy_J"]),
+            "max_path_deviation_m": s["max_path_deviation_m"],
+            "max_abs_F0_N": s["max_abs_F0_N"],
+            "t_asc_s": ", ".join(f"{x:.4f}" for x in s["t_asc_s"]) or "none",
+            "neighbourhood_s": f"{win[0]:.4f}-{win[1]:.4f}" if win else "none",
+            "error": s["error"],
+        }
+    )
+
+
+# --- view ---------------------------------------------------------------------------------
+
+
+def find_recordings(paths: Sequence[Path]) -> list[Path]:
+    """The .rrd files given: a file itself, or every .rrd under a folder (recursively),
+    sorted, temporary files excluded. Raises TestbedError if none is found."""
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_file() and p.suffix == ".rrd":
+            found.append(p)
+        elif p.is_dir():
+            found.extend(sorted(f for f in p.rglob("*.rrd") if not f.name.startswith(".")))
+        elif not p.exists():
+            raise TestbedError(f"{p}: no such file or folder")
+        else:
+            raise TestbedError(f"{p}: not a .rrd recording or a folder")
+    if not found:
+        where = ", ".join(str(p) for p in paths)
+        raise TestbedError(f"{where}: no {RECORDING_NAME} (or other .rrd) found")
+    return list(dict.fromkeys(found))
+
+
+def view_command(paths: Sequence[Path]) -> list[str]:
+    """The command that opens the rerun viewer on the recordings found in paths."""
+    return [sys.executable, "-m", "rerun", *(str(f) for f in find_recordings(paths))]
+
+
+def view(paths: list[Path], dry_run: bool = False) -> int:
+    """Open the rerun viewer on a run folder's .rrd or on every .rrd under a sweep folder.
+
+    With dry_run the command is printed and not run. Returns the viewer's exit status.
+    """
+    cmd = view_command(paths)
+    if dry_run:
+        print(" ".join(cmd))
+        return 0
+    try:
+        return subprocess.run(cmd, check=False).returncode
+    except OSError as exc:
+        raise TestbedError(f"cannot start the rerun viewer: {exc}") from None
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """``asc-testbed view PATH... [--print]``."""
+    return view([Path(p) for p in args.paths], dry_run=args.print)
+
+
+def add_view_parser(sub) -> None:
+    """Register the ``view`` subcommand on an argparse subparsers object."""
+    sv = sub.add_parser("view", help="open the rerun viewer on a run or a sweep folder")
+    sv.add_argument("paths", nargs="+", help="run folder, sweep folder or .rrd file")
+    sv.add_argument("--print", action="store_true", help="only print the viewer command")
+    sv.set_defaults(func=cmd_view)

@@ -1,0 +1,298 @@
+"""rerun recordings (experiments/record.py): round trip through the .rrd, properties,
+blueprint, no global recording, atomic write, and the view command."""
+
+from __future__ import annotations
+
+import dataclasses
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+
+from controller.errors import TestbedError
+from controller.params import Scenario
+from controller.planner import simulate
+from controller.result import LAMBDA_NAMES, RunResult
+from experiments import record
+from experiments.record import (
+    APPLICATION_ID,
+    RECORDING_NAME,
+    energy_so_far,
+    find_recordings,
+    recording_id,
+    scene_indices,
+    view,
+    write_recording,
+)
+
+PROPS = {"F0_max_N": 50.0, "window_s": "", "width_s": 0.4, "weights": [1.0, 2.0, 3.0]}
+
+
+def _short(duration: float = 0.3) -> Scenario:
+    scn = Scenario()
+    return dataclasses.replace(
+        scn, trajectory=dataclasses.replace(scn.trajectory, duration=duration)
+    )
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _strict():
+    """rerun logs conversion errors as warnings by default; make them fail the tests."""
+    old = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(old)
+
+
+@pytest.fixture(scope="module")
+def result() -> RunResult:
+    np.seterr(all="ignore")
+    return simulate(_short())  # 301 samples, analytic
+
+
+@pytest.fixture(scope="module")
+def rrd(result, tmp_path_factory) -> Path:
+    return write_recording(result, tmp_path_factory.mktemp("run") / RECORDING_NAME, PROPS)
+
+
+def _chunks(path: Path):
+    return RrdReader(path).stream().to_chunks()
+
+
+def _temporal(path: Path, entity: str, component: str) -> tuple[np.ndarray, list]:
+    """(time ns, values per row) of one component of an entity, over all its chunks."""
+    times, values = [], []
+    for c in _chunks(path):
+        if c.entity_path != entity or c.is_static:
+            continue
+        rb = c.to_record_batch()
+        if component not in rb.schema.names:
+            continue
+        times.extend(rb.column("time").cast("int64").to_pylist())
+        values.extend(rb.column(component).to_pylist())
+    order = np.argsort(times, kind="stable")
+    return np.asarray(times)[order], [values[i] for i in order]
+
+
+def _static(path: Path, entity: str) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for c in _chunks(path):
+        if c.entity_path == entity and c.is_static:
+            out.update({k: v[0] for k, v in c.to_record_batch().to_pydict().items()})
+    return out
+
+
+def _ns(t: np.ndarray) -> np.ndarray:
+    return np.round(np.asarray(t) * 1e9).astype(np.int64)
+
+
+def test_recording_store_ids_and_blueprint(result, rrd, tmp_path):
+    reader = RrdReader(rrd)
+    (store,) = reader.recordings()
+    assert store.application_id == APPLICATION_ID
+    assert store.recording_id == recording_id(result, PROPS)
+    uuid.UUID(store.recording_id)  # a valid uuid
+    assert len(reader.blueprints()) == 1
+    # same run and parameters -> same id; other parameters -> another id
+    again = write_recording(result, tmp_path / "again.rrd", PROPS)
+    assert RrdReader(again).recordings()[0].recording_id == store.recording_id
+    other = recording_id(result, {**PROPS, "F0_max_N": 60.0})
+    assert other != store.recording_id
+    # the temporary file is gone
+    assert [p.name for p in tmp_path.iterdir()] == ["again.rrd"]
+
+
+def test_blueprint_views(rrd):
+    reader = RrdReader(rrd)
+    views = {}
+    for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        rb = c.to_record_batch()
+        if "ViewBlueprint:space_origin" in rb.schema.names:
+            kind = rb.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
+            origin = rb.column("ViewBlueprint:space_origin").to_pylist()[0][0]
+            views[origin] = kind
+    assert views == {
+        "scene": "2D",
+        "deviation": "TimeSeries",
+        "energy": "TimeSeries",
+        "wrist/L/force": "TimeSeries",
+        "wrist/R/force": "TimeSeries",
+        "wrist": "TimeSeries",
+        "F0": "TimeSeries",
+        "F0/in_window": "TimeSeries",
+        "torques": "TimeSeries",
+    }
+
+
+def test_entities_and_row_counts(result, rrd):
+    n = result.t.size
+    entities = {c.entity_path for c in _chunks(rrd) if not c.is_static}
+    expected = {
+        "/wrist/L/force/analytic",
+        "/wrist/R/force/analytic",
+        "/wrist/L/moment/analytic",
+        "/wrist/R/moment/analytic",
+        "/F0/raw",
+        "/F0/applied",
+        "/F0/in_window",
+        "/deviation/P",
+        "/torques",
+        "/energy",
+        "/scene/world/arms",
+        "/scene/world/joints",
+        "/scene/world/path_actual",
+    }
+    assert entities == expected  # no MuJoCo entities for an analytic run
+    for e in expected - {"/scene/world/arms", "/scene/world/joints", "/scene/world/path_actual"}:
+        t, _ = _temporal(rrd, e, "Scalars:scalars")
+        assert len(t) == n, e
+    k = scene_indices(result.t, 50.0)
+    assert k[0] == 0 and k[-1] == n - 1 and np.all(np.diff(result.t[k]) <= 0.02 + 1e-12)
+    t, strips = _temporal(rrd, "/scene/world/arms", "LineStrips2D:strips")
+    np.testing.assert_array_equal(t, _ns(result.t[k]))
+    assert all(len(s) == 3 for s in strips)  # arm L, arm R, object per row
+    assert "LineStrips2D:strips" in _static(rrd, "/scene/world/path_planned")
+
+
+def test_values_read_back_equal_the_run(result, rrd):
+    t, dev = _temporal(rrd, "/deviation/P", "Scalars:scalars")
+    np.testing.assert_array_equal(t, _ns(result.t))
+    np.testing.assert_allclose(np.ravel(dev), result.path_deviation(), rtol=0, atol=1e-12)
+    _, tau = _temporal(rrd, "/torques", "Scalars:scalars")
+    np.testing.assert_allclose(np.array(tau), result.tau, rtol=0, atol=1e-12)
+    _, lamL = _temporal(rrd, "/wrist/L/force/analytic", "Scalars:scalars")
+    np.testing.assert_allclose(np.array(lamL), result.lam[:, :2], rtol=0, atol=1e-12)
+    _, f0 = _temporal(rrd, "/F0/applied", "Scalars:scalars")
+    np.testing.assert_allclose(np.ravel(f0), result.F0, rtol=0, atol=1e-12)
+    # energy so far ends at the summary's energy (np.trapezoid in controller.energy)
+    _, e = _temporal(rrd, "/energy", "Scalars:scalars")
+    e = np.ravel(e)
+    assert e[0] == 0.0 and np.all(np.diff(e) >= 0)
+    np.testing.assert_allclose(e[-1], result.summary()["energy_J"], rtol=1e-12)
+
+
+def test_scene_geometry_is_the_chain(result, rrd):
+    """Each drawn arm has link lengths a1, a2 from its base; the object strip spans the
+    wrists through P with |B-P| = |P-D| = b3 (closure of the chain, to 1e-6 m)."""
+    sys_ = result.scenario.system
+    _, strips = _temporal(rrd, "/scene/world/arms", "LineStrips2D:strips")
+    for row in strips[:: max(1, len(strips) // 5)]:
+        L, R, obj = (np.array(s) for s in row)
+        # stored as float32: 1e-6 m
+        np.testing.assert_allclose(L[0], [0, 0], atol=1e-6)
+        np.testing.assert_allclose(R[0], [sys_.a0, 0], atol=1e-6)
+        for arm in (L, R):
+            seg = np.linalg.norm(np.diff(arm, axis=0), axis=1)
+            np.testing.assert_allclose(seg, [sys_.a1, sys_.a2], atol=1e-6)
+        np.testing.assert_allclose(
+            np.linalg.norm(np.diff(obj, axis=0), axis=1), [sys_.b3, sys_.b3], atol=1e-6
+        )
+    # the static transform flips y for rerun's y-down 2D view
+    m = np.array(_static(rrd, "/scene/world")["Transform3D:mat3x3"]).reshape(3, 3)
+    assert np.linalg.det(m) == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_properties_and_name(result, rrd):
+    p = _static(rrd, "/__properties/parameters")
+    assert p["F0_max_N"] == [50.0] and p["width_s"] == [0.4]
+    assert p["window_s"] == [""] and p["weights"] == [1.0, 2.0, 3.0]
+    s = _static(rrd, "/__properties/summary")
+    assert s["source"] == ["analytic"] and s["completed"] == [True]
+    assert s["energy_J"] == [pytest.approx(result.summary()["energy_J"], rel=1e-15)]
+    assert _static(rrd, "/__properties")["RecordingInfo:name"] == [rrd.parent.name]
+
+
+def test_no_global_recording(result, tmp_path):
+    assert rr.get_global_data_recording() is None
+    write_recording(result, tmp_path / RECORDING_NAME, PROPS, recording_name="x")
+    assert rr.get_global_data_recording() is None
+    assert rr.get_thread_local_data_recording() is None
+
+
+def test_non_finite_F0_raw_becomes_a_hole(result, tmp_path):
+    r = dataclasses.replace(result, F0_raw=result.F0_raw.copy())
+    r.F0_raw[[10, 11, 40]] = [np.inf, -np.inf, np.nan]
+    p = write_recording(r, tmp_path / RECORDING_NAME, PROPS)
+    t, v = _temporal(p, "/F0/raw", "Scalars:scalars")
+    keep = np.ones(r.t.size, bool)
+    keep[[10, 11, 40]] = False
+    np.testing.assert_array_equal(t, _ns(r.t[keep]))
+    np.testing.assert_allclose(np.ravel(v), r.F0_raw[keep], rtol=0, atol=1e-12)
+    tc, _ = _temporal(p, "/F0/raw", "Clear:is_recursive")
+    np.testing.assert_array_equal(tc, _ns(r.t[[10, 11, 40]]))
+
+
+def test_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(record, "_send_scene", boom)
+    with pytest.raises(RuntimeError):
+        write_recording(result, tmp_path / RECORDING_NAME, PROPS)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_mujoco_wrist_forces_side_by_side(tmp_path):
+    from experiments.simulate import run_mujoco
+
+    np.seterr(all="ignore")
+    res = run_mujoco(_short(0.1))
+    p = write_recording(res, tmp_path / RECORDING_NAME, PROPS)
+    for arm in ("L", "R"):
+        _, mj = _temporal(p, f"/wrist/{arm}/force/mujoco", "Scalars:scalars")
+        want = np.column_stack([res.extra[f"mj_lam_{arm}_x"], res.extra[f"mj_lam_{arm}_y"]])
+        np.testing.assert_allclose(np.array(mj), want, rtol=0, atol=1e-12)
+        _, an = _temporal(p, f"/wrist/{arm}/moment/analytic", "Scalars:scalars")
+        np.testing.assert_allclose(
+            np.ravel(an), res.lam[:, LAMBDA_NAMES.index(f"lam_{arm}_m")], rtol=0, atol=1e-12
+        )
+    assert _static(p, "/__properties/summary")["source"] == ["mujoco"]
+
+
+def test_energy_so_far_matches_trapezoid_on_a_closed_form():
+    """τ = 1 N m, ω = 2t rad/s on one joint: E(t) = t² (trapezoid exact to 1e-6 on 1 ms)."""
+    r = simulate(_short(0.01))
+    t = np.linspace(0, 1, 1001)
+    n = t.size
+    r = dataclasses.replace(
+        r,
+        t=t,
+        tau=np.column_stack([np.ones(n), np.zeros(n), np.zeros(n)]),
+        dq=np.zeros((n, 9)),
+    )
+    r.dq[:, 0] = 2 * t  # joint L1
+    te, e = energy_so_far(r)
+    np.testing.assert_allclose(e, t**2, atol=1e-6)
+
+
+def test_view_dry_run_and_errors(result, tmp_path, capsys):
+    sweep = tmp_path / "sweep"
+    for name in ("w2", "w1"):
+        write_recording(result, sweep / name / RECORDING_NAME, PROPS)
+    (sweep / "w1" / "timeseries.csv").write_text("t\n0\n")
+    assert view([sweep], dry_run=True) == 0
+    out = capsys.readouterr().out.split()
+    assert out[1:3] == ["-m", "rerun"]
+    assert out[3:] == [str(sweep / "w1" / RECORDING_NAME), str(sweep / "w2" / RECORDING_NAME)]
+    assert find_recordings([sweep / "w2"]) == [sweep / "w2" / RECORDING_NAME]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(TestbedError, match="no recording.rrd"):
+        view([empty], dry_run=True)
+    with pytest.raises(TestbedError, match="no such file"):
+        view([tmp_path / "missing"], dry_run=True)
+
+
+def test_view_cli(result, tmp_path, capsys):
+    from experiments.cli import main
+
+    write_recording(result, tmp_path / "run" / RECORDING_NAME, PROPS)
+    assert main(["view", "--print", str(tmp_path / "run")]) == 0
+    assert capsys.readouterr().out.strip().endswith(str(tmp_path / "run" / RECORDING_NAME))
+    (tmp_path / "none").mkdir()
+    assert main(["view", "--print", str(tmp_path / "none")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "no recording.rrd" in err and len(err.splitlines()) == 1

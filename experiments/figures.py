@@ -12,7 +12,7 @@ fig5_F0_bounded.png       F0 raw (eq. 57) and applied (eq. 58) of both runs (fig
 fig6_alpha_hat.png        the deviations α̂ of the right arm's joint accelerations (fig. 6)
 fig7_path_a.png           modified vs planned path of P, and |P − P*| over time, run a (fig. 7)
 fig8_path_b.png           the same for run b (fig. 8)
-tradeoff.png              energy vs peak path deviation over all runs of a sweep
+energy_vs_deviation.png   energy vs peak path deviation over all runs (name chosen by sweep)
 ========================  ====================================================================
 """
 
@@ -351,31 +351,43 @@ def _true(v: object) -> bool:
 def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
     """Energy vs peak path deviation over the runs of a sweep (rows as in sweep.csv).
 
-    Completed runs are filled circles coloured by neighbourhood width; failed runs are red
-    crosses where they have values, and listed in a note otherwise.
+    Completed runs are coloured by neighbourhood width: circles for threshold neighbourhoods
+    (labelled F0*, width), squares for explicit windows (labelled with the window, when the
+    row's ``neighbourhood`` is "explicit"). Failed runs are red crosses where they have
+    values (up to the stop), and listed in a note otherwise.
     """
     w = np.array([_num(r.get("width_s")) for r in rows])
     f0 = np.array([_num(r.get("F0_max_N")) for r in rows])
     e = np.array([_num(r.get("energy_J")) for r in rows])
     d = np.array([_num(r.get("max_path_deviation_m")) for r in rows]) * 1e3
     ok = np.array([_true(r.get("completed")) for r in rows], dtype=bool)
+    explicit = np.array([str(r.get("neighbourhood", "")) == "explicit" for r in rows])
     has = np.isfinite(e) & np.isfinite(d)
     fig, ax = plt.subplots(figsize=(9.0, 6.0), dpi=DPI)
     good = ok & has
-    if good.any():
-        sc = ax.scatter(
-            d[good],
-            e[good],
-            c=w[good],
-            cmap="viridis",
-            s=55,
-            zorder=3,
-            edgecolors="k",
-            linewidths=0.5,
-            label="completed run",
-        )
-        if np.isfinite(w[good]).any():
-            fig.colorbar(sc, ax=ax, label="neighbourhood width (s)")
+    finite_w = w[good & np.isfinite(w)]
+    norm = plt.Normalize(*(finite_w.min(), finite_w.max())) if finite_w.size else None
+    sc = None
+    for sel, marker, label in (
+        (good & ~explicit, "o", "completed, threshold neighbourhood"),
+        (good & explicit, "s", "completed, explicit window"),
+    ):
+        if sel.any():
+            sc = ax.scatter(
+                d[sel],
+                e[sel],
+                c=w[sel],
+                cmap="viridis",
+                norm=norm,
+                s=60,
+                marker=marker,
+                zorder=3,
+                edgecolors="k",
+                linewidths=0.5,
+                label=label,
+            )
+    if sc is not None and norm is not None:
+        fig.colorbar(sc, ax=ax, label="neighbourhood width (s)")
     bad = ~ok & has
     if bad.any():
         ax.scatter(
@@ -390,11 +402,11 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
     for i, r in enumerate(rows):
         if not has[i]:
             continue
-        win = str(r.get("window_s") or "")
-        text = f"{f0[i]:g} N" if np.isfinite(f0[i]) else ""
-        text += f", {w[i]:.2f} s" if np.isfinite(w[i]) else ""
-        if win and "-" in win and not np.isfinite(w[i]):
-            text += f", {win} s"
+        width = f"{w[i]:.2f} s" if np.isfinite(w[i]) else ""
+        if explicit[i] and r.get("window_s"):
+            text = f"window {r.get('window_s')} s"
+        else:
+            text = ", ".join(x for x in (f"{f0[i]:g} N" if np.isfinite(f0[i]) else "", width) if x)
         ax.annotate(text, (d[i], e[i]), xytext=(6, 4), textcoords="offset points", fontsize=8)
     missing = [str(r.get("name") or i) for i, r in enumerate(rows) if not has[i]]
     if missing:

@@ -142,6 +142,7 @@ def _rows():
         ),
         dict(
             name="w3",
+            neighbourhood="explicit",
             width_s="0.8",
             F0_max_N="50",
             window_s="2.64-3.44",
@@ -178,13 +179,15 @@ def test_tradeoff_figure(tmp_path):
     assert ax.get_ylabel() == "energy ∫Σ|τω| dt (J)"
     sets = {c.get_label(): np.asarray(c.get_offsets()) for c in ax.collections}
     np.testing.assert_allclose(
-        sets["completed run"], [[250.0, 43.5], [117.0, 30.8], [265.0, 47.9]], rtol=1e-12
+        sets["completed, threshold neighbourhood"], [[250.0, 43.5], [117.0, 30.8]], rtol=1e-12
     )
+    np.testing.assert_allclose(sets["completed, explicit window"], [[265.0, 47.9]], rtol=1e-12)
     np.testing.assert_allclose(
         sets["not completed (values up to the stop)"], [[290.0, 112.0]], rtol=1e-12
     )
     texts = [t.get_text() for t in ax.texts]
     assert "50 N, 0.40 s" in texts and "20 N, 1.00 s" in texts
+    assert "window 2.64-3.44 s" in texts
     assert any("broken" in t for t in texts)
     plt.close(fig)
     p = figures.tradeoff_figure(rows, tmp_path / "tradeoff.png")

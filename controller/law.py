@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from controller.actuation import ActuationSet, solve_torques
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
-from controller.errors import ActuationError, ScenarioError
+from controller.errors import ActuationError, ScenarioError, SimulationError
 from controller.f0 import f0_bounded, f0_raw, h0_coefficients
 from controller.kinematics import right_arm_to_chain
 from controller import scalar
@@ -95,6 +95,10 @@ class ASCLaw:
                 f"control.method = 'paper' is derived for L1-L2-R1 only (section 7), "
                 f"not for {self.S.name}; use method = 'none' for other sets"
             )
+        self.guarded = self.ctrl.method == "paper"
+        """True if the neighbourhoods apply eq. 58 and eq. 56 (subclasses may set it)."""
+        self.F0_bound = float(self.ctrl.F0_max)
+        """F0* of eq. 58 in the neighbourhoods, N (subclasses may set another bound)."""
         w = np.asarray(self.ctrl.weights, dtype=float)
         self._winv = 1.0 / w
         if windows is None:
@@ -135,13 +139,16 @@ class ASCLaw:
         sys = self.sys
         H0 = float(K[0] * alpha[0] + K[1] * alpha[1] + K[2] * alpha[2] + K0)
         F0r = float(f0_raw(sys, H0, z))
-        active = self.ctrl.method == "paper" and self.in_window(t)
+        active = self.guarded and self.in_window(t)
         if not active:
             return F0r, F0r, False, np.zeros(3)
-        F0 = float(f0_bounded(sys, H0, z, self.ctrl.F0_max))
+        F0 = float(f0_bounded(sys, H0, z, self.F0_bound))
         E0 = sys.a2 * sys.a3 * F0 * z - H0  # eq. 51
         wk = self._winv * np.asarray(K, dtype=float)
-        return F0r, F0, True, wk * (E0 / float(wk @ np.asarray(K, dtype=float)))  # eq. 56
+        den = float(wk @ np.asarray(K, dtype=float))
+        if not den > 0.0:  # K1R = K2R = K3R = 0: no acceleration changes H0
+            raise ActuationError(f"eq. 56 is degenerate at t = {t:.4f} s: K1R = K2R = K3R = 0")
+        return F0r, F0, True, wk * (E0 / den)  # eq. 56
 
     def evaluate(self, t: float, thR, dthR) -> LawOutput:
         """Torques and diagnostics at time t for the right-arm state (θR, θ̇R) (fast path).
@@ -153,13 +160,15 @@ class ASCLaw:
         sys = self.sys
         thR = [float(v) for v in thR]
         dthR = [float(v) for v in dthR]
+        _check_finite(t, thR, dthR)
         alpha = self.command(t, thR, dthR)
         q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha, self.sigma_L, t)
         K1, K2, K3, K0, z = scalar.h0_terms(sys, q, dq)
         F0r, F0, active, alpha_hat = self._deviation(t, (K1, K2, K3), K0, z, alpha)
         if active:
             q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t)
-        if self.S == PAPER_SET and math.isfinite(F0):
+        if self.S == PAPER_SET:
+            _check_bounded(t, F0, z, self.ctrl.method)
             tau, lam = scalar.paper_route(sys, q, dq, ddq, F0)
             tau, lam = np.array(tau), np.array(lam)
         else:
@@ -172,6 +181,7 @@ class ASCLaw:
         sys = self.sys
         thR = np.asarray(thR, dtype=float)
         dthR = np.asarray(dthR, dtype=float)
+        _check_finite(t, thR, dthR)
         qs, dqs, ddqs = self.plan.joints(np.asarray(t, dtype=float))
         k = self.ctrl
         alpha = ddqs[3:6] + k.kd * (dqs[3:6] - dthR) + k.kp * wrap(qs[3:6] - thR)
@@ -179,18 +189,42 @@ class ASCLaw:
         K, K0, z = h0_coefficients(sys, q, dq)
         F0r, F0, active, alpha_hat = self._deviation(t, K, float(K0), float(z), alpha)
         q, dq, ddq = right_arm_to_chain(sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t=t)
-        if self.S == PAPER_SET and np.isfinite(F0):
+        if self.S == PAPER_SET:
+            _check_bounded(t, F0, float(z), self.ctrl.method)
             tau, lam = paper_route_torques(self.scenario, q, dq, ddq, F0)
         else:
             tau, lam = self._general(t, q, dq, ddq)
             F0r = F0 = _axial_force(q, lam)
         return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, q, dq, ddq)
 
+    def extra_columns(self, outputs: list[LawOutput]) -> dict[str, np.ndarray]:
+        """Method-specific timeseries columns for the recorded outputs (none here)."""
+        return {}
+
+    def extra_summary(self) -> dict[str, object]:
+        """Method-specific summary keys (none here; see controller/methods.py)."""
+        return {}
+
     def _general(self, t, q, dq, ddq):
         tau, lam = solve_torques(self.sys, self.S, np.asarray(q), np.asarray(dq), np.asarray(ddq))
         if not np.all(np.isfinite(tau)):
             raise ActuationError(f"torques of {self.S.name} are not finite at t = {t:.4f} s")
         return tau, lam
+
+
+def _check_finite(t: float, thR, dthR) -> None:
+    if not all(math.isfinite(float(v)) for v in (*thR, *dthR)):
+        raise SimulationError(f"the state θR, θ̇R is not finite at t = {t:.4f} s")
+
+
+def _check_bounded(t: float, F0: float, z: float, method: str) -> None:
+    """L12-R1 outside a neighbourhood exactly at sin θ3R = 0: F0 of eq. 57 is ±inf, so no
+    finite torques exist (an ASC); the general 9x9 solve would return round-off garbage."""
+    if not math.isfinite(F0):
+        raise ActuationError(
+            f"ASC of {PAPER_SET.name} at t = {t:.4f} s: sin θ3R = {z:.3g}, F0 of eq. 57 is "
+            f"{F0} and no neighbourhood covers t (method {method!r})"
+        )
 
 
 def _axial_force(q, lam) -> float:

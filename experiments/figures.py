@@ -389,10 +389,20 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
     if sc is not None and norm is not None:
         fig.colorbar(sc, ax=ax, label="neighbourhood width (s)")
     bad = ~ok & has
+    # the y range is that of the completed runs; failed runs (whose energies up to the stop
+    # can be 20x larger) are drawn clipped at the top edge, labelled with their real energy
+    e_plot = e.copy()
+    top = None
+    if good.any():
+        lo, hi = float(e[good].min()), float(e[good].max())
+        span = max(hi - lo, 0.1 * max(abs(hi), 1.0))
+        top = hi + 1.2 * span
+        ax.set_ylim(max(0.0, lo - 0.5 * span), top)
+        e_plot = np.where(bad & (e > top), top - 0.04 * span, e)
     if bad.any():
         ax.scatter(
             d[bad],
-            e[bad],
+            e_plot[bad],
             marker="x",
             color="#d62728",
             s=70,
@@ -407,7 +417,20 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
             text = f"window {r.get('window_s')} s"
         else:
             text = ", ".join(x for x in (f"{f0[i]:g} N" if np.isfinite(f0[i]) else "", width) if x)
-        ax.annotate(text, (d[i], e[i]), xytext=(6, 4), textcoords="offset points", fontsize=8)
+        if not ok[i]:
+            continue  # listed in the note below: their markers sit together at the top edge
+        off = (6, -12) if explicit[i] else (6, 4)
+        ax.annotate(text, (d[i], e_plot[i]), xytext=off, textcoords="offset points", fontsize=8)
+    stopped = [
+        f"{r.get('name')}: {e[i]:.0f} J, {d[i]:.0f} mm" for i, r in enumerate(rows) if bad[i]
+    ]
+    if stopped:
+        ax.text(
+            0.99, 0.02, "not completed (values up to the stop, clipped at the top):\n"
+            + "\n".join(stopped), transform=ax.transAxes, fontsize=8, color="#d62728",
+            va="bottom", ha="right",
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "#d62728"},
+        )
     missing = [str(r.get("name") or i) for i, r in enumerate(rows) if not has[i]]
     if missing:
         ax.text(
@@ -424,7 +447,7 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
     ax.set_title("Energy vs path deviation over the sweep (labels: F0*, neighbourhood width)")
     if good.any() or bad.any():
         ax.legend(loc="best")
-    ax.margins(0.12)
+    ax.margins(x=0.12, y=0.12 if top is None else 0.0)
     fig.tight_layout()
     return fig
 

@@ -182,11 +182,14 @@ def test_tradeoff_figure(tmp_path):
         sets["completed, threshold neighbourhood"], [[250.0, 43.5], [117.0, 30.8]], rtol=1e-12
     )
     np.testing.assert_allclose(sets["completed, explicit window"], [[265.0, 47.9]], rtol=1e-12)
-    np.testing.assert_allclose(
-        sets["not completed (values up to the stop)"], [[290.0, 112.0]], rtol=1e-12
-    )
+    # the failed run's 112 J lies far above the completed runs' range: its marker is clipped
+    # to the top edge of that range and its real value is in the note
+    bad = sets["not completed (values up to the stop)"]
+    lo, top = ax.get_ylim()
+    assert bad[0, 0] == pytest.approx(290.0, rel=1e-12) and 47.9 < bad[0, 1] < top < 112.0
     texts = [t.get_text() for t in ax.texts]
-    assert "50 N, 0.40 s" in texts and "20 N, 1.00 s" in texts
+    assert "50 N, 0.40 s" in texts
+    assert any("f20: 112 J, 290 mm" in t for t in texts)
     assert "window 2.64-3.44 s" in texts
     assert any("broken" in t for t in texts)
     plt.close(fig)

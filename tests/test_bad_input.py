@@ -259,3 +259,35 @@ def test_console_gets_one_line_and_no_traceback(tmp_path, cmd, extra):
     assert proc.returncode == 2, proc
     _one_error_line(proc.stderr)
     assert proc.stdout == "" and not out.exists()
+
+
+SWEEP_FILE_CASES = [
+    ("malformed", "[sweep\nF0_max = [50]\n", "malformed TOML"),
+    ("unknown-key", "[sweep]\nF0max = [50]\n", "unknown key(s) F0max in [sweep]"),
+    ("F0-zero", "[sweep]\nF0_max = [0]\n", "[control] F0_max must be > 0"),
+    ("F0-inf", "[sweep]\nF0_max = [inf]\n", "F0_max[0] must be a finite number"),
+    ("window-reversed", "[sweep]\nwindows = [[3, 2]]\n", "[control] window = [3.0, 2.0] must"),
+    ("grid-unknown-key", '[sweep]\nF0_max = [50]\n[sweep.grid]\n"control.foo" = [1]\n', "'foo'"),
+    (
+        "grid-weights",
+        '[sweep]\nF0_max = [50]\n[sweep.grid]\n"control.weights" = [[1, 0, 1]]\n',
+        "[control] weights[1] must be > 0",
+    ),
+    (
+        "grid-motion",
+        '[sweep]\nF0_max = [50]\n[sweep.grid]\n"trajectory.velocity" = [[0.1, 0, 0]]\n',
+        "arm L is out of reach at t = 0.37",
+    ),
+]
+
+
+@pytest.mark.parametrize("case", SWEEP_FILE_CASES, ids=[c[0] for c in SWEEP_FILE_CASES])
+def test_bad_sweep_file_is_one_line_naming_the_file(tmp_path, capsys, case):
+    _, body, fragment = case
+    sw = tmp_path / "sw.toml"
+    sw.write_text(body)
+    out = tmp_path / "out"
+    assert main(["sweep", str(sw), "--out", str(out), "--quiet"]) == 2
+    err = _one_error_line(capsys.readouterr().err)
+    assert fragment in err and "sw.toml" in err, err
+    assert not out.exists()

@@ -14,16 +14,28 @@ violation all belong to the same MuJoCo state.
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 
 from controller.errors import TestbedError
+from controller.fast import (
+    CHECK_NOT_FINITE,
+    CHECK_OK,
+    CHECK_WARNING,
+    CHECK_WORKSPACE,
+    STATUS_OK,
+    FastLaw,
+    compile_seconds,
+    control_kernel,
+    state_check,
+)
 from controller.law import ASCLaw, LawOutput
+from controller.methods import make_law
 from controller.params import Scenario
 from controller.planner import _active_asc, unprotected_asc_error
 from controller.result import LAMBDA_NAMES, RunResult
@@ -49,32 +61,52 @@ def run_mujoco(
     t_end: float | None = None,
     source: TorqueSource | None = None,
     progress: bool = False,
+    fast: bool = True,
+    timing: dict[str, float] | None = None,
 ) -> RunResult:
     """Simulate the scenario in MuJoCo with the law in the loop.
 
     Args:
         scenario: resolved scenario (model, timestep, integrator and weld settings from it).
-        law: the law (default ASCLaw(scenario)).
+        law: the law (default make_law(scenario), the scenario's control.method); MuJoCo
+            gets motors on law.S (for method "switch" the union of its candidate sets).
         record_dt: sampling interval of the results, s (a multiple of the timestep).
         t_end: stop time, s (default the trajectory's duration).
         source: replaces law.evaluate as the torque source (e.g. open-loop torques).
         progress: print a progress line on stderr.
+        fast: evaluate the law in the callback through the compiled kernel of
+            :mod:`controller.fast` (set L1-L2-R1; other sets, ``source`` and a missing numba
+            use the Python ``law.evaluate``). False: always the Python law.
+        timing: if given, filled with wall_s (the stepping loop), sample_s (recording samples:
+            the extra mj_forward, law output, wrist forces, weld violation), result_s
+            (building the RunResult) and steps.
 
     Returns:
         RunResult from MuJoCo's state, with extra columns mj_lam_*, weld_pos_m, weld_rot_rad
         and summary keys max_weld_violation_m/_rad, wrist_force_max_rel_error.
     """
-    law = ASCLaw(scenario) if law is None else law
+    law = make_law(scenario) if law is None else law
     evaluate = law.evaluate if source is None else source
-    model = build_model(scenario)
+    model = build_model(replace(scenario, control=replace(scenario.control, actuated=law.S.joints)))
     data = mujoco.MjData(model)
     dt = model.opt.timestep
     T = scenario.trajectory.duration if t_end is None else t_end
     n_steps = int(round(T / dt))
     every = max(1, int(round(record_dt / dt)))
-    qadr = np.array([model.joint(n).qposadr[0] for n in QPOS_NAMES])
-    vadr = np.array([model.joint(n).dofadr[0] for n in QPOS_NAMES])
+    qadr = [int(model.joint(n).qposadr[0]) for n in QPOS_NAMES]
+    vadr = [int(model.joint(n).dofadr[0]) for n in QPOS_NAMES]
     act = [model.actuator(j).id for j in law.S.joints]
+    # the methods of controller/methods.py (subclasses) change the plan or the set: Python path
+    fl = FastLaw(law) if fast and source is None and type(law) is ASCLaw else None
+    compile_seconds()  # compile or load the kernels once per process, outside the timing
+    use_fast = fl is not None and fl.supported
+    # fast path: views into MjData (stable for its lifetime), no allocation per call
+    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+    idx = np.array([*qadr[3:6], *vadr[3:6], *act], dtype=np.int64)
+    kernel = control_kernel
+    params, wins, buf = (fl.params, fl.windows, fl.buf) if use_fast else (None, None, None)
+    sampling = [False]
+    warn = data.warning.number
 
     q0, dq0, _ = law.plan.joints(np.asarray(0.0))
     set_state(model, data, q0, dq0)
@@ -86,8 +118,18 @@ def run_mujoco(
         if state["error"] is not None:
             d.ctrl[:] = 0.0
             return
+        if use_fast:
+            status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf)
+            if status == STATUS_OK:
+                if sampling[0]:  # the kernel's buffer holds the complete LawOutput
+                    state["out"] = fl.output()
+                return
         try:
-            out = evaluate(d.time, d.qpos[qadr[3:6]], d.qvel[vadr[3:6]])
+            thR, dthR = d.qpos[qadr[3:6]], d.qvel[vadr[3:6]]
+            if use_fast:  # raises evaluate's KinematicsError, or the general solve
+                out = fl.fallback(status, d.time, thR, dthR)
+            else:
+                out = evaluate(d.time, thR, dthR)
         except TestbedError as exc:
             state["error"] = f"{exc}"
             d.ctrl[:] = 0.0
@@ -98,11 +140,15 @@ def run_mujoco(
     rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld = [], [], [], [], [], []
     error = None
     wall0 = time.perf_counter()
+    sample_s = 0.0
     mujoco.set_mjcb_control(callback)
     try:
         for k in range(n_steps + 1):
             if k % every == 0 or k == n_steps:
+                ts = time.perf_counter()
+                sampling[0] = True
                 mujoco.mj_forward(model, data)
+                sampling[0] = False
                 if state["error"] is not None:
                     error = str(state["error"])
                     break
@@ -114,29 +160,47 @@ def run_mujoco(
                 rec_weld.append(weld_violation(model, data, update=False))
                 if progress and (k // every) % 500 == 0:
                     _progress(data.time, T, wall0)
+                sample_s += time.perf_counter() - ts
             if k == n_steps:
                 break
             mujoco.mj_step(model, data)
-            error = _check(model, data, state, qadr)
+            error = _check(data, state, qpos, qvel, warn, qadr)
             if error:
                 break
     finally:
         mujoco.set_mjcb_control(None)
+    wall1 = time.perf_counter()
     if progress:
         _progress(data.time, T, wall0, end=True)
-    return _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error)
+    result = _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error)
+    if timing is not None:
+        timing.update(
+            wall_s=wall1 - wall0,
+            sample_s=sample_s,
+            result_s=time.perf_counter() - wall1,
+            steps=float(round(data.time / dt)),
+        )
+    return result
 
 
-def _check(model, data, state, qadr) -> str | None:
+def _check(data, state, qpos, qvel, warn, qadr) -> str | None:
+    """The reason to stop after a step, or None (runs every step: compiled state_check on
+    the views qpos, qvel and warn = data.warning.number)."""
     if state["error"] is not None:
         return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s)"
-    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+    code = state_check(qpos, qvel, warn, qadr[6], qadr[7], WORKSPACE_LIMIT_M)
+    if code == CHECK_OK:
+        return None
+    if code == CHECK_NOT_FINITE:
         return f"MuJoCo state is not finite at t = {data.time:.4f} s"
-    for i in range(len(data.warning)):
-        if data.warning[i].number > 0:
-            return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s"
-    if math.hypot(*data.qpos[qadr[6:8]]) > WORKSPACE_LIMIT_M:
-        return f"the object left the workspace (|P| > {WORKSPACE_LIMIT_M} m) at t = {data.time:.4f} s"
+    if code == CHECK_WARNING:
+        i = int(np.flatnonzero(warn)[0])
+        return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s"
+    if code == CHECK_WORKSPACE:
+        return (
+            f"the object left the workspace (|P| > {WORKSPACE_LIMIT_M} m) "
+            f"at t = {data.time:.4f} s"
+        )
     return None
 
 
@@ -195,6 +259,7 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
         t_asc=t_asc,
         completed=error is None,
         error=error,
-        extra=extra,
-        extra_summary=extra_summary,
+        extra={**extra, **law.extra_columns(rec_out)},
+        extra_summary={**extra_summary, **law.extra_summary()},
+        joints=law.S.joints,
     )

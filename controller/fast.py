@@ -1,0 +1,476 @@
+"""Compiled kernel of the law for the per-step hot path (numba; numpy only, no MuJoCo).
+
+The same formulas as :meth:`controller.law.ASCLaw.evaluate` (through :mod:`controller.scalar`)
+for the actuation set L1-L2-R1, compiled with numba and called with the simulator's raw
+arrays, so one evaluation costs well under a microsecond plus the call:
+
+1. planned motion at t: constant-velocity object pose, closed-form IK of both arms;
+2. PD command α = θ̈R* + kd (θ̇R* - θ̇R) + kp wrap(θR* - θR);
+3. chain state from θR (chain_from_right), K1..K3, K0, z = sin θ3R of eq. 49 (h0_terms);
+4. F0 of eq. 57; inside a neighbourhood with method "paper" F0 of eq. 58 and the deviation
+   α̂ of eq. 56, then the chain again with α + α̂;
+5. torques (T1L, T2L, T1R) and λ by the paper's route (eqs. 34-48, scalar.paper_route), also
+   for method "none" while F0 of eq. 57 is finite (as evaluate does).
+
+What the kernel does not do, it reports by a status code instead of raising (no exceptions
+in compiled code): an arm that cannot reach or is singular, and F0 = ±inf exactly at an ASC
+with method "none" (evaluate then uses the general 9x9 solve). :class:`FastLaw` answers a
+non-zero status by calling the Python ``evaluate`` at the same state, which raises the same
+KinematicsError (same message) or returns the general-solve result. Decision: sets other
+than L1-L2-R1 are not compiled; :attr:`FastLaw.supported` is False for them and callers use
+``evaluate`` (the general solve dominates their cost anyway).
+
+No allocation per call: the kernel writes into preallocated arrays (the simulator's ctrl and
+a 45-float buffer, layout ``BUF_*``). Compiled with ``cache=True`` (compile cost once per
+machine, in ``controller/__pycache__`` or numba's user cache); if no cache directory is
+writable the kernel is compiled without cache, and without numba :data:`AVAILABLE` is False.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+import numpy.typing as npt
+
+from controller.kinematics import SINGULAR_SIN_THETA2
+
+__all__ = [
+    "AVAILABLE",
+    "BUF_SIZE",
+    "STATUS_OK",
+    "STATUS_FALLBACK",
+    "FastLaw",
+    "law_kernel",
+    "control_kernel",
+    "compile_seconds",
+    "state_check",
+    "CHECK_OK",
+    "CHECK_NOT_FINITE",
+    "CHECK_WARNING",
+    "CHECK_WORKSPACE",
+    "STATUS_NOT_FINITE",
+]
+
+STATUS_OK = 0
+"""Torques written."""
+STATUS_PLAN_L, STATUS_PLAN_R = 1, 2
+"""The planned pose is out of reach / singular for arm L or R (evaluate raises)."""
+STATUS_CHAIN_L, STATUS_CHAIN_L2 = 3, 4
+"""Arm L cannot close the chain at the state (first / second chain_from_right)."""
+STATUS_FALLBACK = 5
+"""F0 of eq. 57 is not finite (exactly at an ASC outside a neighbourhood)."""
+STATUS_NOT_FINITE = 6
+"""θR or θ̇R is not finite."""
+STATUS_DEGENERATE = 7
+"""Eq. 56 is degenerate (Kᵀ Ŵ⁻¹ K ≤ 0)."""
+
+# parameter vector layout (float64)
+_A0, _A1, _A2, _A3, _B1, _B2, _B3, _M1, _M2, _M3, _G, _I3 = range(12)
+_X0, _Y0, _TH0, _VX, _VY, _W, _SIGL, _SIGR = range(12, 20)
+_KP, _KD, _F0MAX, _WI1, _WI2, _WI3, _PAPER, _SING = range(20, 28)
+N_PARAMS = 28
+
+BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
+BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
+BUF_SIZE = 45
+"""Buffer layout: τ (3), λ (6), F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9)."""
+
+
+def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):
+    """One arm's IK (scalar.arm_ik); returns (status 0/1/2, θ1..3, θ̇1..3, θ̈1..3)."""
+    c2 = (x * x + y * y - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
+    s2sq = 1.0 - c2 * c2
+    if not s2sq >= 0.0:
+        return 1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    s2 = math.sqrt(s2sq)
+    if s2 < sing:
+        return 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    s2 *= sigma
+    th2 = math.atan2(s2, c2)
+    A = (a1 + a2 * c2) * x + a2 * s2 * y
+    B = (a1 + a2 * c2) * y - a2 * s2 * x
+    th1 = math.atan2(B, A)
+    th3 = phi - th1 - th2
+    th3 = math.atan2(math.sin(th3), math.cos(th3))
+    s1, c1 = math.sin(th1), math.cos(th1)
+    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+    det = a1 * a2 * s2
+    j11, j12, j21, j22 = -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
+    d1 = (j22 * vx - j12 * vy) / det
+    d2 = (-j21 * vx + j11 * vy) / det
+    d12 = d1 + d2
+    bx = ax + a1 * c1 * d1 * d1 + a2 * c12 * d12 * d12
+    by = ay + a1 * s1 * d1 * d1 + a2 * s12 * d12 * d12
+    dd1 = (j22 * bx - j12 * by) / det
+    dd2 = (-j21 * bx + j11 * by) / det
+    return 0, th1, th2, th3, d1, d2, vphi - d1 - d2, dd1, dd2, aphi - dd1 - dd2
+
+
+def _chain(p, t1, t2, t3, d1, d2, d3, e1, e2, e3, buf):
+    """chain_from_right: writes q, q̇, q̈ (9 each) into buf; returns the left-arm IK status."""
+    a1, a2, b3 = p[_A1], p[_A2], p[_B3]
+    t12, t123 = t1 + t2, t1 + t2 + t3
+    d12, d123 = d1 + d2, d1 + d2 + d3
+    e12, e123 = e1 + e2, e1 + e2 + e3
+    c1, s1, c12, s12 = math.cos(t1), math.sin(t1), math.cos(t12), math.sin(t12)
+    c123, s123 = math.cos(t123), math.sin(t123)
+    xp = p[_A0] + a1 * c1 + a2 * c12 + b3 * c123
+    yp = a1 * s1 + a2 * s12 + b3 * s123
+    vx = -a1 * s1 * d1 - a2 * s12 * d12 - b3 * s123 * d123
+    vy = a1 * c1 * d1 + a2 * c12 * d12 + b3 * c123 * d123
+    ax = -a1 * (s1 * e1 + c1 * d1 * d1) - a2 * (s12 * e12 + c12 * d12 * d12) - b3 * (
+        s123 * e123 + c123 * d123 * d123
+    )
+    ay = a1 * (c1 * e1 - s1 * d1 * d1) + a2 * (c12 * e12 - s12 * d12 * d12) + b3 * (
+        c123 * e123 - s123 * d123 * d123
+    )
+    tb = t123 - math.pi
+    tb = math.atan2(math.sin(tb), math.cos(tb))
+    c, s = math.cos(tb), math.sin(tb)
+    st, l1, l2, l3, ld1, ld2, ld3, le1, le2, le3 = _arm_ik(
+        a1,
+        a2,
+        p[_SING],
+        xp - b3 * c,
+        yp - b3 * s,
+        tb,
+        vx + b3 * d123 * s,
+        vy - b3 * d123 * c,
+        d123,
+        ax + b3 * (e123 * s + d123 * d123 * c),
+        ay - b3 * (e123 * c - d123 * d123 * s),
+        e123,
+        p[_SIGL],
+    )
+    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
+    buf[q + 0], buf[q + 1], buf[q + 2] = l1, l2, l3
+    buf[q + 3], buf[q + 4], buf[q + 5] = t1, t2, t3
+    buf[q + 6], buf[q + 7], buf[q + 8] = xp, yp, tb
+    buf[dq + 0], buf[dq + 1], buf[dq + 2] = ld1, ld2, ld3
+    buf[dq + 3], buf[dq + 4], buf[dq + 5] = d1, d2, d3
+    buf[dq + 6], buf[dq + 7], buf[dq + 8] = vx, vy, d123
+    buf[ddq + 0], buf[ddq + 1], buf[ddq + 2] = le1, le2, le3
+    buf[ddq + 3], buf[ddq + 4], buf[ddq + 5] = e1, e2, e3
+    buf[ddq + 6], buf[ddq + 7], buf[ddq + 8] = ax, ay, e123
+    return st
+
+
+def _arm_rows(p, th1, th2, d1, d2, e1, e2):
+    """(M q̈ + h) rows of joints 1 and 2 of one arm (scalar._arm_rows)."""
+    a1, b1, b2, m1, m2, g = p[_A1], p[_B1], p[_B2], p[_M1], p[_M2], p[_G]
+    c2, s2 = math.cos(th2), math.sin(th2)
+    I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
+    I12 = m2 * b2 * (a1 * c2 + b2)
+    I2 = m2 * b2 * b2
+    G1 = g * (m1 * b1 + m2 * a1)
+    G12c = m2 * g * b2 * math.cos(th1 + th2)
+    mab = m2 * a1 * b2 * s2
+    r1 = I1 * e1 + I12 * e2 - mab * d2 * (2 * d1 + d2) + G1 * math.cos(th1) + G12c
+    r2 = I12 * e1 + I2 * e2 + mab * d1 * d1 + G12c
+    return r1, r2
+
+
+def _paper_route(p, F0, buf):
+    """(T1L, T2L, T1R) and λ of L12-R1 for F0 (scalar.paper_route) from the state in buf."""
+    a1, a2, m3 = p[_A1], p[_A2], p[_M3]
+    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
+    bL1, bL2 = _arm_rows(p, buf[q], buf[q + 1], buf[dq], buf[dq + 1], buf[ddq], buf[ddq + 1])
+    bR1, bR2 = _arm_rows(
+        p, buf[q + 3], buf[q + 4], buf[dq + 3], buf[dq + 4], buf[ddq + 3], buf[ddq + 4]
+    )
+    t12 = buf[q + 3] + buf[q + 4]
+    c12, s12 = math.cos(t12), math.sin(t12)
+    F2R = bR2 / a2
+    lR1, lR2 = -F2R * s12 + F0 * c12, F2R * c12 + F0 * s12
+    lL1 = -(lR1 + m3 * buf[ddq + 6])
+    lL2 = -(lR2 + m3 * buf[ddq + 7] + m3 * p[_G])
+    tL1 = buf[q]
+    tL12 = buf[q] + buf[q + 1]
+    sL1, cL1, sL12, cL12 = math.sin(tL1), math.cos(tL1), math.sin(tL12), math.cos(tL12)
+    s1R, c1R = math.sin(buf[q + 3]), math.cos(buf[q + 3])
+    buf[BUF_TAU + 0] = bL1 - (-(a1 * sL1 + a2 * sL12) * lL1 + (a1 * cL1 + a2 * cL12) * lL2)
+    buf[BUF_TAU + 1] = bL2 - (-a2 * sL12 * lL1 + a2 * cL12 * lL2)
+    buf[BUF_TAU + 2] = bR1 - (-(a1 * s1R + a2 * s12) * lR1 + (a1 * c1R + a2 * c12) * lR2)
+    lam = BUF_LAM
+    buf[lam + 0], buf[lam + 1], buf[lam + 2] = lL1, lL2, 0.0
+    buf[lam + 3], buf[lam + 4], buf[lam + 5] = lR1, lR2, 0.0
+
+
+def _wrap(a):
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
+    """The whole law at (t, θR, θ̇R); fills buf, returns a status code (STATUS_*)."""
+    if not (
+        math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3)
+        and math.isfinite(d1) and math.isfinite(d2) and math.isfinite(d3)
+    ):
+        return STATUS_NOT_FINITE
+    a1, a2 = p[_A1], p[_A2]
+    # 1. planned motion (object_ik with zero object acceleration), both arms as evaluate does
+    xp, yp, tb = p[_X0] + p[_VX] * t, p[_Y0] + p[_VY] * t, p[_TH0] + p[_W] * t
+    vx, vy, wb = p[_VX], p[_VY], p[_W]
+    c, s = math.cos(tb), math.sin(tb)
+    b3 = -p[_B3]
+    st = _arm_ik(
+        a1, a2, p[_SING], xp + b3 * c, yp + b3 * s, tb, vx - b3 * wb * s, vy + b3 * wb * c, wb,
+        -b3 * (wb * wb * c), b3 * (-wb * wb * s), 0.0, p[_SIGL],
+    )[0]
+    if st != 0:
+        return STATUS_PLAN_L
+    b3 = p[_B3]
+    st, q1, q2, q3, v1, v2, v3, u1, u2, u3 = _arm_ik(
+        a1, a2, p[_SING], xp + b3 * c - p[_A0], yp + b3 * s, tb + math.pi, vx - b3 * wb * s,
+        vy + b3 * wb * c, wb, -b3 * (wb * wb * c), b3 * (-wb * wb * s), 0.0, p[_SIGR],
+    )
+    if st != 0:
+        return STATUS_PLAN_R
+    # 2. PD command
+    kp, kd = p[_KP], p[_KD]
+    al1 = u1 + kd * (v1 - d1) + kp * _wrap(q1 - t1)
+    al2 = u2 + kd * (v2 - d2) + kp * _wrap(q2 - t2)
+    al3 = u3 + kd * (v3 - d3) + kp * _wrap(q3 - t3)
+    # 3. chain state and eq. 49 terms (h0_terms)
+    if _chain(p, t1, t2, t3, d1, d2, d3, al1, al2, al3, buf) != 0:
+        return STATUS_CHAIN_L
+    a3, m3, I3, m2, b2, g = p[_A3], p[_M3], p[_I3], p[_M2], p[_B2], p[_G]
+    b3 = p[_B3]
+    dd1, dd12 = d1, d1 + d2
+    I12 = m2 * b2 * (a1 * math.cos(t2) + b2)
+    I2 = m2 * b2 * b2
+    B2 = m2 * a1 * b2 * math.sin(t2) * dd1 * dd1 + m2 * g * b2 * math.cos(t1 + t2)
+    c3, z = math.cos(t3), math.sin(t3)
+    c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
+    K1 = a3 * c3 * I12 + a2 * m3 * b3 * (a1 * c23 + a2 * c3 + b3) - a2 * I3
+    K2 = a3 * c3 * I2 + a2 * m3 * b3 * (a2 * c3 + b3) - a2 * I3
+    K3 = a2 * (m3 * b3 * b3 - I3)
+    K0 = a3 * c3 * B2 + a2 * m3 * b3 * (
+        a1 * dd1 * dd1 * s23 + a2 * dd12 * dd12 * z - g * math.cos(buf[BUF_Q + 8])
+    )
+    # 4. eq. 57, the neighbourhood, eq. 58 and eq. 56
+    H0 = K1 * al1 + K2 * al2 + K3 * al3 + K0
+    den = a2 * a3 * z
+    if den != 0.0:
+        F0r = H0 / den
+    elif H0 == 0.0:
+        F0r = 0.0
+    else:
+        F0r = math.copysign(math.inf, H0)
+    active = False
+    if p[_PAPER] != 0.0:
+        for i in range(win.shape[0]):
+            if win[i, 0] <= t and t <= win[i, 1]:
+                active = True
+                break
+    F0 = F0r
+    h1 = h2 = h3 = 0.0
+    if active:
+        z0 = H0 / (2.0 * a2 * a3 * p[_F0MAX])
+        den2 = a2 * a3 * (z * z + z0 * z0)
+        F0 = H0 * z / den2 if den2 > 0.0 else 0.0
+        E0 = a2 * a3 * F0 * z - H0  # eq. 51
+        w1, w2, w3 = p[_WI1] * K1, p[_WI2] * K2, p[_WI3] * K3
+        wK = w1 * K1 + w2 * K2 + w3 * K3
+        if not wK > 0.0:
+            return STATUS_DEGENERATE
+        r = E0 / wK  # eq. 56
+        h1, h2, h3 = w1 * r, w2 * r, w3 * r
+        if _chain(p, t1, t2, t3, d1, d2, d3, al1 + h1, al2 + h2, al3 + h3, buf) != 0:
+            return STATUS_CHAIN_L2
+    buf[BUF_F0R], buf[BUF_F0], buf[BUF_IN] = F0r, F0, 1.0 if active else 0.0
+    buf[BUF_ALPHA], buf[BUF_ALPHA + 1], buf[BUF_ALPHA + 2] = al1, al2, al3
+    buf[BUF_AHAT], buf[BUF_AHAT + 1], buf[BUF_AHAT + 2] = h1, h2, h3
+    if not math.isfinite(F0):
+        return STATUS_FALLBACK
+    # 5. torques by the paper's route
+    _paper_route(p, F0, buf)
+    return STATUS_OK
+
+
+def law_kernel(t, thR, dthR, p, win, buf):
+    """The law at (t, θR (3,), θ̇R (3,)); fills buf (BUF_SIZE,), returns STATUS_*."""
+    return _law(t, thR[0], thR[1], thR[2], dthR[0], dthR[1], dthR[2], p, win, buf)
+
+
+def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf):
+    """Hot-path entry: θR = qpos[idx[0:3]], θ̇R = qvel[idx[3:6]]; on STATUS_OK writes
+    ctrl[idx[6 + i]] = τ_i (T1L, T2L, T1R) and the full output into buf."""
+    st = _law(
+        t, qpos[idx[0]], qpos[idx[1]], qpos[idx[2]], qvel[idx[3]], qvel[idx[4]], qvel[idx[5]],
+        p, win, buf,
+    )
+    if st == STATUS_OK:
+        ctrl[idx[6]] = buf[BUF_TAU]
+        ctrl[idx[7]] = buf[BUF_TAU + 1]
+        ctrl[idx[8]] = buf[BUF_TAU + 2]
+    return st
+
+
+CHECK_OK, CHECK_NOT_FINITE, CHECK_WARNING, CHECK_WORKSPACE = 0, 1, 2, 3
+"""Codes of :func:`state_check`, in the order they are tested."""
+
+
+def state_check(qpos, qvel, warn, ix, iy, limit):
+    """The per-step health test of a simulator state: CHECK_NOT_FINITE if an entry of qpos or
+    qvel is not finite, else CHECK_WARNING if a warning counter in warn is > 0, else
+    CHECK_WORKSPACE if |(qpos[ix], qpos[iy])| > limit (m), else CHECK_OK."""
+    for i in range(qpos.shape[0]):
+        if not math.isfinite(qpos[i]):
+            return CHECK_NOT_FINITE
+    for i in range(qvel.shape[0]):
+        if not math.isfinite(qvel[i]):
+            return CHECK_NOT_FINITE
+    for i in range(warn.shape[0]):
+        if warn[i] > 0:
+            return CHECK_WARNING
+    if math.hypot(qpos[ix], qpos[iy]) > limit:
+        return CHECK_WORKSPACE
+    return CHECK_OK
+
+
+try:  # numba is a dependency; without it the callers use the Python law
+    import numba
+
+    AVAILABLE = True
+except ImportError:  # pragma: no cover - exercised only in a broken install
+    numba = None
+    AVAILABLE = False
+
+
+def _jit(fn):
+    """njit with cache=True, or without cache if numba finds no writable cache directory."""
+    try:
+        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
+        warnings.warn(f"numba cache unavailable ({exc}); compiling without cache", stacklevel=2)
+        return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
+
+
+if AVAILABLE:
+    _arm_ik = _jit(_arm_ik)
+    _chain = _jit(_chain)
+    _arm_rows = _jit(_arm_rows)
+    _paper_route = _jit(_paper_route)
+    _wrap = _jit(_wrap)
+    _law = _jit(_law)
+    law_kernel = _jit(law_kernel)
+    control_kernel = _jit(control_kernel)
+    state_check = _jit(state_check)
+
+_compile_s: float | None = None
+
+
+def compile_seconds() -> float:
+    """Compile (or cache-load) both kernels once in this process; returns the seconds taken
+    by the first call (0 after the first)."""
+    global _compile_s
+    if _compile_s is not None or not AVAILABLE:
+        return 0.0
+    p = np.zeros(N_PARAMS)
+    p[[_A1, _A2, _A3, _B3, _SING]] = 0.25, 0.2, 0.4, 0.2, SINGULAR_SIN_THETA2
+    win = np.zeros((0, 2))
+    buf = np.zeros(BUF_SIZE)
+    t0 = time.perf_counter()
+    control_kernel(0.0, np.zeros(9), np.zeros(9), p, win, np.zeros(9, np.int64), np.zeros(3), buf)
+    law_kernel(0.0, np.zeros(3), np.zeros(3), p, win, buf)
+    # warn is MuJoCo's strided int32 view data.warning.number: compile for that layout
+    state_check(np.zeros(9), np.zeros(9), np.zeros(16, np.int32)[1::2], 0, 1, 2.0)
+    _compile_s = time.perf_counter() - t0
+    return _compile_s
+
+
+_MIRRORED = ("evaluate", "command", "planned_joints", "in_window", "_deviation")
+
+
+def _plain_law(law) -> bool:
+    from controller.law import ASCLaw
+
+    return isinstance(law, ASCLaw) and all(
+        getattr(type(law), name) is getattr(ASCLaw, name) for name in _MIRRORED
+    )
+
+
+class FastLaw:
+    """The compiled twin of an :class:`controller.law.ASCLaw` (same scenario and windows).
+
+    Args:
+        law: the Python law; its scenario, actuation set, sign of arm L and windows are copied
+            into the kernel's parameter arrays at construction.
+    """
+
+    def __init__(self, law):
+        from controller.law import PAPER_SET
+
+        self.law = law
+        sys, tr, k = law.sys, law.scenario.trajectory, law.ctrl
+        self.supported = bool(AVAILABLE and law.S == PAPER_SET and _plain_law(law))
+        """True if the kernel covers this law: set L1-L2-R1, numba importable, and none of
+        the methods the kernel mirrors is overridden by a subclass (e.g. controller/methods)."""
+        p = np.zeros(N_PARAMS)
+        p[_A0:_I3 + 1] = (
+            sys.a0, sys.a1, sys.a2, sys.a3, sys.b1, sys.b2, sys.b3, sys.m1, sys.m2, sys.m3,
+            sys.g, sys.inertia3,
+        )
+        p[_X0:_TH0 + 1] = tr.start
+        p[_VX:_W + 1] = tr.velocity
+        p[_SIGL], p[_SIGR] = law.sigma_L, tr.elbows[1]
+        p[_KP], p[_KD] = k.kp, k.kd
+        p[_F0MAX] = getattr(law, "F0_bound", k.F0_max)
+        p[_WI1:_WI3 + 1] = law._winv
+        p[_PAPER] = 1.0 if getattr(law, "guarded", k.method == "paper") else 0.0
+        p[_SING] = SINGULAR_SIN_THETA2
+        self.params = p
+        self.windows = np.array(law.windows, dtype=float).reshape(-1, 2)
+        self.buf = np.zeros(BUF_SIZE)
+
+    def status(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike) -> int:
+        """Run the kernel at (t, θR, θ̇R) into :attr:`buf`; returns STATUS_*."""
+        th = np.asarray(thR, dtype=float)
+        dth = np.asarray(dthR, dtype=float)
+        return int(law_kernel(float(t), th, dth, self.params, self.windows, self.buf))
+
+    def output(self):
+        """The LawOutput held in :attr:`buf` after a STATUS_OK call (copies)."""
+        from controller.law import LawOutput
+
+        b = self.buf
+        return LawOutput(
+            tau=b[BUF_TAU:BUF_TAU + 3].copy(),
+            lam=b[BUF_LAM:BUF_LAM + 6].copy(),
+            F0_raw=float(b[BUF_F0R]),
+            F0=float(b[BUF_F0]),
+            in_window=bool(b[BUF_IN] != 0.0),
+            alpha=b[BUF_ALPHA:BUF_ALPHA + 3].copy(),
+            alpha_hat=b[BUF_AHAT:BUF_AHAT + 3].copy(),
+            q=b[BUF_Q:BUF_Q + 9].copy(),
+            dq=b[BUF_DQ:BUF_DQ + 9].copy(),
+            ddq=b[BUF_DDQ:BUF_DDQ + 9].copy(),
+        )
+
+    def evaluate(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike):
+        """LawOutput at (t, θR, θ̇R) through the kernel; the Python law where the kernel
+        reports a status (it raises the same KinematicsError, or does the general solve).
+
+        Raises:
+            KinematicsError, ActuationError: as :meth:`controller.law.ASCLaw.evaluate`.
+        """
+        if not self.supported:
+            return self.law.evaluate(t, thR, dthR)
+        st = self.status(t, thR, dthR)
+        if st == STATUS_OK:
+            return self.output()
+        return self.fallback(st, t, thR, dthR)
+
+    def fallback(self, status: int, t: float, thR, dthR):
+        """The Python law's answer for a non-OK status (raises what evaluate raises)."""
+        out = self.law.evaluate(t, thR, dthR)
+        if status not in (STATUS_FALLBACK, STATUS_DEGENERATE):
+            raise RuntimeError(
+                f"fast kernel reported status {status} at t = {t:.6f} s but evaluate did not "
+                "raise (kernel and Python law disagree)"
+            )
+        return out

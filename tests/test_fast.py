@@ -1,0 +1,193 @@
+"""The compiled kernel (controller/fast.py) against the vectorised reference of the law.
+
+Reference: ASCLaw.evaluate_reference (numpy modules: PlannedMotion, right_arm_to_chain,
+h0_coefficients, f0_raw/f0_bounded, paper_route_torques with M q̈ + h and Φ_qᵀ λ), which shares
+no code with the kernel. Tolerance 1e-10 relative to the largest entry of each reference
+array (measured worst ~1e-13); λ's scale for F0 because F0 is a component of λR, α's scale
+for α̂ because α̂ corrects α.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+
+from controller import fast
+from controller.errors import TestbedError
+from controller.law import ASCLaw
+from controller.params import ControlParams, Scenario, SystemParams, TrajectoryParams
+from experiments.model import MEASURED_SIM
+from experiments.simulate import run_mujoco
+
+pytestmark = pytest.mark.skipif(not fast.AVAILABLE, reason="numba not installed")
+
+RTOL = 1e-10
+
+SCENARIOS = {
+    "paper": Scenario(),
+    "masses": Scenario(system=SystemParams(m1=0.7, m2=0.3, m3=0.9, I3=0.01)),
+    "start_pose": Scenario(trajectory=TrajectoryParams(start=(0.1636, 0.0611, -0.05))),
+    "left_elbow_down": Scenario(trajectory=TrajectoryParams(elbows=(-1, 1))),
+    "gains_weights_F0": Scenario(
+        control=ControlParams(kp=49.0, kd=14.0, weights=(2.0, 0.5, 1.0), F0_max=30.0)
+    ),
+    "explicit_window": Scenario(control=ControlParams(window=(2.64, 3.44))),
+    "method_none": Scenario(control=ControlParams(method="none")),
+}
+
+
+def _close(a, b, scale=None) -> None:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if not np.all(np.isfinite(b)):  # F0 of eq. 57 exactly at sin θ3R = 0 (±inf)
+        np.testing.assert_array_equal(a, b)
+        return
+    s = np.abs(b).max() if scale is None else scale
+    assert np.abs(a - b).max() <= RTOL * max(s, 1e-300), (a, b)
+
+
+def _times(law: ASCLaw, rng) -> np.ndarray:
+    T = law.scenario.trajectory.duration
+    ts = [rng.uniform(0.0, T, 80), [0.0, T]]
+    for a, b in law.windows:  # inside, at the closed edges, just outside
+        ts += [rng.uniform(a, b, 30), [a, b, a - 1e-6, b + 1e-6]]
+    return np.concatenate(ts)
+
+
+def _outcome(fn, *args):
+    try:
+        return fn(*args), None
+    except TestbedError as exc:
+        return None, exc
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_kernel_matches_the_vectorised_reference(name):
+    law = ASCLaw(SCENARIOS[name])
+    fl = fast.FastLaw(law)
+    assert fl.supported
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    counts = {"ok": 0, "inside": 0, "raised": 0, "asc": 0}
+    worst = [0.0]
+    for t in _times(law, rng):
+        qs, dqs, _ = law.plan.joints(np.asarray(t))
+        for noise in (0.02, 0.3):
+            thR = qs[3:6] + rng.normal(0.0, noise, 3)
+            dthR = dqs[3:6] + rng.normal(0.0, 5 * noise, 3)
+            if rng.uniform() < 0.15:
+                thR[2] = 0.0  # exactly at the ASC sin θ3R = 0
+                counts["asc"] += 1
+            ref, ref_exc = _outcome(law.evaluate_reference, t, thR, dthR)
+            got, got_exc = _outcome(fl.evaluate, t, thR, dthR)
+            if ref_exc is not None:
+                counts["raised"] += 1
+                assert type(got_exc) is type(ref_exc), (t, ref_exc, got_exc)
+                _, py_exc = _outcome(law.evaluate, t, thR, dthR)
+                assert str(got_exc) == str(py_exc)  # the message run_mujoco reports
+                assert fl.status(t, thR, dthR) != fast.STATUS_OK
+                continue
+            assert got_exc is None, (t, got_exc)
+            assert fl.status(t, thR, dthR) == fast.STATUS_OK
+            counts["ok"] += 1
+            counts["inside"] += ref.in_window
+            assert got.in_window == ref.in_window
+            for field in ("tau", "lam", "alpha", "q", "dq", "ddq"):
+                _close(getattr(got, field), getattr(ref, field))
+            # α̂ is a correction of α (eq. 56: E0 = a2 a3 F0 z - H0 cancels where F0 ≈ F0_raw)
+            ah_scale = max(np.abs(ref.alpha_hat).max(), np.abs(ref.alpha).max())
+            _close(got.alpha_hat, ref.alpha_hat, scale=ah_scale)
+            lam_scale = np.abs(ref.lam).max()
+            _close(got.F0, ref.F0, scale=max(abs(ref.F0), lam_scale))
+            _close(got.F0_raw, ref.F0_raw, scale=max(abs(ref.F0_raw), lam_scale))
+            worst[0] = max(worst[0], np.abs(got.tau - ref.tau).max() / np.abs(ref.tau).max())
+    print(name, counts, f"worst tau rel {worst[0]:.2e}")
+    assert counts["ok"] > 100 and counts["raised"] > 5 and counts["asc"] > 10
+    assert (counts["inside"] > 20) == (law.ctrl.method == "paper")
+
+
+def test_unsupported_laws_fall_back_to_the_python_law():
+    law = ASCLaw(Scenario(control=ControlParams(actuated=("L1", "L2", "R1", "R2"), method="none")))
+    fl = fast.FastLaw(law)
+    assert not fl.supported
+    qs, dqs, _ = law.plan.joints(np.asarray(1.0))
+    got, ref = fl.evaluate(1.0, qs[3:6], dqs[3:6]), law.evaluate(1.0, qs[3:6], dqs[3:6])
+    np.testing.assert_array_equal(got.tau, ref.tau)
+
+    class Custom(ASCLaw):
+        def command(self, t, thR, dthR):
+            return super().command(t, thR, dthR) * 0.5
+
+    assert not fast.FastLaw(Custom(Scenario())).supported
+
+
+def test_non_finite_state_is_reported_not_computed():
+    law = ASCLaw(Scenario())
+    fl = fast.FastLaw(law)
+    assert fl.status(1.0, [0.1, 0.2, np.nan], [0.0, 0.0, 0.0]) == fast.STATUS_NOT_FINITE
+    assert fl.status(1.0, [0.1, 0.2, 0.3], [0.0, np.inf, 0.0]) == fast.STATUS_NOT_FINITE
+
+
+def test_state_check_codes():
+    qpos, qvel = np.zeros(9), np.zeros(9)
+    warn = np.zeros(16, np.int32)[1::2]  # the layout of MuJoCo's data.warning.number
+    assert fast.state_check(qpos, qvel, warn, 6, 7, 2.0) == fast.CHECK_OK
+    qpos[6:8] = 1.5, 1.5  # |P| = 2.12 m
+    assert fast.state_check(qpos, qvel, warn, 6, 7, 2.0) == fast.CHECK_WORKSPACE
+    warn[3] = 1
+    assert fast.state_check(qpos, qvel, warn, 6, 7, 2.0) == fast.CHECK_WARNING
+    qvel[2] = np.nan
+    assert fast.state_check(qpos, qvel, warn, 6, 7, 2.0) == fast.CHECK_NOT_FINITE
+
+
+def test_cache_fallback_compiles_without_cache(monkeypatch):
+    calls = []
+    real = fast.numba.njit
+
+    def njit(**kw):
+        calls.append(kw["cache"])
+        if kw["cache"]:
+            raise RuntimeError("cannot cache function 'f': no locator available")
+        return real(**kw)
+
+    monkeypatch.setattr(fast.numba, "njit", njit)
+    with pytest.warns(UserWarning, match="numba cache unavailable"):
+        f = fast._jit(lambda x: x + 1.0)
+    assert calls == [True, False] and f(1.0) == 2.0
+
+
+def _mj(**control):
+    return Scenario(sim=MEASURED_SIM, control=ControlParams(**control))
+
+
+@pytest.mark.parametrize(
+    "control", [{}, {"window": (0.1, 0.2)}], ids=["paper", "window_0.1-0.2"]
+)
+def test_mujoco_run_is_the_same_with_the_kernel_and_the_python_law(control):
+    scn = _mj(**control)
+    law = ASCLaw(scn)
+    a = run_mujoco(scn, law, t_end=0.3, fast=True)
+    b = run_mujoco(scn, law, t_end=0.3, fast=False)
+    assert a.completed and b.completed, (a.error, b.error)
+    assert len(a.t) == len(b.t) == 301
+    np.testing.assert_array_equal(a.in_window, b.in_window)
+    assert a.in_window.any() == ("window" in control)
+    # measured: bitwise equal outside the window; inside ≤ 2e-15 relative, α̂ 1.8e-13 (E0 of
+    # eq. 51 cancels where F0 ≈ F0_raw)
+    for field, rtol in [(f, 1e-12) for f in ("q", "dq", "tau", "lam", "F0", "F0_raw")] + [
+        ("alpha_hat", 1e-11)
+    ]:
+        x, y = getattr(a, field), getattr(b, field)
+        assert np.abs(x - y).max() <= rtol * max(np.abs(y).max(), 1e-300), field
+    np.testing.assert_allclose(a.extra["mj_lam_R_x"], b.extra["mj_lam_R_x"], rtol=0, atol=1e-9)
+
+
+def test_mujoco_run_stops_with_the_same_kinematics_error():
+    """F0* = 5 N in an early window lets the chain sag until arm L cannot close it."""
+    scn = _mj(F0_max=5.0, window=(0.05, 0.6))
+    law = ASCLaw(scn)
+    a = run_mujoco(scn, law, t_end=0.3, fast=True)
+    b = run_mujoco(scn, law, t_end=0.3, fast=False)
+    assert not a.completed and "arm L is out of reach" in a.error
+    assert a.error == b.error
+    np.testing.assert_array_equal(a.t, b.t)

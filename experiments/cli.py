@@ -182,6 +182,13 @@ def cmd_view(args: argparse.Namespace) -> int:
     return view(args)
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Steps/s, callback cost, logging overhead, sweep time (experiments/bench.py)."""
+    from experiments.bench import cmd_bench as bench
+
+    return bench(args)
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "plan": cmd_plan,
     "asc": cmd_asc,
@@ -189,6 +196,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "sweep": cmd_sweep,
     "reproduce": cmd_reproduce,
     "view": cmd_view,
+    "bench": cmd_bench,
 }
 
 
@@ -227,6 +235,9 @@ def build_parser() -> argparse.ArgumentParser:
     from experiments.record import add_view_parser
 
     add_view_parser(sub)
+    from experiments.bench import add_bench_parser
+
+    add_bench_parser(sub)
     return p
 
 

@@ -1,0 +1,345 @@
+"""``asc-testbed bench``: how fast the testbed runs, measured in one process.
+
+On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement):
+
+(a) ``bare_steps_per_s``: mj_step in a Python loop with no control callback, ctrl held at
+    the law's torques at t = 0 (the physics cost alone);
+(b) ``testbed_steps_per_s``: the closed-loop run (run_mujoco with the paper's law in the
+    callback, the neighbourhood 2.84-3.24 s included) over the whole duration, recording only
+    the first and last sample, so that (b) is the cost of physics + callback + law;
+(c) ``logging_overhead_fraction``: in a run with the default recording (every 1 ms), the
+    fraction of its wall time spent recording samples (the extra mj_forward, the law's
+    output, wrist forces, weld violation), building the result and writing its outputs
+    (write_run; the rerun recording with experiments.record.write_recording);
+(d) ``sweep_wall_s``: wall time of the default sweep (experiments.sweep.run_sweep, its default
+    workers, recordings and figures) in a temporary folder.
+
+Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
+min/max. ``ratio`` = median (b) / median (a); the target is ≥ 0.5, i.e. the callback and the
+law together cost no more than one physics step. Timings taken while other jobs run are
+noisy: ``load_average`` records the machine's load at the start and at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from controller.errors import TestbedError
+from controller.law import ASCLaw
+from controller.params import Scenario
+
+__all__ = ["run_bench", "add_bench_parser", "cmd_bench"]
+
+
+def _paper_scenario(duration: float | None) -> Scenario:
+    from dataclasses import replace
+
+    scn = Scenario()
+    if duration is not None:
+        if not duration > 0:
+            raise TestbedError(f"--duration must be > 0 s, got {duration:g}")
+        scn = replace(scn, trajectory=replace(scn.trajectory, duration=float(duration)))
+    return scn
+
+
+def bare_steps_per_s(scenario: Scenario, law: ASCLaw) -> float:
+    """(a): mj_step steps/s with no callback, ctrl held at the law's torques at t = 0."""
+    import mujoco
+
+    from experiments.model import build_model, set_state
+
+    model = build_model(scenario)
+    data = mujoco.MjData(model)
+    q0, dq0, _ = law.plan.joints(np.asarray(0.0))
+    set_state(model, data, q0, dq0)
+    out = law.evaluate(0.0, q0[3:6], dq0[3:6])
+    data.ctrl[[model.actuator(j).id for j in law.S.joints]] = out.tau
+    n = int(round(scenario.trajectory.duration / model.opt.timestep))
+    mujoco.set_mjcb_control(None)
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(model, data)
+    return n / (time.perf_counter() - t0)
+
+
+def testbed_steps_per_s(scenario: Scenario, law: ASCLaw, fast: bool = True) -> float:
+    """(b): closed-loop steps/s of run_mujoco over the whole duration, 2 samples recorded."""
+    from experiments.simulate import run_mujoco
+
+    timing: dict[str, float] = {}
+    T = scenario.trajectory.duration
+    r = run_mujoco(scenario, law, record_dt=T, fast=fast, timing=timing)
+    if not r.completed:
+        raise TestbedError(f"bench: the closed-loop run did not complete: {r.error}")
+    return timing["steps"] / timing["wall_s"]
+
+
+def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str, float]:
+    """(c): a run with the default recording, then its outputs written into folder."""
+    from experiments.outputs import write_run
+    from experiments.simulate import run_mujoco
+
+    timing: dict[str, float] = {}
+    r = run_mujoco(scenario, law, timing=timing)
+    t0 = time.perf_counter()
+    write_run(r, folder)
+    write_s = time.perf_counter() - t0
+    rec_s = None
+    try:
+        from experiments.record import write_recording
+    except ImportError:  # hook: the rerun writer is optional in this measurement
+        write_recording = None
+    if write_recording is not None:
+        t0 = time.perf_counter()
+        write_recording(r, folder / "recording.rrd", {"run": "bench"})
+        rec_s = time.perf_counter() - t0
+    logging = timing["sample_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
+    total = timing["wall_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
+    return {
+        "fraction": logging / total,
+        "run_wall_s": total,
+        "sample_s": timing["sample_s"],
+        "result_s": timing["result_s"],
+        "write_run_s": write_s,
+        "write_recording_s": rec_s,
+    }
+
+
+def sweep_wall(folder: Path) -> tuple[float | None, int | None, str]:
+    """(d): wall time of the default sweep, s, its number of runs, and a note."""
+    try:
+        from experiments.sweep import run_sweep
+        from experiments.sweep_spec import default_sweep
+    except ImportError as exc:
+        return None, None, f"sweep not measured: {exc}"
+    sweep = default_sweep()
+    t0 = time.perf_counter()
+    outcome = run_sweep(sweep, folder, progress=False)
+    wall = time.perf_counter() - t0
+    note = "default sweep, default workers"
+    if not outcome.all_completed:
+        note += "; some runs did not complete"
+    return wall, len(sweep.runs), note
+
+
+def _stats(xs: list[float]) -> dict[str, float | None]:
+    if not xs:
+        return {"median": None, "min": None, "max": None}
+    return {"median": statistics.median(xs), "min": min(xs), "max": max(xs)}
+
+
+def machine() -> dict[str, object]:
+    """Where the numbers were taken."""
+    import mujoco
+
+    from controller import fast
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    info: dict[str, object] = {
+        "cpu": cpu,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "numba": fast.numba.__version__ if fast.AVAILABLE else None,
+    }
+    return info
+
+
+def run_bench(
+    repeat: int = 3,
+    sweep: bool = True,
+    duration: float | None = None,
+    python_law: bool = False,
+) -> dict[str, object]:
+    """All measurements; returns the JSON-ready report (see the module docstring)."""
+    from controller import fast
+
+    if repeat < 1:
+        raise TestbedError(f"--repeat must be ≥ 1, got {repeat}")
+    load0 = os.getloadavg()
+    t0 = time.perf_counter()
+    first_call_s = fast.compile_seconds()
+    scn = _paper_scenario(duration)
+    law = ASCLaw(scn)
+    bare, bed, ratios, slow, logs = [], [], [], [], []
+    walls: list[float] = []
+    n_runs, sweep_note = None, "not measured (--no-sweep)"
+    with tempfile.TemporaryDirectory(prefix="asc-bench-") as tmp:
+        for i in range(repeat):
+            a = bare_steps_per_s(scn, law)
+            b = testbed_steps_per_s(scn, law)
+            bare.append(a)
+            bed.append(b)
+            ratios.append(b / a)
+            if python_law:
+                slow.append(testbed_steps_per_s(scn, law, fast=False))
+            logs.append(logging_overhead(scn, law, Path(tmp) / f"log{i}"))
+        if sweep:
+            for i in range(repeat):
+                w, n_runs, sweep_note = sweep_wall(Path(tmp) / f"sweep{i}")
+                if w is None:
+                    break
+                walls.append(w)
+    a_med, b_med = statistics.median(bare), statistics.median(bed)
+    lf = [x["fraction"] for x in logs]
+    report: dict[str, object] = {
+        "bare_steps_per_s": a_med,
+        "testbed_steps_per_s": b_med,
+        "ratio": b_med / a_med,
+        "logging_overhead_fraction": statistics.median(lf),
+        "sweep_wall_s": statistics.median(walls) if walls else None,
+        "n_runs": n_runs if walls else None,
+        "cores": os.cpu_count(),
+        "repeat": repeat,
+        "steps_per_run": int(round(scn.trajectory.duration / scn.sim.timestep)),
+        "duration_s": scn.trajectory.duration,
+        "spread": {
+            "bare_steps_per_s": _stats(bare),
+            "testbed_steps_per_s": _stats(bed),
+            "ratio": _stats(ratios),
+            "logging_overhead_fraction": _stats(lf),
+            "sweep_wall_s": _stats(walls),
+        },
+        "python_law_steps_per_s": statistics.median(slow) if slow else None,
+        "python_law_ratio": statistics.median(slow) / a_med if slow else None,
+        "logging_breakdown_s": {
+            k: statistics.median([x[k] for x in logs]) if logs[0][k] is not None else None
+            for k in ("run_wall_s", "sample_s", "result_s", "write_run_s", "write_recording_s")
+        },
+        "sweep_note": sweep_note,
+        "kernel_first_call_s": first_call_s,
+        "windows_s": law.windows,
+        "machine": machine(),
+        "load_average": {"start": list(load0), "end": list(os.getloadavg())},
+        "bench_wall_s": time.perf_counter() - t0,
+    }
+    return report
+
+
+def format_report(r: dict) -> str:
+    """The human-readable table."""
+    sp = r["spread"]
+
+    def row(label: str, key: str, fmt: str) -> str:
+        s = sp[key]
+        if s["median"] is None:
+            return f"{label:34s} {'-':>12s}"
+        return (
+            f"{label:34s} {format(s['median'], fmt):>12s} "
+            f"{format(s['min'], fmt):>12s} {format(s['max'], fmt):>12s}"
+        )
+
+    m = r["machine"]
+    lines = [
+        f"asc-testbed bench: paper scenario, {r['duration_s']:g} s = {r['steps_per_run']} steps "
+        f"(RK4), {r['repeat']} repeat(s), {r['cores']} cores, {m['cpu']}",
+        f"{'':34s} {'median':>12s} {'min':>12s} {'max':>12s}",
+        row("(a) bare mj_step steps/s", "bare_steps_per_s", ",.0f"),
+        row("(b) closed-loop testbed steps/s", "testbed_steps_per_s", ",.0f"),
+        row("ratio (b)/(a)", "ratio", ".3f"),
+        row("(c) logging overhead (fraction)", "logging_overhead_fraction", ".3f"),
+        row("(d) default sweep wall, s", "sweep_wall_s", ".2f"),
+        f"ratio of the medians (b)/(a) = {r['ratio']:.3f} (target >= 0.5)",
+    ]
+    if r["python_law_steps_per_s"] is not None:
+        lines.append(
+            f"python law in the callback (fast=False): {r['python_law_steps_per_s']:,.0f} "
+            f"steps/s, ratio {r['python_law_ratio']:.3f}"
+        )
+    lb = r["logging_breakdown_s"]
+    rec = lb["write_recording_s"]
+    lines.append(
+        f"logging (median, s): samples {lb['sample_s']:.3f}, result {lb['result_s']:.3f}, "
+        f"write_run {lb['write_run_s']:.3f}, recording "
+        f"{'-' if rec is None else format(rec, '.3f')} of a {lb['run_wall_s']:.3f} s run"
+    )
+    sweep_runs = "" if r["n_runs"] is None else f", {r['n_runs']} runs"
+    lines.append(f"sweep: {r['sweep_note']}{sweep_runs}")
+    la = r["load_average"]
+    lines.append(
+        f"kernel first call {r['kernel_first_call_s']:.2f} s; load average "
+        f"{la['start'][0]:.2f} -> {la['end'][0]:.2f}; bench wall {r['bench_wall_s']:.1f} s"
+    )
+    return "\n".join(lines)
+
+
+def _profile(duration: float | None, fast: bool) -> int:
+    try:
+        from pyinstrument import Profiler
+    except ImportError:
+        raise TestbedError(
+            "--profile needs pyinstrument: pip install -c constraints.txt -e '.[bench]'"
+        ) from None
+    from experiments.simulate import run_mujoco
+
+    scn = _paper_scenario(duration)
+    law = ASCLaw(scn)
+    from controller import fast as fastmod
+
+    fastmod.compile_seconds()
+    prof = Profiler(interval=0.0005)
+    prof.start()
+    run_mujoco(scn, law, fast=fast)
+    prof.stop()
+    print(prof.output_text(unicode=True, color=False, show_all=False))
+    return 0
+
+
+def add_bench_parser(sub) -> argparse.ArgumentParser:
+    """Add the ``bench`` subcommand to the CLI's subparsers."""
+    p = sub.add_parser("bench", help="measure steps/s, callback cost, logging and sweep time")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--repeat", type=int, default=3, help="repeats of each measurement (3)")
+    p.add_argument(
+        "--sweep",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="time the default sweep (default: yes)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=None, help="simulated seconds per run (default 10)"
+    )
+    p.add_argument(
+        "--python-law",
+        action="store_true",
+        help="also time the closed loop with the Python law in the callback (fast=False)",
+    )
+    p.add_argument(
+        "--profile",
+        choices=["fast", "python"],
+        default=None,
+        help="instead: profile one default-recording run with pyinstrument ([bench] extra)",
+    )
+    return p
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run the benchmark and print the table (or JSON)."""
+    if args.profile is not None:
+        return _profile(args.duration, args.profile == "fast")
+    r = run_bench(args.repeat, args.sweep, args.duration, args.python_law)
+    if args.json:
+        print(json.dumps(r, indent=2))
+    else:
+        print(format_report(r))
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,41 @@
+"""asc-testbed bench: the JSON report's schema with tiny settings (no timed assertions)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from experiments.cli import main
+
+KEYS = (
+    "bare_steps_per_s",
+    "testbed_steps_per_s",
+    "ratio",
+    "logging_overhead_fraction",
+    "sweep_wall_s",
+    "n_runs",
+    "cores",
+)
+
+
+def test_bench_json_schema(capsys):
+    assert main(["bench", "--repeat", "1", "--duration", "0.05", "--no-sweep", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    for k in KEYS:
+        assert k in r, k
+    assert r["bare_steps_per_s"] > 0 and r["testbed_steps_per_s"] > 0
+    assert r["ratio"] == pytest.approx(r["testbed_steps_per_s"] / r["bare_steps_per_s"], rel=1e-12)
+    assert 0.0 < r["logging_overhead_fraction"] < 1.0
+    assert r["sweep_wall_s"] is None and r["n_runs"] is None  # --no-sweep
+    assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
+    s = r["spread"]["ratio"]
+    assert s["min"] <= s["median"] <= s["max"]
+
+
+def test_bench_table_and_bad_repeat(capsys):
+    assert main(["bench", "--repeat", "1", "--duration", "0.02", "--no-sweep"]) == 0
+    out = capsys.readouterr().out
+    assert "ratio (b)/(a)" in out and "bare mj_step" in out
+    assert main(["bench", "--repeat", "0"]) == 2
+    assert capsys.readouterr().err.strip() == "error: --repeat must be ≥ 1, got 0"

@@ -46,6 +46,7 @@ __all__ = [
     "law_kernel",
     "control_kernel",
     "compile_seconds",
+    "output_from_row",
     "state_check",
     "CHECK_OK",
     "CHECK_NOT_FINITE",
@@ -383,6 +384,24 @@ def compile_seconds() -> float:
     return _compile_s
 
 
+def output_from_row(b: np.ndarray):
+    """The LawOutput of one kernel buffer row (BUF_SIZE,); its arrays are views of b."""
+    from controller.law import LawOutput
+
+    return LawOutput(
+        tau=b[BUF_TAU:BUF_TAU + 3],
+        lam=b[BUF_LAM:BUF_LAM + 6],
+        F0_raw=float(b[BUF_F0R]),
+        F0=float(b[BUF_F0]),
+        in_window=bool(b[BUF_IN] != 0.0),
+        alpha=b[BUF_ALPHA:BUF_ALPHA + 3],
+        alpha_hat=b[BUF_AHAT:BUF_AHAT + 3],
+        q=b[BUF_Q:BUF_Q + 9],
+        dq=b[BUF_DQ:BUF_DQ + 9],
+        ddq=b[BUF_DDQ:BUF_DDQ + 9],
+    )
+
+
 _MIRRORED = ("evaluate", "command", "planned_joints", "in_window", "_deviation")
 
 
@@ -434,22 +453,8 @@ class FastLaw:
         return int(law_kernel(float(t), th, dth, self.params, self.windows, self.buf))
 
     def output(self):
-        """The LawOutput held in :attr:`buf` after a STATUS_OK call (copies)."""
-        from controller.law import LawOutput
-
-        b = self.buf
-        return LawOutput(
-            tau=b[BUF_TAU:BUF_TAU + 3].copy(),
-            lam=b[BUF_LAM:BUF_LAM + 6].copy(),
-            F0_raw=float(b[BUF_F0R]),
-            F0=float(b[BUF_F0]),
-            in_window=bool(b[BUF_IN] != 0.0),
-            alpha=b[BUF_ALPHA:BUF_ALPHA + 3].copy(),
-            alpha_hat=b[BUF_AHAT:BUF_AHAT + 3].copy(),
-            q=b[BUF_Q:BUF_Q + 9].copy(),
-            dq=b[BUF_DQ:BUF_DQ + 9].copy(),
-            ddq=b[BUF_DDQ:BUF_DDQ + 9].copy(),
-        )
+        """The LawOutput held in :attr:`buf` after a STATUS_OK call (a copy)."""
+        return output_from_row(self.buf.copy())
 
     def evaluate(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike):
         """LawOutput at (t, θR, θ̇R) through the kernel; the Python law where the kernel

@@ -24,6 +24,7 @@ import numpy as np
 
 from controller.errors import TestbedError
 from controller.fast import (
+    BUF_SIZE,
     CHECK_NOT_FINITE,
     CHECK_OK,
     CHECK_WARNING,
@@ -32,6 +33,7 @@ from controller.fast import (
     FastLaw,
     compile_seconds,
     control_kernel,
+    output_from_row,
     state_check,
 )
 from controller.law import ASCLaw, LawOutput
@@ -39,8 +41,8 @@ from controller.methods import make_law
 from controller.params import Scenario
 from controller.planner import _active_asc, unprotected_asc_error
 from controller.result import LAMBDA_NAMES, RunResult
-from experiments.model import QPOS_NAMES, build_model, set_state, weld_violation
-from experiments.wrench import wrist_lambda
+from experiments.model import QPOS_NAMES, build_model, set_state
+from experiments.sampling import SampleBuffer
 
 __all__ = ["run_mujoco", "TorqueSource"]
 
@@ -49,6 +51,9 @@ TorqueSource = Callable[[float, np.ndarray, np.ndarray], LawOutput]
 
 STARTUP_S = 0.01
 """Samples before this time are left out of wrist_force_max_rel_error (soft-weld start-up)."""
+
+_IN_KERNEL_BUFFER = object()
+"""Marker in state["out"]: the sample's LawOutput is the compiled kernel's buffer."""
 
 WORKSPACE_LIMIT_M = 2.0
 """A run whose object leaves |P| < 2 m (four arm lengths) is unstable."""
@@ -122,7 +127,7 @@ def run_mujoco(
             status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf)
             if status == STATUS_OK:
                 if sampling[0]:  # the kernel's buffer holds the complete LawOutput
-                    state["out"] = fl.output()
+                    state["out"] = _IN_KERNEL_BUFFER
                 return
         try:
             thR, dthR = d.qpos[qadr[3:6]], d.qvel[vadr[3:6]]
@@ -137,7 +142,8 @@ def run_mujoco(
         d.ctrl[act] = out.tau
         state["out"] = out
 
-    rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld = [], [], [], [], [], []
+    samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_SIZE)
+    rec_out: list[LawOutput | None] = []  # None: the sample's row of samples.law
     error = None
     wall0 = time.perf_counter()
     sample_s = 0.0
@@ -152,12 +158,12 @@ def run_mujoco(
                 if state["error"] is not None:
                     error = str(state["error"])
                     break
-                rec_t.append(data.time)
-                rec_q.append(data.qpos[qadr].copy())
-                rec_dq.append(data.qvel[vadr].copy())
-                rec_out.append(state["out"])
-                rec_mj.append(wrist_lambda(model, data))
-                rec_weld.append(weld_violation(model, data, update=False))
+                if state["out"] is _IN_KERNEL_BUFFER:
+                    samples.record(buf)
+                    rec_out.append(None)
+                else:
+                    samples.record()
+                    rec_out.append(state["out"])
                 if progress and (k // every) % 500 == 0:
                     _progress(data.time, T, wall0)
                 sample_s += time.perf_counter() - ts
@@ -172,7 +178,14 @@ def run_mujoco(
     wall1 = time.perf_counter()
     if progress:
         _progress(data.time, T, wall0, end=True)
-    result = _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error)
+    n = samples.n
+    rec_out = [
+        output_from_row(samples.law[k]) if o is None else o for k, o in enumerate(rec_out)
+    ]
+    result = _result(
+        scenario, law, samples.t[:n], samples.q[:n], samples.dq[:n], rec_out,
+        samples.wrist_lambda(), samples.weld_violation(), error,
+    )
     if timing is not None:
         timing.update(
             wall_s=wall1 - wall0,

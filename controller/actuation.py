@@ -119,12 +119,15 @@ def solve_torques(
     q: npt.ArrayLike,
     dq: npt.ArrayLike,
     ddq: npt.ArrayLike,
+    weights: npt.ArrayLike | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Actuator torques and wrist forces for a state and a consistent acceleration, by (*).
 
     Args:
         q, dq, ddq: (..., 9) state and acceleration (ddq must satisfy the closure at
             acceleration level; for an inconsistent ddq the result is a least-squares fit).
+        weights: (n_S,) positive w_i of a redundant set: τ_S minimises Σ w_i τ_i² (weighted
+            minimum norm; None: all 1). Ignored for non-redundant sets (unique solution).
 
     Returns:
         (τ_S (..., n_S) in N m, λ (..., 6) in N, N, N m).
@@ -143,10 +146,13 @@ def solve_torques(
             raise ActuationError(f"torque solve of {S.name} is singular (an ASC)") from exc
         return x[..., :3], x[..., 3:]
     # Minimum-norm τ: project (*) onto the complement of range(Φ_qᵀ), then λ by least squares.
+    # Weighted: τ = u / √w with ‖u‖ → min, i.e. the same solve with columns B_S / √w.
     PhiT = A[..., n:]
     G = np.swapaxes(PhiT, -1, -2) @ PhiT
     proj = np.eye(9) - PhiT @ np.linalg.solve(G, np.swapaxes(PhiT, -1, -2))
-    tau = (np.linalg.pinv(proj @ A[..., :n], rcond=1e-12) @ (proj @ b[..., None]))[..., 0]
+    isw = 1.0 if weights is None else 1.0 / np.sqrt(np.asarray(weights, dtype=float))
+    u = (np.linalg.pinv(proj @ (A[..., :n] * isw), rcond=1e-12) @ (proj @ b[..., None]))[..., 0]
+    tau = u * isw
     rhs = b - (A[..., :n] @ tau[..., None])[..., 0]
     lam = np.linalg.solve(G, (np.swapaxes(PhiT, -1, -2) @ rhs[..., None]))[..., 0]
     return tau, lam

@@ -142,7 +142,7 @@ class ASCLaw:
         active = self.guarded and self.in_window(t)
         if not active:
             return F0r, F0r, False, np.zeros(3)
-        F0 = float(f0_bounded(sys, H0, z, self.F0_bound))
+        F0 = self.bounded_F0(H0, z)
         E0 = sys.a2 * sys.a3 * F0 * z - H0  # eq. 51
         wk = self._winv * np.asarray(K, dtype=float)
         den = float(wk @ np.asarray(K, dtype=float))
@@ -196,6 +196,10 @@ class ASCLaw:
             tau, lam = self._general(t, q, dq, ddq)
             F0r = F0 = _axial_force(q, lam)
         return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, q, dq, ddq)
+
+    def bounded_F0(self, H0: float, z: float) -> float:
+        """F0 acting in a neighbourhood, N: eq. 58 with F0* = F0_bound (subclasses: a guard)."""
+        return float(f0_bounded(self.sys, H0, z, self.F0_bound))
 
     def extra_columns(self, outputs: list[LawOutput]) -> dict[str, np.ndarray]:
         """Method-specific timeseries columns for the recorded outputs (none here)."""

@@ -100,7 +100,10 @@ class ControlParams:
     kd: float = 20.0
     """PD velocity gain on the right-arm joints, 1/s (not in the paper; critical damping 2√kp)."""
     method: str = "paper"
-    """"paper": bounded F0 (eq. 58) with minimum-norm deviations (eq. 56); "none": plain PD."""
+    """"paper": bounded F0 (eq. 58) with minimum-norm deviations (eq. 56); "none": plain PD.
+    Beyond the paper (section 7, remedies i-iii): "redundant" (4-6 actuated joints, weighted
+    minimum-norm torques), "switch" (hand over to another non-redundant set near an ASC),
+    "consistent" (a planned correction that satisfies eq. 49 at the ASC); controller/methods.py."""
     F0_max: float = 50.0
     """Saturation value F0* of |F0|, N (paper)."""
     window: str | tuple[float, float] = "threshold"
@@ -108,6 +111,24 @@ class ControlParams:
     or an explicit [t0, t1] in s."""
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     """Diagonal of Ŵ_R (eq. 52) for the deviations of θ̈1R, θ̈2R, θ̈3R (paper: identity)."""
+    torque_weights: tuple[float, float, float, float, float, float] = (1.0,) * 6
+    """Method "redundant": weights w_j of Σ w_j τ_j², which the torques of the redundant set
+    minimise at every instant, per joint L1 L2 L3 R1 R2 R3 (those not actuated are unused),
+    1/(N m)² up to a common factor (not in the paper; all 1: plain minimum norm)."""
+    switch_sets: str | tuple[str, ...] = "all"
+    """Method "switch": candidate non-redundant sets to hand over to near an ASC of the
+    actuated (nominal) set, e.g. ["L1-L2-R3", "L1-R1-R2"]; "all": the other 19 (not in the
+    paper). MuJoCo gets motors on the union of the nominal and candidate joints."""
+    switch_thresholds: tuple[float, float] = (0.01, 0.02)
+    """Method "switch": (c_off, c_on), dimensionless inverse condition numbers of the scaled
+    9x9 matrix [B_S | Φ_qᵀ] (controller/conditioning.py): leave the active set when its c falls
+    below c_off, take a set only if its c is at least c_on, return to the nominal set when its
+    c exceeds c_on (hysteresis, 0 < c_off < c_on < 1; not in the paper: on the paper motion
+    c of L1-L2-R1 is 0.03-0.08 away from its ASC)."""
+    consistent_deviation: float = 0.02
+    """Method "consistent": the planned peak path deviation |P - P*| of the correction around
+    each ASC, m; it sets the correction's half-width (deviation ~ width², peak F0 ~ 1/width;
+    not in the paper: 0.02 m = 5 % of the object length a3)."""
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,10 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
     A law error (unreachable pose, singular torque solve) ends the run: the result then has
     completed = False, the reason and time in error, and the samples up to that point.
     """
-    law = ASCLaw(scenario) if law is None else law
+    if law is None:
+        from controller.methods import make_law
+
+        law = make_law(scenario)
     plan = law.plan
     dt = scenario.sim.plan_timestep
     t_grid = plan.times(dt)
@@ -110,4 +113,7 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
         t_asc=t_asc,
         completed=error is None,
         error=error,
+        extra=law.extra_columns(rec),
+        extra_summary=law.extra_summary(),
+        joints=law.S.joints,
     )

@@ -53,10 +53,14 @@ class RunResult:
     """Further columns (e.g. MuJoCo's wrist forces mj_lam_*)."""
     extra_summary: dict[str, object] = field(default_factory=dict)
     """Further summary keys (e.g. weld violations)."""
+    joints: tuple[str, ...] | None = None
+    """The joints of the tau columns; None: control.actuated. Method "switch" gives the
+    union of its candidate sets (zero torque on the joints passive at a sample)."""
 
     @property
     def actuation(self) -> ActuationSet:
-        return ActuationSet(tuple(self.scenario.control.actuated))
+        """The joints of the tau columns (the motors of the run)."""
+        return ActuationSet(tuple(self.joints or self.scenario.control.actuated))
 
     def planned(self) -> tuple[np.ndarray, np.ndarray]:
         """Planned (pose, q*) at the sample times."""

@@ -28,8 +28,8 @@ from controller.params import (
 
 __all__ = ["load_scenario", "parse_override", "scenario_to_dict", "scenario_to_toml", "METHODS"]
 
-METHODS = ("paper", "none")
-"""Values of control.method."""
+METHODS = ("paper", "none", "redundant", "switch", "consistent")
+"""Values of control.method (the last three: controller/methods.py)."""
 
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
 
@@ -120,6 +120,36 @@ def _solimp(where: str, v: Any) -> tuple[float, float, float]:
     return out
 
 
+def _set_list(where: str, v: Any) -> str | tuple[str, ...]:
+    """ "all" or a list of non-redundant actuation sets ("L1-L2-R3" or lists of joints)."""
+    if v == "all":
+        return "all"
+    if not isinstance(v, (list, tuple)) or not v:
+        raise ScenarioError(
+            f'{where} must be "all" or a non-empty list of actuation sets, got {v!r}'
+        )
+    out = []
+    for i, x in enumerate(v):
+        try:
+            S = ActuationSet.parse(x)
+        except (ActuationError, TypeError) as exc:
+            raise ScenarioError(f"{where}[{i}]: {exc}") from None
+        if S.redundant:
+            raise ScenarioError(
+                f"{where}[{i}]: {S.name} has {len(S.joints)} joints; candidates are "
+                "non-redundant (3 joints)"
+            )
+        out.append(S.name)
+    return tuple(out)
+
+
+def _thresholds(where: str, v: Any) -> tuple[float, float]:
+    off, on = _vec(2, _positive)(where, v)
+    if not off < on < 1.0:
+        raise ScenarioError(f"{where} must satisfy 0 < c_off < c_on < 1, got {v!r}")
+    return off, on
+
+
 def _int_positive(where: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
         raise ScenarioError(f"{where} must be a positive integer, got {v!r}")
@@ -146,6 +176,10 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "F0_max": _positive,
         "window": _window,
         "weights": _vec(3, _positive),
+        "torque_weights": _vec(6, _positive),
+        "switch_sets": _set_list,
+        "switch_thresholds": _thresholds,
+        "consistent_deviation": _positive,
     },
     "sim": {
         "timestep": _positive,
@@ -275,9 +309,37 @@ def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], 
             f"{src}: [control] method = 'paper' is derived for L1-L2-R1 only (section 7), "
             f"not for {'-'.join(scn.control.actuated)}; use method = 'none'"
         )
+    _check_method(scn, source, given)
     if scn.system.b1 > scn.system.a1 or scn.system.b2 > scn.system.a2:
         src = _sources(source, given, "system.b1", "system.b2", "system.a1", "system.a2")
         raise ScenarioError(f"{src}: [system] b1 <= a1 and b2 <= a2 are required")
+
+
+def _check_method(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """The actuation set each method of controller/methods.py needs."""
+    c = scn.control
+    act = "-".join(c.actuated)
+    src = _sources(source, given, "control.method", "control.actuated")
+    if c.method == "consistent" and c.actuated != ("L1", "L2", "R1"):
+        raise ScenarioError(
+            f"{src}: [control] method = 'consistent' uses eq. 49, derived for L1-L2-R1 only, "
+            f"not for {act}"
+        )
+    if c.method == "redundant" and len(c.actuated) < 4:
+        raise ScenarioError(
+            f"{src}: [control] method = 'redundant' needs 4-6 actuated joints, got {act}"
+        )
+    if c.method == "switch":
+        if len(c.actuated) != 3:
+            raise ScenarioError(
+                f"{src}: [control] method = 'switch' needs a non-redundant (3-joint) nominal "
+                f"set, got {act}"
+            )
+        if c.switch_sets != "all" and all(x == act for x in c.switch_sets):
+            src = _sources(source, given, "control.switch_sets", "control.actuated")
+            raise ScenarioError(
+                f"{src}: [control] switch_sets has no set other than the nominal {act}"
+            )
 
 
 _MOTION_KEYS = (

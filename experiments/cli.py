@@ -189,6 +189,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return bench(args)
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """All ASC remedies on the same motion in MuJoCo, one table (experiments/compare.py)."""
+    from experiments.compare import cmd_compare as compare
+
+    return compare(args)
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "plan": cmd_plan,
     "asc": cmd_asc,
@@ -197,6 +204,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "reproduce": cmd_reproduce,
     "view": cmd_view,
     "bench": cmd_bench,
+    "compare": cmd_compare,
 }
 
 
@@ -238,6 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
     from experiments.bench import add_bench_parser
 
     add_bench_parser(sub)
+    from experiments.compare import add_compare_parser
+
+    add_compare_parser(sub)
     return p
 
 

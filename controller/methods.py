@@ -1,0 +1,41 @@
+"""The law of a scenario's ``control.method`` (paper section 7: the three remedies of an ASC).
+
+=============  ==============================================================================
+method         law
+=============  ==============================================================================
+"paper"        :class:`controller.law.ASCLaw`: bounded F0 (eq. 58), deviations (eq. 56), L12-R1
+"none"         :class:`controller.law.ASCLaw`: plain PD, any set (fails at an ASC of a 3-set)
+"redundant"    :class:`controller.redundant.RedundantLaw`: 4-6 joints, weighted minimum norm
+"switch"       :class:`controller.switching.SwitchLaw`: hand over between non-redundant sets
+"consistent"   :class:`controller.consistent.ConsistentLaw`: plan corrected to satisfy eq. 49
+=============  ==============================================================================
+
+Every law has the same interface (``evaluate(t, θR, θ̇R) -> LawOutput``, ``plan``, ``S``,
+``windows``, ``in_window``, ``extra_columns``, ``extra_summary``), so the analytic planner and
+the MuJoCo control callback run all of them unchanged.
+"""
+
+from __future__ import annotations
+
+from controller.law import ASCLaw
+from controller.params import Scenario
+
+__all__ = ["make_law"]
+
+
+def make_law(scenario: Scenario) -> ASCLaw:
+    """A fresh law for the scenario's method (stateful laws: one per run)."""
+    method = scenario.control.method
+    if method == "redundant":
+        from controller.redundant import RedundantLaw
+
+        return RedundantLaw(scenario)
+    if method == "switch":
+        from controller.switching import SwitchLaw
+
+        return SwitchLaw(scenario)
+    if method == "consistent":
+        from controller.consistent import ConsistentLaw
+
+        return ConsistentLaw(scenario)
+    return ASCLaw(scenario)

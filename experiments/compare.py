@@ -1,0 +1,238 @@
+"""``asc-testbed compare``: every ASC remedy on the same motion in MuJoCo, in one table.
+
+    asc-testbed compare [SCENARIO.toml] [--set ...] --out DIR [--methods paper,none,...]
+                        [--redundant-set L1-L2-R1-R2] [--no-record] [--quiet]
+
+The scenario gives the motion, the system and the nominal (non-redundant) actuation set; each
+method overrides only ``control.method`` (and, for "redundant", ``control.actuated``):
+
+* "paper", "consistent": derived for L1-L2-R1 (eq. 49); left out for another nominal set;
+* "none": the plain PD law on the nominal set: expected to fail at its ASC;
+* "redundant": ``--redundant-set`` or, by default, the nominal set plus the passive joint that
+  keeps it best conditioned over the planned motion (:func:`controller.redundant.best_extra_joint`;
+  L1-L2-R1 + R2 on the paper motion);
+* "switch": the nominal set with ``control.switch_sets`` as candidates.
+
+Writes ``DIR/<method>/`` (a run folder of :func:`experiments.outputs.write_run`, plus
+``recording.rrd`` from :func:`experiments.record.write_recording`), ``DIR/compare.csv`` with the
+columns of :data:`COLUMNS` (also printed), ``DIR/compare.json`` (the rows with each run's error
+and per-joint peaks) and ``DIR/compare.png``. Exit status 0 when the table is written, whatever
+the runs' completion (a failed "none" is a result), 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from controller.actuation import ActuationSet
+from controller.errors import ScenarioError, TestbedError
+from controller.law import PAPER_SET
+from controller.params import Scenario
+from controller.redundant import best_extra_joint
+from controller.result import RunResult
+from controller.scenario import load_scenario, scenario_to_toml
+
+__all__ = [
+    "METHODS",
+    "COLUMNS",
+    "method_scenarios",
+    "table_row",
+    "compare",
+    "format_table",
+    "add_compare_parser",
+    "cmd_compare",
+]
+
+METHODS = ("paper", "none", "redundant", "switch", "consistent")
+"""The methods compared, in table order."""
+
+COLUMNS = (
+    "method",
+    "completed",
+    "energy_J",
+    "max_abs_torque_Nm",
+    "max_path_deviation_m",
+    "rms_path_deviation_m",
+    "max_abs_F0_N",
+)
+"""Columns of compare.csv: energy ∫Σ|τω|dt (J), largest |τ| over all joints (N m), peak and
+RMS over the samples of |P - P*| (m), peak |F0| (N)."""
+
+
+def method_scenarios(
+    base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None
+) -> tuple[dict[str, Scenario], dict[str, str]]:
+    """The scenario of each method (validated by load_scenario), and the methods left out
+    with the reason."""
+    nominal = ActuationSet(tuple(base.control.actuated))
+    if nominal.redundant:
+        raise ScenarioError(
+            f"compare needs a non-redundant nominal set in control.actuated, got {nominal.name}"
+        )
+    text = scenario_to_toml(base)
+    out, skipped = {}, {}
+    for m in methods:
+        if m not in METHODS:
+            raise ScenarioError(
+                f"--methods: unknown method {m!r}; methods are {', '.join(METHODS)}"
+            )
+        if m in ("paper", "consistent") and nominal != PAPER_SET:
+            skipped[m] = f"derived for {PAPER_SET.name} only (nominal set {nominal.name})"
+            continue
+        sets = [f"control.method={m}"]
+        if m == "redundant":
+            R = redundant_set or ActuationSet((*nominal.joints, best_extra_joint(base)))
+            if not R.redundant:
+                raise ScenarioError(f"--redundant-set {R.name}: needs 4-6 joints")
+            sets.append(f"control.actuated={list(R.joints)!r}".replace("'", '"'))
+        out[m] = load_scenario(text, f"compare ({m})", sets)
+    return out, skipped
+
+
+def table_row(method: str, result: RunResult) -> dict[str, object]:
+    """One row of compare.csv from a run (NaN where nothing finite was sampled)."""
+    s = result.summary()
+    dev = result.path_deviation()
+    peaks = [v for v in s["max_abs_torque_Nm"].values() if v is not None]
+    nan = float("nan")
+    return {
+        "method": method,
+        "completed": bool(s["completed"]),
+        "energy_J": float(s["energy_J"]),
+        "max_abs_torque_Nm": max(peaks) if peaks else nan,
+        "max_path_deviation_m": float(dev.max()) if dev.size else nan,
+        "rms_path_deviation_m": float(np.sqrt(np.mean(dev**2))) if dev.size else nan,
+        "max_abs_F0_N": nan if s["max_abs_F0_N"] is None else float(s["max_abs_F0_N"]),
+    }
+
+
+def compare(
+    base: Scenario,
+    out: Path,
+    methods=METHODS,
+    redundant_set: ActuationSet | None = None,
+    record: bool = True,
+    progress: bool = False,
+    t_end: float | None = None,
+) -> tuple[list[dict[str, object]], dict[str, RunResult], dict[str, str]]:
+    """Run every method in MuJoCo, write the folders, the table and the figure.
+
+    Returns:
+        (rows, results by method, skipped methods with the reason).
+    """
+    from experiments.compare_figure import write_figure
+    from experiments.outputs import write_json, write_run
+    from experiments.simulate import run_mujoco
+
+    out = Path(out)
+    scenarios, skipped = method_scenarios(base, methods, redundant_set)
+    rows, results, details = [], {}, []
+    for m, scn in scenarios.items():
+        if progress:
+            print(f"{m}: MuJoCo run ...", file=sys.stderr)
+        result = run_mujoco(scn, t_end=t_end)
+        folder = write_run(result, out / m)
+        if record:
+            _record(result, folder, m)
+        results[m] = result
+        rows.append(table_row(m, result))
+        s = result.summary()
+        details.append({**rows[-1], "actuated": s["actuated"], "error": s["error"],
+                        "max_abs_torque_Nm_per_joint": s["max_abs_torque_Nm"]})  # fmt: skip
+    _write_csv(out / "compare.csv", rows)
+    write_json(out / "compare.json", {"rows": details, "skipped": skipped})
+    write_figure(results, out / "compare.png")
+    return rows, results, skipped
+
+
+def _record(result: RunResult, folder: Path, method: str) -> None:
+    try:
+        from experiments.record import RECORDING_NAME, write_recording
+    except ImportError:  # rerun recordings not available: the table does not need them
+        return
+    props = {"method": method, "actuated": "-".join(result.actuation.joints)}
+    write_recording(result, folder / RECORDING_NAME, props, recording_name=method)
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else str(v))
+    return str(v)
+
+
+def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
+    lines = [",".join(COLUMNS)] + [",".join(_fmt(r[c]) for c in COLUMNS) for r in rows]
+    tmp = path.parent / f".{path.name}.tmp"
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
+
+
+def format_table(rows: list[dict[str, object]]) -> str:
+    """The rows as an aligned text table (deviations in mm)."""
+    head = ("method", "completed", "energy J", "max|tau| N m", "max dev mm", "rms dev mm",
+            "max|F0| N")  # fmt: skip
+    body = [
+        (
+            str(r["method"]),
+            _fmt(r["completed"]),
+            f"{r['energy_J']:.4g}",
+            f"{r['max_abs_torque_Nm']:.4g}",
+            f"{1e3 * r['max_path_deviation_m']:.4g}",
+            f"{1e3 * r['rms_path_deviation_m']:.4g}",
+            f"{r['max_abs_F0_N']:.4g}",
+        )
+        for r in rows
+    ]
+    w = [max(len(x[i]) for x in [head, *body]) for i in range(len(head))]
+    return "\n".join("  ".join(c.rjust(w[i]) for i, c in enumerate(x)) for x in [head, *body])
+
+
+def add_compare_parser(sub) -> None:
+    """Register ``compare`` on an argparse subparsers object."""
+    p = sub.add_parser("compare", help="all ASC remedies on the same motion in MuJoCo")
+    p.add_argument("scenario", nargs="?", help="scenario TOML (default: the paper scenario)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override one key (TOML value syntax; repeatable)")  # fmt: skip
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--methods", default=",".join(METHODS),
+                   help=f"comma-separated subset of {','.join(METHODS)}")  # fmt: skip
+    p.add_argument("--redundant-set", metavar="SET",
+                   help="joints of method redundant, e.g. L1-L2-R1-R2 (default: nominal set "
+                   "+ the best-conditioned extra joint)")  # fmt: skip
+    p.add_argument("--no-record", action="store_true", help="no rerun recordings")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Run the comparison; print the table and where it is."""
+    from experiments.cli import scenario_from_args
+
+    base = scenario_from_args(args)
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    if not methods:
+        raise TestbedError("--methods: no method given")
+    red = None
+    if args.redundant_set:
+        try:
+            red = ActuationSet.parse(args.redundant_set)
+        except TestbedError as exc:
+            raise TestbedError(f"--redundant-set {args.redundant_set}: {exc}") from None
+    out = Path(args.out)
+    rows, results, skipped = compare(
+        base, out, methods, red, record=not args.no_record, progress=not args.quiet
+    )
+    print(format_table(rows))
+    for m, r in results.items():
+        if not r.completed:
+            print(f"  {m}: not completed: {r.error}")
+    for m, why in skipped.items():
+        print(f"  {m}: left out: {why}")
+    print(f"{out / 'compare.csv'}; figure {out / 'compare.png'}; run folders {out}/<method>/")
+    return 0

@@ -6,7 +6,9 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     the law's torques at t = 0 (the physics cost alone);
 (b) ``testbed_steps_per_s``: the closed-loop run (run_mujoco with the paper's law in the
     callback, the neighbourhood 2.84-3.24 s included) over the whole duration, recording only
-    the first and last sample, so that (b) is the cost of physics + callback + law;
+    the first and last sample, so that (b) is the cost of physics + callback + law (the
+    default: the compiled law as a native callback; also timed from a Python callback, and
+    with ``--python-law`` the Python law);
 (c) ``logging_overhead_fraction``: in a run with the default recording (every 1 ms), the
     fraction of its wall time spent recording samples (the extra mj_forward, the law's
     output, wrist forces, weld violation), building the result and writing its outputs
@@ -73,13 +75,15 @@ def bare_steps_per_s(scenario: Scenario, law: ASCLaw) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def testbed_steps_per_s(scenario: Scenario, law: ASCLaw, fast: bool = True) -> float:
+def testbed_steps_per_s(
+    scenario: Scenario, law: ASCLaw, fast: bool = True, native: bool = True
+) -> float:
     """(b): closed-loop steps/s of run_mujoco over the whole duration, 2 samples recorded."""
     from experiments.simulate import run_mujoco
 
     timing: dict[str, float] = {}
     T = scenario.trajectory.duration
-    r = run_mujoco(scenario, law, record_dt=T, fast=fast, timing=timing)
+    r = run_mujoco(scenario, law, record_dt=T, fast=fast, timing=timing, native=native)
     if not r.completed:
         raise TestbedError(f"bench: the closed-loop run did not complete: {r.error}")
     return timing["steps"] / timing["wall_s"]
@@ -180,7 +184,7 @@ def run_bench(
     first_call_s = fast.compile_seconds()
     scn = _paper_scenario(duration)
     law = ASCLaw(scn)
-    bare, bed, ratios, slow, logs = [], [], [], [], []
+    bare, bed, ratios, slow, logs, pycb = [], [], [], [], [], []
     walls: list[float] = []
     n_runs, sweep_note = None, "not measured (--no-sweep)"
     with tempfile.TemporaryDirectory(prefix="asc-bench-") as tmp:
@@ -190,6 +194,7 @@ def run_bench(
             bare.append(a)
             bed.append(b)
             ratios.append(b / a)
+            pycb.append(testbed_steps_per_s(scn, law, native=False))
             if python_law:
                 slow.append(testbed_steps_per_s(scn, law, fast=False))
             logs.append(logging_overhead(scn, law, Path(tmp) / f"log{i}"))
@@ -219,6 +224,8 @@ def run_bench(
             "logging_overhead_fraction": _stats(lf),
             "sweep_wall_s": _stats(walls),
         },
+        "kernel_python_callback_steps_per_s": statistics.median(pycb),
+        "kernel_python_callback_ratio": statistics.median(pycb) / a_med,
         "python_law_steps_per_s": statistics.median(slow) if slow else None,
         "python_law_ratio": statistics.median(slow) / a_med if slow else None,
         "logging_breakdown_s": {
@@ -260,6 +267,11 @@ def format_report(r: dict) -> str:
         row("(d) default sweep wall, s", "sweep_wall_s", ".2f"),
         f"ratio of the medians (b)/(a) = {r['ratio']:.3f} (target >= 0.5)",
     ]
+    lines.append(
+        f"kernel from a Python callback (native=False): "
+        f"{r['kernel_python_callback_steps_per_s']:,.0f} steps/s, ratio "
+        f"{r['kernel_python_callback_ratio']:.3f}"
+    )
     if r["python_law_steps_per_s"] is not None:
         lines.append(
             f"python law in the callback (fast=False): {r['python_law_steps_per_s']:,.0f} "

@@ -5,7 +5,9 @@ afterwards; process-global, so one run at a time per process) reads only MuJoCo'
 θR, θ̇R and the time, evaluates the law (PD on the planned motion, the paper's method in the
 neighbourhood) and writes data.ctrl. With RK4 it runs four times per step, at each stage's
 state. Nothing of the analytic planner's integration enters the run: the law knows only the
-planned motion.
+planned motion. For L1-L2-R1 the law is the compiled kernel of controller/fast.py, installed
+as a native C callback (controller/native.py, experiments/native_control.py) or called from
+a Python callback; otherwise, or with fast=False, the Python law.
 
 Samples are taken every ``record_every`` steps after an extra mj_forward at the sampled state,
 so the law's output, MuJoCo's wrist forces (force/torque sensors at B and D) and the weld
@@ -38,10 +40,12 @@ from controller.fast import (
 )
 from controller.law import ASCLaw, LawOutput
 from controller.methods import make_law
+from controller.native import CTX_STATUS, callback_pointer
 from controller.params import Scenario
 from controller.planner import _active_asc, unprotected_asc_error
 from controller.result import LAMBDA_NAMES, RunResult
 from experiments.model import QPOS_NAMES, build_model, set_state
+from experiments.native_control import native_context
 from experiments.sampling import SampleBuffer
 
 __all__ = ["run_mujoco", "TorqueSource"]
@@ -68,6 +72,7 @@ def run_mujoco(
     progress: bool = False,
     fast: bool = True,
     timing: dict[str, float] | None = None,
+    native: bool = True,
 ) -> RunResult:
     """Simulate the scenario in MuJoCo with the law in the loop.
 
@@ -82,6 +87,9 @@ def run_mujoco(
         fast: evaluate the law in the callback through the compiled kernel of
             :mod:`controller.fast` (set L1-L2-R1; other sets, ``source`` and a missing numba
             use the Python ``law.evaluate``). False: always the Python law.
+        native: with the kernel, install it as a native C callback (controller/native.py,
+            no Python per RK4 stage) where available; False: a Python callback that calls
+            the kernel (same results).
         timing: if given, filled with wall_s (the stepping loop), sample_s (recording samples:
             the extra mj_forward, law output, wrist forces, weld violation), result_s
             (building the RunResult) and steps.
@@ -112,6 +120,7 @@ def run_mujoco(
     params, wins, buf = (fl.params, fl.windows, fl.buf) if use_fast else (None, None, None)
     sampling = [False]
     warn = data.warning.number
+    nctx = native_context(fl, data, idx) if use_fast and native else None
 
     q0, dq0, _ = law.plan.joints(np.asarray(0.0))
     set_state(model, data, q0, dq0)
@@ -147,7 +156,10 @@ def run_mujoco(
     error = None
     wall0 = time.perf_counter()
     sample_s = 0.0
-    mujoco.set_mjcb_control(callback)
+    if nctx is not None:
+        nctx.activate()
+        nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1]
+    mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
     try:
         for k in range(n_steps + 1):
             if k % every == 0 or k == n_steps:
@@ -155,6 +167,8 @@ def run_mujoco(
                 sampling[0] = True
                 mujoco.mj_forward(model, data)
                 sampling[0] = False
+                if nctx is not None:
+                    _native_outcome(nctx, fl, state)
                 if state["error"] is not None:
                     error = str(state["error"])
                     break
@@ -170,11 +184,15 @@ def run_mujoco(
             if k == n_steps:
                 break
             mujoco.mj_step(model, data)
+            if nctx is not None and nstatus[0]:
+                _native_outcome(nctx, fl, state)
             error = _check(data, state, qpos, qvel, warn, qadr)
             if error:
                 break
     finally:
         mujoco.set_mjcb_control(None)
+        if nctx is not None:
+            nctx.deactivate()
     wall1 = time.perf_counter()
     if progress:
         _progress(data.time, T, wall0, end=True)
@@ -194,6 +212,24 @@ def run_mujoco(
             steps=float(round(data.time / dt)),
         )
     return result
+
+
+def _native_outcome(nctx, fl: FastLaw, state: dict) -> None:
+    """After a native-callback forward or step: the Python law's error for its first failed
+    call goes to state["error"]; otherwise the kernel buffer holds the last output."""
+    if nctx.status == STATUS_OK:
+        state["out"] = _IN_KERNEL_BUFFER
+        return
+    st, t, thR, dthR = nctx.failure()
+    try:
+        fl.fallback(st, t, thR, dthR)
+    except TestbedError as exc:
+        state["error"] = f"{exc}"
+        return
+    raise RuntimeError(
+        f"native callback: kernel status {st} at t = {t:.6f} s where the Python law gives "
+        "torques; run with native=False"
+    )
 
 
 def _check(data, state, qpos, qvel, warn, qadr) -> str | None:

@@ -9,6 +9,7 @@ for α̂ because α̂ corrects α.
 
 from __future__ import annotations
 
+import ctypes
 import zlib
 
 import numpy as np
@@ -160,13 +161,14 @@ def _mj(**control):
     return Scenario(sim=MEASURED_SIM, control=ControlParams(**control))
 
 
+@pytest.mark.parametrize("native", [True, False], ids=["native_callback", "python_callback"])
 @pytest.mark.parametrize(
     "control", [{}, {"window": (0.1, 0.2)}], ids=["paper", "window_0.1-0.2"]
 )
-def test_mujoco_run_is_the_same_with_the_kernel_and_the_python_law(control):
+def test_mujoco_run_is_the_same_with_the_kernel_and_the_python_law(control, native):
     scn = _mj(**control)
     law = ASCLaw(scn)
-    a = run_mujoco(scn, law, t_end=0.3, fast=True)
+    a = run_mujoco(scn, law, t_end=0.3, fast=True, native=native)
     b = run_mujoco(scn, law, t_end=0.3, fast=False)
     assert a.completed and b.completed, (a.error, b.error)
     assert len(a.t) == len(b.t) == 301
@@ -182,12 +184,41 @@ def test_mujoco_run_is_the_same_with_the_kernel_and_the_python_law(control):
     np.testing.assert_allclose(a.extra["mj_lam_R_x"], b.extra["mj_lam_R_x"], rtol=0, atol=1e-9)
 
 
-def test_mujoco_run_stops_with_the_same_kinematics_error():
+@pytest.mark.parametrize("native", [True, False], ids=["native_callback", "python_callback"])
+def test_mujoco_run_stops_with_the_same_kinematics_error(native):
     """F0* = 5 N in an early window lets the chain sag until arm L cannot close it."""
     scn = _mj(F0_max=5.0, window=(0.05, 0.6))
     law = ASCLaw(scn)
-    a = run_mujoco(scn, law, t_end=0.3, fast=True)
+    a = run_mujoco(scn, law, t_end=0.3, fast=True, native=native)
     b = run_mujoco(scn, law, t_end=0.3, fast=False)
     assert not a.completed and "arm L is out of reach" in a.error
     assert a.error == b.error
     np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9)  # torques grow to ~2e3 N m at the end
+
+
+def test_native_callback_finds_the_time_and_is_inert_without_a_context():
+    import mujoco
+
+    from controller import native
+    from experiments.model import build_model
+    from experiments.native_control import mjdata_time_offset, native_context
+
+    scn = _mj()
+    model = build_model(scn)
+    data = mujoco.MjData(model)
+    off = mjdata_time_offset(data)
+    assert off is not None
+    data.time = 0.123456789
+    raw = np.frombuffer(ctypes.string_at(data._address + off, 8), dtype=np.float64)[0]
+    assert raw == 0.123456789
+    fl = fast.FastLaw(ASCLaw(scn))
+    assert native_context(fl, data, np.arange(9)) is not None
+    # no active context: the installed pointer leaves ctrl alone
+    data.ctrl[:] = 7.0
+    mujoco.set_mjcb_control(native.callback_pointer())
+    try:
+        mujoco.mj_step(model, data)
+    finally:
+        mujoco.set_mjcb_control(None)
+    np.testing.assert_array_equal(data.ctrl, 7.0)

@@ -1,0 +1,200 @@
+"""The compiled law as a native control callback (a C function pointer; numba, no MuJoCo).
+
+``mujoco.set_mjcb_control`` installs a ctypes function pointer directly as MuJoCo's
+``mjcb_control``, so this callback runs with no Python at all: per RK4 stage it reads the
+time from the ``mjData*`` it is given (at a byte offset the caller determines), θR and θ̇R
+from qpos/qvel, runs :func:`controller.fast._law` and writes the torques into ctrl.
+
+The callback ``void(const void* m, void* d)`` has no user-data argument, so it finds its
+context (addresses of the parameter, window, index, output and simulator arrays, the time
+offset, a status slot) through one process-wide slot: an int64 that llvmlite exports under
+the symbol :data:`SYMBOL`, which the cached machine code references (resolved again in every
+process, so ``cache=True`` works). One run at a time per process, as mjcb_control itself is
+process-global. With the slot empty (0) the callback does nothing.
+
+Where the kernel returns a status other than OK the callback stores the status and the
+inputs of that call, sets all controls to 0 for the rest of the run (what the Python
+callback does on an error), and the caller asks the Python law at the stored inputs for the
+exception (:meth:`NativeContext.failure`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import warnings
+
+import numpy as np
+
+from controller import fast
+
+__all__ = ["available", "NativeContext", "callback_pointer"]
+
+SYMBOL = "asc_testbed_native_ctx_v1"
+"""Name of the exported int64 that holds the address of the active context (0: none)."""
+
+(CTX_P, CTX_WIN, CTX_NWIN, CTX_IDX, CTX_BUF, CTX_TIME_OFF, CTX_CTRL, CTX_NU, CTX_QPOS,
+ CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL) = range(14)
+CTX_SIZE = 16
+
+_SLOT = (ctypes.c_int64 * 1)()
+_callback = None
+
+if fast.AVAILABLE:
+    import llvmlite.binding as _llvm
+    from llvmlite import ir as _ir
+    from numba import carray, cfunc, types
+    from numba.extending import intrinsic
+
+    _llvm.add_symbol(SYMBOL, ctypes.addressof(_SLOT))
+
+    @intrinsic
+    def _ctx_address(typingctx):
+        def codegen(context, builder, signature, args):
+            gv = builder.module.globals.get(SYMBOL)
+            if gv is None:
+                gv = _ir.GlobalVariable(builder.module, _ir.IntType(64), name=SYMBOL)
+                gv.linkage = "external"
+            return builder.load(gv)
+
+        return types.int64(), codegen
+
+    @intrinsic
+    def _f64(typingctx, addr):
+        rt = types.CPointer(types.float64)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(rt))
+
+        return rt(types.int64), codegen
+
+    @intrinsic
+    def _i64(typingctx, addr):
+        rt = types.CPointer(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(rt))
+
+        return rt(types.int64), codegen
+
+    @intrinsic
+    def _address(typingctx, ptr):
+        def codegen(context, builder, signature, args):
+            return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+
+        return types.int64(types.voidptr), codegen
+
+    def _native_control(m, d):
+        a = _ctx_address()
+        if a == 0:
+            return
+        c = carray(_i64(a), (CTX_SIZE,))
+        ctrl = carray(_f64(c[CTX_CTRL]), (c[CTX_NU],))
+        if c[CTX_STATUS] != 0:
+            for i in range(ctrl.shape[0]):
+                ctrl[i] = 0.0
+            return
+        t = carray(_f64(_address(d) + c[CTX_TIME_OFF]), (1,))[0]
+        p = carray(_f64(c[CTX_P]), (fast.N_PARAMS,))
+        win = carray(_f64(c[CTX_WIN]), (c[CTX_NWIN], 2))
+        idx = carray(_i64(c[CTX_IDX]), (9,))
+        buf = carray(_f64(c[CTX_BUF]), (fast.BUF_SIZE,))
+        qpos = carray(_f64(c[CTX_QPOS]), (c[CTX_NQ],))
+        qvel = carray(_f64(c[CTX_QVEL]), (c[CTX_NV],))
+        t1, t2, t3 = qpos[idx[0]], qpos[idx[1]], qpos[idx[2]]
+        d1, d2, d3 = qvel[idx[3]], qvel[idx[4]], qvel[idx[5]]
+        st = fast._law(t, t1, t2, t3, d1, d2, d3, p, win, buf)
+        if st == 0:
+            ctrl[idx[6]] = buf[0]
+            ctrl[idx[7]] = buf[1]
+            ctrl[idx[8]] = buf[2]
+            return
+        c[CTX_STATUS] = st
+        fail = carray(_f64(c[CTX_FAIL]), (7,))
+        fail[0], fail[1], fail[2], fail[3] = t, t1, t2, t3
+        fail[4], fail[5], fail[6] = d1, d2, d3
+        for i in range(ctrl.shape[0]):
+            ctrl[i] = 0.0
+
+
+def _build():
+    """Compile (or load from numba's cache) the callback once per process."""
+    global _callback
+    if _callback is None and fast.AVAILABLE:
+        sig = types.void(types.voidptr, types.voidptr)
+        try:
+            _callback = cfunc(sig, cache=True, error_model="numpy")(_native_control)
+        except RuntimeError as exc:  # no writable cache directory
+            warnings.warn(
+                f"numba cache unavailable ({exc}); compiling without cache", stacklevel=2
+            )
+            _callback = cfunc(sig, cache=False, error_model="numpy")(_native_control)
+    return _callback
+
+
+def available() -> bool:
+    """True if the native callback can be used (numba present; compiles it on first use)."""
+    return _build() is not None
+
+
+def callback_pointer():
+    """The ctypes function pointer for mujoco.set_mjcb_control (None without numba)."""
+    cb = _build()
+    return None if cb is None else cb.ctypes
+
+
+class NativeContext:
+    """The context of one run for the native callback; keeps every array it points to alive.
+
+    Args:
+        fl: the compiled law (its params, windows and buf are used in place).
+        qpos, qvel, ctrl: the simulator's arrays (C-contiguous float64, not reallocated
+            during the run).
+        idx: int64 (9,): qpos addresses of θR, qvel addresses of θ̇R, ctrl indices of the set.
+        time_offset: byte offset of the time (float64) in the structure the callback's
+            second argument points to.
+    """
+
+    def __init__(self, fl, qpos, qvel, ctrl, idx, time_offset: int):
+        arrays = {
+            "p": np.ascontiguousarray(fl.params, dtype=np.float64),
+            "win": np.ascontiguousarray(fl.windows, dtype=np.float64).reshape(-1, 2),
+            "idx": np.ascontiguousarray(idx, dtype=np.int64),
+            "buf": fl.buf,
+            "fail": np.zeros(7),
+        }
+        for name, a in (("qpos", qpos), ("qvel", qvel), ("ctrl", ctrl), ("buf", fl.buf)):
+            if not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
+                raise ValueError(f"{name} must be a writable C-contiguous float64 array")
+        self._keep = (arrays, qpos, qvel, ctrl)
+        self.fail = arrays["fail"]
+        c = np.zeros(CTX_SIZE, dtype=np.int64)
+        c[CTX_P] = arrays["p"].ctypes.data
+        c[CTX_WIN] = arrays["win"].ctypes.data
+        c[CTX_NWIN] = arrays["win"].shape[0]
+        c[CTX_IDX] = arrays["idx"].ctypes.data
+        c[CTX_BUF] = fl.buf.ctypes.data
+        c[CTX_TIME_OFF] = int(time_offset)
+        c[CTX_CTRL], c[CTX_NU] = ctrl.ctypes.data, ctrl.shape[0]
+        c[CTX_QPOS], c[CTX_NQ] = qpos.ctypes.data, qpos.shape[0]
+        c[CTX_QVEL], c[CTX_NV] = qvel.ctypes.data, qvel.shape[0]
+        c[CTX_FAIL] = self.fail.ctypes.data
+        self.ctx = c
+
+    def activate(self) -> None:
+        """Make this the context the native callback uses (until :meth:`deactivate`)."""
+        _SLOT[0] = int(self.ctx.ctypes.data)
+
+    def deactivate(self) -> None:
+        """Empty the slot: the callback does nothing afterwards."""
+        if _SLOT[0] == int(self.ctx.ctypes.data):
+            _SLOT[0] = 0
+
+    @property
+    def status(self) -> int:
+        """0, or the first non-OK status (controller.fast.STATUS_*) of this run."""
+        return int(self.ctx[CTX_STATUS])
+
+    def failure(self) -> tuple[int, float, np.ndarray, np.ndarray]:
+        """(status, t, θR, θ̇R) of the first call whose status was not OK."""
+        f = self.fail
+        return self.status, float(f[0]), f[1:4].copy(), f[4:7].copy()

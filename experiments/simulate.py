@@ -17,6 +17,7 @@ violation all belong to the same MuJoCo state.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -55,6 +56,10 @@ TorqueSource = Callable[[float, np.ndarray, np.ndarray], LawOutput]
 
 STARTUP_S = 0.01
 """Samples before this time are left out of wrist_force_max_rel_error (soft-weld start-up)."""
+
+_RUN_LOCK = threading.Lock()
+"""Held while a run's control callback is installed: runs in threads of one process (e.g. a
+Dask worker with several threads) take turns instead of sharing the global callback."""
 
 _IN_KERNEL_BUFFER = object()
 """Marker in state["out"]: the sample's LawOutput is the compiled kernel's buffer."""
@@ -156,11 +161,12 @@ def run_mujoco(
     error = None
     wall0 = time.perf_counter()
     sample_s = 0.0
-    if nctx is not None:
-        nctx.activate()
-        nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1]
-    mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
+    nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1] if nctx is not None else None
+    _RUN_LOCK.acquire()  # mjcb_control (and the native slot) are process-global
     try:
+        if nctx is not None:
+            nctx.activate()
+        mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
         for k in range(n_steps + 1):
             if k % every == 0 or k == n_steps:
                 ts = time.perf_counter()
@@ -193,6 +199,7 @@ def run_mujoco(
         mujoco.set_mjcb_control(None)
         if nctx is not None:
             nctx.deactivate()
+        _RUN_LOCK.release()
     wall1 = time.perf_counter()
     if progress:
         _progress(data.time, T, wall0, end=True)

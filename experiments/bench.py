@@ -9,10 +9,13 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     the first and last sample, so that (b) is the cost of physics + callback + law (the
     default: the compiled law as a native callback; also timed from a Python callback, and
     with ``--python-law`` the Python law);
-(c) ``logging_overhead_fraction``: in a run with the default recording (every 1 ms), the
-    fraction of its wall time spent recording samples (the extra mj_forward, the law's
-    output, wrist forces, weld violation), building the result and writing its outputs
-    (write_run; the rerun recording with experiments.record.write_recording);
+(c) ``logging_overhead_fraction``: the rerun logging of a run with the default sampling
+    (every 1 ms): the time of experiments.record.write_recording (buffered columns, one
+    send_columns per entity, saved to the .rrd; rerun already imported in the process, as
+    in every sweep worker after its first run) as a fraction of that run's wall time.
+    ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
+    building the result, write_run (timeseries.csv ...) and the recording, as a fraction of
+    the run's total wall time including them;
 (d) ``sweep_wall_s``: wall time of the default sweep (experiments.sweep.run_sweep, its default
     workers, recordings and figures) in a temporary folder.
 
@@ -111,7 +114,8 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
     logging = timing["sample_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
     total = timing["wall_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
     return {
-        "fraction": logging / total,
+        "fraction": (rec_s / timing["wall_s"]) if rec_s is not None else float("nan"),
+        "output_fraction": logging / total,
         "run_wall_s": total,
         "sample_s": timing["sample_s"],
         "result_s": timing["result_s"],
@@ -197,6 +201,9 @@ def run_bench(
             pycb.append(testbed_steps_per_s(scn, law, native=False))
             if python_law:
                 slow.append(testbed_steps_per_s(scn, law, fast=False))
+            if i == 0:  # warm-up: rerun's import and first stream are paid once per process
+                logging_overhead(_paper_scenario(0.05), ASCLaw(_paper_scenario(0.05)),
+                                 Path(tmp) / "warmup")
             logs.append(logging_overhead(scn, law, Path(tmp) / f"log{i}"))
         if sweep:
             for i in range(repeat):
@@ -211,6 +218,7 @@ def run_bench(
         "testbed_steps_per_s": b_med,
         "ratio": b_med / a_med,
         "logging_overhead_fraction": statistics.median(lf),
+        "output_overhead_fraction": statistics.median([x["output_fraction"] for x in logs]),
         "sweep_wall_s": statistics.median(walls) if walls else None,
         "n_runs": n_runs if walls else None,
         "cores": os.cpu_count(),
@@ -263,7 +271,7 @@ def format_report(r: dict) -> str:
         row("(a) bare mj_step steps/s", "bare_steps_per_s", ",.0f"),
         row("(b) closed-loop testbed steps/s", "testbed_steps_per_s", ",.0f"),
         row("ratio (b)/(a)", "ratio", ".3f"),
-        row("(c) logging overhead (fraction)", "logging_overhead_fraction", ".3f"),
+        row("(c) rerun logging overhead (fraction)", "logging_overhead_fraction", ".3f"),
         row("(d) default sweep wall, s", "sweep_wall_s", ".2f"),
         f"ratio of the medians (b)/(a) = {r['ratio']:.3f} (target >= 0.5)",
     ]
@@ -282,7 +290,8 @@ def format_report(r: dict) -> str:
     lines.append(
         f"logging (median, s): samples {lb['sample_s']:.3f}, result {lb['result_s']:.3f}, "
         f"write_run {lb['write_run_s']:.3f}, recording "
-        f"{'-' if rec is None else format(rec, '.3f')} of a {lb['run_wall_s']:.3f} s run"
+        f"{'-' if rec is None else format(rec, '.3f')} of a {lb['run_wall_s']:.3f} s run; "
+        f"all outputs together {r['output_overhead_fraction']:.3f} of it"
     )
     sweep_runs = "" if r["n_runs"] is None else f", {r['n_runs']} runs"
     lines.append(f"sweep: {r['sweep_note']}{sweep_runs}")

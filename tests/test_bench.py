@@ -26,7 +26,9 @@ def test_bench_json_schema(capsys):
         assert k in r, k
     assert r["bare_steps_per_s"] > 0 and r["testbed_steps_per_s"] > 0
     assert r["ratio"] == pytest.approx(r["testbed_steps_per_s"] / r["bare_steps_per_s"], rel=1e-12)
-    assert 0.0 < r["logging_overhead_fraction"] < 1.0
+    # recording time / run time: can exceed 1 for this 0.05 s run; the wider fraction cannot
+    assert r["logging_overhead_fraction"] > 0.0
+    assert 0.0 < r["output_overhead_fraction"] < 1.0
     assert r["sweep_wall_s"] is None and r["n_runs"] is None  # --no-sweep
     assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
     s = r["spread"]["ratio"]

@@ -193,7 +193,7 @@ def _executor_dask(todo, folder, record, done, scheduler: str) -> None:
             "--scheduler needs dask distributed: pip install -c constraints.txt -e '.[dask]'"
         ) from None
     try:
-        client = Client(scheduler, timeout="10s")
+        client = Client(scheduler, timeout="5s")
     except (OSError, TimeoutError) as exc:
         raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
     try:

@@ -53,7 +53,7 @@ from controller.params import Scenario
 from controller.result import RunResult
 from experiments.model import QPOS_NAMES, build_spec, set_state, to_xml
 from experiments.sampling import SampleBuffer
-from experiments.simulate import WORKSPACE_LIMIT_M, _result, run_mujoco
+from experiments.simulate import _RUN_LOCK, WORKSPACE_LIMIT_M, _result, run_mujoco
 
 __all__ = ["run_batch", "BatchUnavailable"]
 
@@ -261,6 +261,7 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
     alive = np.ones(n, dtype=bool)
     chunk = every * SAMPLES_PER_CALL
     t0 = time.perf_counter()
+    _RUN_LOCK.acquire()  # mjcb_control is process-global: runs in other threads wait
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(cf.ctypes)
     try:
@@ -299,6 +300,7 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
         bs.forward()
     finally:
         mujoco.set_mjcb_control(previous)
+        _RUN_LOCK.release()
     t2 = time.perf_counter()
     tm["sample_s"] = t2 - t1
     m = ks.size

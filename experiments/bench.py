@@ -141,6 +141,29 @@ def sweep_wall(folder: Path) -> tuple[float | None, int | None, str]:
     return wall, len(sweep.runs), note
 
 
+def sweep_scaling(
+    sizes: tuple[int, ...] = (4, 8, 16), workers: tuple[int, ...] = (1, 2)
+) -> list[dict[str, float]]:
+    """Wall time of sweeps of n runs (F0* evenly from 50 N to 200 N on the paper scenario,
+    all of which complete; recordings on, figures off) for each number of workers, s."""
+    from experiments.sweep import run_sweep
+    from experiments.sweep_spec import build_sweep
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            F0s = [float(x) for x in np.round(np.linspace(50.0, 200.0, n), 6)]
+            spec = build_sweep(None, "<paper scenario>", [], F0s, [], {}, f"<scaling {n}>")
+            for w in workers:
+                t0 = time.perf_counter()
+                res = run_sweep(spec, Path(tmp) / f"n{n}_w{w}", workers=w, figures=False,
+                                progress=False)
+                wall = time.perf_counter() - t0
+                out.append({"n_runs": n, "workers": w, "wall_s": wall,
+                            "per_run_s": wall / n, "all_completed": res.all_completed})
+    return out
+
+
 def _stats(xs: list[float]) -> dict[str, float | None]:
     if not xs:
         return {"median": None, "min": None, "max": None}
@@ -345,6 +368,11 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
         help="also time the closed loop with the Python law in the callback (fast=False)",
     )
     p.add_argument(
+        "--scaling",
+        action="store_true",
+        help="instead: sweep wall time for 4, 8, 16 runs with 1 and 2 workers",
+    )
+    p.add_argument(
         "--profile",
         choices=["fast", "python"],
         default=None,
@@ -357,6 +385,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmark and print the table (or JSON)."""
     if args.profile is not None:
         return _profile(args.duration, args.profile == "fast")
+    if args.scaling:
+        rows = sweep_scaling()
+        if args.json:
+            print(json.dumps({"sweep_scaling": rows, "cores": os.cpu_count(),
+                              "load_average_end": list(os.getloadavg())}, indent=2))
+        else:
+            print(f"{'runs':>5s} {'workers':>8s} {'wall s':>8s} {'s/run':>7s}")
+            for r in rows:
+                print(f"{r['n_runs']:5d} {r['workers']:8d} {r['wall_s']:8.1f} "
+                      f"{r['per_run_s']:7.2f}")
+        return 0
     r = run_bench(args.repeat, args.sweep, args.duration, args.python_law)
     if args.json:
         print(json.dumps(r, indent=2))

@@ -121,7 +121,7 @@ def test_quick_search_writes_every_combination(tmp_path):
     ]
     assert len(net) == 4 and all(math.isfinite(x) for x in net)
     # trapezoid at 2 ms on a 250 mm sag: measured |error| < 1e-3 J; 5e-3 J catches a sign.
-    # (eps_state runs switch on the state inside RK4 steps: their balance is off by ~5 %.)
+    # (eps_state runs switch on the state inside RK4 steps: their balance is off by ~0.05 J.)
     np.testing.assert_allclose(net, e[1] - e[0], atol=5e-3)
     for r in rows:  # the relative errors are against the paper's numbers
         if r["E_narrow"] not in ("", "nan"):

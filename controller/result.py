@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.actuation import ActuationSet
-from controller.energy import actuator_energy, net_work
+from controller.energy import actuator_energy, mechanical_energy_variation, net_work
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
 
@@ -96,6 +96,9 @@ class RunResult:
             "windows_s": [list(w) for w in self.windows],
             "energy_J": float(actuator_energy(self.t[ok], self.tau[ok], self.omega()[ok])),
             "net_work_J": float(net_work(self.t[ok], self.tau[ok], self.omega()[ok])),
+            "energy_abs_net_power_J": float(
+                mechanical_energy_variation(self.t[ok], self.tau[ok], self.omega()[ok])
+            ),
             "max_abs_torque_Nm": {
                 j: float(np.max(np.abs(self.tau[ok, i]))) if ok.any() else None
                 for i, j in enumerate(S.joints)

@@ -50,6 +50,10 @@ def _spec(sets: list[str], label: str) -> SweepSpec:
     )
 
 
+_ENERGY_KEYS = {"abs_work": "energy_J", "abs_net_power": "energy_abs_net_power_J"}
+"""Energy definitions of experiments/calibrate.py → summary keys."""
+
+
 def _calibrated() -> tuple[list[str], str] | None:
     """(overrides, energy definition) of the calibration, or None when it found none."""
     try:
@@ -61,8 +65,13 @@ def _calibrated() -> tuple[list[str], str] | None:
     return list(CALIBRATED["overrides"]), str(CALIBRATED.get("energy_definition", "abs_power"))
 
 
-def paper_table(spec: SweepSpec, rows: list[dict], label: str) -> list[dict[str, str]]:
-    """Rows (quantity, paper, testbed, agreement) for one scenario's two runs."""
+def paper_table(
+    spec: SweepSpec, rows: list[dict], label: str, energy_key: str = "energy_J"
+) -> list[dict[str, str]]:
+    """Rows (quantity, paper, testbed, agreement) for one scenario's two runs.
+
+    Both energy definitions are shown for every scenario; energy_key is the one the scenario
+    was calibrated for (shown first)."""
     base = spec.base
     S = ActuationSet(tuple(base.control.actuated))
     t_asc = planned_asc_times(base, (S,))[S.name]
@@ -94,36 +103,40 @@ def paper_table(spec: SweepSpec, rows: list[dict], label: str) -> list[dict[str,
             "agreement": "yes (to 0.01 s)" if ok else "no",
         }
     )
-    e1 = narrow["energy_J"] if narrow and narrow["completed"] else None
-    e2 = wide["energy_J"] if wide and wide["completed"] else None
-    for name, e, ref in (
-        (f"energy, F0* = {PAPER.F0_max_N:g} N neighbourhood, J", e1, PAPER.energy_J),
-        (
-            f"energy, {PAPER.wide_window_s[0]:g}-{PAPER.wide_window_s[1]:g} s neighbourhood, J",
-            e2,
-            PAPER.energy_wide_J,
-        ),
-    ):
-        good = e is not None and abs(e - ref) <= 0.10 * ref
+    defs = [("energy_J", "∫Σ|τω|dt (actuator energy)")]
+    defs.append(("energy_abs_net_power_J", "∫|Στω|dt (variation of K+U)"))
+    if energy_key == "energy_abs_net_power_J":
+        defs.reverse()  # the calibrated definition first
+    for key, what in defs:
+        e1 = narrow[key] if narrow and narrow["completed"] else None
+        e2 = wide[key] if wide and wide["completed"] else None
+        mark = " (calibrated definition)" if key == energy_key and label == "calibrated" else ""
+        for name, e, ref in (
+            (f"energy {what}, F0* = {PAPER.F0_max_N:g} N neighbourhood, J{mark}", e1,
+             PAPER.energy_J),
+            (f"energy {what}, {PAPER.wide_window_s[0]:g}-{PAPER.wide_window_s[1]:g} s, J{mark}",
+             e2, PAPER.energy_wide_J),
+        ):
+            good = e is not None and abs(e - ref) <= 0.10 * ref
+            out.append(
+                {
+                    "quantity": name,
+                    "paper": f"{ref:.3f}",
+                    "testbed": "-" if e is None else f"{e:.3f}",
+                    "agreement": f"{'yes' if good else 'no'} ({rel(e, ref)}; 10 % asked)",
+                }
+            )
+        paper_trend = (PAPER.energy_wide_J - PAPER.energy_J) / PAPER.energy_J
+        trend = None if e1 is None or e2 is None else (e2 - e1) / e1
         out.append(
             {
-                "quantity": name,
-                "paper": f"{ref:.3f}",
-                "testbed": "-" if e is None else f"{e:.3f}",
-                "agreement": f"{'yes' if good else 'no'} ({rel(e, ref)})",
+                "quantity": f"trend of {what}: the wider neighbourhood needs",
+                "paper": f"less ({100 * paper_trend:+.1f} %)",
+                "testbed": "-" if trend is None else
+                f"{'less' if trend < 0 else 'more'} ({100 * trend:+.1f} %)",
+                "agreement": "-" if trend is None else ("yes" if trend < 0 else "no"),
             }
         )
-    paper_trend = (PAPER.energy_wide_J - PAPER.energy_J) / PAPER.energy_J
-    trend = None if e1 is None or e2 is None else (e2 - e1) / e1
-    out.append(
-        {
-            "quantity": "trend: energy of the wider neighbourhood",
-            "paper": f"lower ({100 * paper_trend:+.1f} %)",
-            "testbed": "-" if trend is None else
-            f"{'lower' if trend < 0 else 'higher'} ({100 * trend:+.1f} %)",
-            "agreement": "-" if trend is None else ("yes" if trend < 0 else "no"),
-        }
-    )
     for r, lab in ((narrow, "F0* = 50 N"), (wide, "wider")):
         if r and r["max_path_deviation_m"] is not None:
             out.append(
@@ -157,20 +170,20 @@ def reproduce(out: Path, workers: int | None = None, force: bool = False,
     """Run the paper's two neighbourhoods (default and calibrated scenario), print and write
     out/reproduce.md and out/reproduce.csv. Returns the exit status (1 if a run failed)."""
     out = Path(out)
-    cases: list[tuple[str, list[str]]] = [("paper defaults", [])]
+    cases: list[tuple[str, list[str], str]] = [("paper defaults", [], "energy_J")]
     cal = _calibrated()
     if cal is not None:
-        cases.append(("calibrated", cal[0]))
+        cases.append(("calibrated", cal[0], _ENERGY_KEYS.get(cal[1], "energy_J")))
     table: list[dict[str, str]] = []
     status = 0
-    for label, sets in cases:
+    for label, sets, energy_key in cases:
         spec = _spec(sets, label)
         folder = out / label.replace(" ", "_")
         res = run_sweep(spec, folder, workers=workers, force=force, progress=progress)
         print(f"{label}: {folder}")
         print(format_table(res.rows))
         status |= 0 if res.all_completed else 1
-        table += paper_table(spec, res.rows, label)
+        table += paper_table(spec, res.rows, label, energy_key)
     if cal is None:
         table.append(
             {

@@ -55,8 +55,9 @@ ROW_COLUMNS: tuple[str, ...] = (
     "completed",
     "error",
 )
-"""Columns of sweep.csv (grid keys follow). width_s is the total length of the
-neighbourhood(s), s; window_s "t0-t1" in s; max_abs_torque_Nm over all actuated joints."""
+"""Columns of sweep.csv (energy_abs_net_power_J, ∫|Στω|dt in J, and the grid keys
+follow). width_s is the total length of the neighbourhood(s), s; window_s "t0-t1" in s;
+max_abs_torque_Nm over all actuated joints."""
 
 RECORDING = "recording.rrd"
 LOCK = ".sweep.lock"
@@ -109,6 +110,7 @@ def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None
         "max_abs_F0_N": s.get("max_abs_F0_N"),
         "completed": bool(s.get("completed", False)) and error is None,
         "error": error if error is not None else s.get("error"),
+        "energy_abs_net_power_J": s.get("energy_abs_net_power_J"),
     }
     for k, v in spec.params.items():
         if k not in ("F0_max_N", "window_s"):
@@ -282,7 +284,10 @@ def _bar(total: int, initial: int, enabled: bool):
 
 
 def _csv_text(rows: list[dict]) -> str:
-    cols = list(ROW_COLUMNS) + sorted({k for r in rows for k in r} - set(ROW_COLUMNS))
+    extra = ["energy_abs_net_power_J"]
+    cols = list(ROW_COLUMNS) + extra + sorted(
+        {k for r in rows for k in r} - set(ROW_COLUMNS) - set(extra)
+    )
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
     w.writeheader()

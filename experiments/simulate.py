@@ -163,6 +163,11 @@ def run_mujoco(
     sample_s = 0.0
     nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1] if nctx is not None else None
     _RUN_LOCK.acquire()  # mjcb_control (and the native slot) are process-global
+    # MuJoCo's warnings go into the run's error message instead of stdout (process-global too)
+    warnings_seen: list[str] = []
+    previous_warning = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(warnings_seen.append)
+    state["warnings"] = warnings_seen
     try:
         if nctx is not None:
             nctx.activate()
@@ -197,6 +202,7 @@ def run_mujoco(
                 break
     finally:
         mujoco.set_mjcb_control(None)
+        mujoco.set_mju_user_warning(previous_warning)
         if nctx is not None:
             nctx.deactivate()
         _RUN_LOCK.release()
@@ -243,7 +249,9 @@ def _check(data, state, qpos, qvel, warn, qadr) -> str | None:
     """The reason to stop after a step, or None (runs every step: compiled state_check on
     the views qpos, qvel and warn = data.warning.number)."""
     if state["error"] is not None:
-        return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s)"
+        seen = state.get("warnings")
+        also = f"; MuJoCo warned first: {seen[0].strip()}" if seen else ""
+        return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s{also})"
     code = state_check(qpos, qvel, warn, qadr[6], qadr[7], WORKSPACE_LIMIT_M)
     if code == CHECK_OK:
         return None
@@ -251,7 +259,9 @@ def _check(data, state, qpos, qvel, warn, qadr) -> str | None:
         return f"MuJoCo state is not finite at t = {data.time:.4f} s"
     if code == CHECK_WARNING:
         i = int(np.flatnonzero(warn)[0])
-        return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s"
+        seen = state.get("warnings")
+        text = f": {seen[0].strip()}" if seen else ""
+        return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s{text}"
     if code == CHECK_WORKSPACE:
         return (
             f"the object left the workspace (|P| > {WORKSPACE_LIMIT_M} m) "

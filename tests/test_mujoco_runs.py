@@ -66,7 +66,8 @@ def test_mujoco_confirms_the_analytic_modified_motion(paper_runs):
     dP = np.hypot(*(r.q[ok, 6:8] - a.q[idx[ok], 6:8]).T)
     assert dP.max() < 1e-3  # m, against a peak deviation of 0.25 m; measured 2e-4
     assert r.summary()["energy_J"] == pytest.approx(a.summary()["energy_J"], rel=2e-3)
-    assert r.summary()["max_path_deviation_m"] == pytest.approx(a.summary()["max_path_deviation_m"], rel=1e-2)
+    dev_mj, dev_plan = (x.summary()["max_path_deviation_m"] for x in (r, a))
+    assert dev_mj == pytest.approx(dev_plan, rel=1e-2)
 
 
 def test_without_the_method_required_torques_grow_like_one_over_distance():
@@ -81,3 +82,16 @@ def test_without_the_method_required_torques_grow_like_one_over_distance():
     assert p[-1] > 20 * p[0]
     # peak |tau| · distance tends to a constant: 1/d growth, not a finite bump
     np.testing.assert_allclose(p[1:] * d[at][1:], p[-1] * d[at][-1], rtol=0.25)
+
+
+def test_a_failing_run_reports_mujocos_warning_in_its_error_not_on_stdout(capfd):
+    """F0* = 20 N: the bounded wrist force cannot hold the object, the left arm is driven to
+    the edge of its workspace with huge torques; MuJoCo flags the control (mjWARN_BADCTRL)
+    and the law then finds arm L out of reach. The run stops with completed = false, the
+    time and MuJoCo's own warning text; MuJoCo prints nothing itself."""
+    r = run_mujoco(_scn(F0_max=20.0), t_end=2.95)
+    out, err = capfd.readouterr()
+    assert not r.completed
+    assert "arm L is out of reach at t = 2.87" in r.error, r.error
+    assert "MuJoCo warned first: Nan, Inf or huge value in CTRL" in r.error, r.error
+    assert "WARNING" not in out and "WARNING" not in err

@@ -43,7 +43,9 @@ def mass_matrix(sys: SystemParams, q: npt.ArrayLike) -> np.ndarray:
     m2b2 = sys.m2 * sys.b2
     for _, k, _s in _ARM:
         c2 = np.cos(q[..., k + 1])
-        M[..., k, k] = sys.m1 * sys.b1**2 + sys.m2 * (sys.a1**2 + 2 * sys.a1 * sys.b2 * c2 + sys.b2**2)
+        M[..., k, k] = sys.m1 * sys.b1**2 + sys.m2 * (
+            sys.a1**2 + 2 * sys.a1 * sys.b2 * c2 + sys.b2**2
+        )
         M[..., k, k + 1] = M[..., k + 1, k] = m2b2 * (sys.a1 * c2 + sys.b2)
         M[..., k + 1, k + 1] = m2b2 * sys.b2
     M[..., 6, 6] = M[..., 7, 7] = sys.m3

@@ -77,7 +77,9 @@ def paper_printed_K(
     K3 = np.broadcast_to(a2 * (m3 * a3 * b3 - I3), K1.shape)
     K0 = a3 * (
         B2 * np.cos(t3)
-        + m3 * a2 * (a1 * d1**2 * np.sin(t2 + t3) + a2 * d12**2 * np.sin(t3) - sys.g * np.cos(q[..., 8]))
+        + m3
+        * a2
+        * (a1 * d1**2 * np.sin(t2 + t3) + a2 * d12**2 * np.sin(t3) - sys.g * np.cos(q[..., 8]))
     )
     return np.stack([K1, K2, K3], axis=-1), K0
 

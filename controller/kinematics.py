@@ -216,7 +216,10 @@ def object_to_joints(
     dpose = np.zeros_like(pose) if dpose is None else np.asarray(dpose, dtype=float)
     ddpose = np.zeros_like(pose) if ddpose is None else np.asarray(ddpose, dtype=float)
     wm = wrist_motion(sys, pose, dpose, ddpose)
-    parts = [arm_inverse(sys, *wm[arm], sigma=s, arm=arm, t=t) for arm, s in zip("LR", elbows)]
+    parts = [
+        arm_inverse(sys, *wm[arm], sigma=s, arm=arm, t=t)
+        for arm, s in zip("LR", elbows, strict=True)
+    ]
     q, dq, ddq = (
         np.concatenate([parts[0][k], parts[1][k], src], axis=-1)
         for k, src in enumerate((pose, dpose, ddpose))

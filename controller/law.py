@@ -26,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from controller import scalar
 from controller.actuation import ActuationSet, solve_torques
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
 from controller.f0 import f0_bounded, f0_raw, h0_coefficients
 from controller.kinematics import right_arm_to_chain
-from controller import scalar
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
 
@@ -120,7 +120,7 @@ class ASCLaw:
     def planned_joints(self, t: float):
         """(q*, q̇*, q̈*) of the plan at time t, as 9-lists."""
         tr = self.scenario.trajectory
-        pose = [p + v * t for p, v in zip(tr.start, tr.velocity)]
+        pose = [p + v * t for p, v in zip(tr.start, tr.velocity, strict=False)]
         return scalar.object_ik(self.sys, pose, tr.velocity, (0.0, 0.0, 0.0), tr.elbows, t)
 
     def command(self, t: float, thR, dthR) -> np.ndarray:
@@ -174,7 +174,9 @@ class ASCLaw:
         else:
             tau, lam = self._general(t, q, dq, ddq)
             F0r = F0 = _axial_force(q, lam)
-        return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, np.array(q), np.array(dq), np.array(ddq))
+        return LawOutput(
+            tau, lam, F0r, F0, active, alpha, alpha_hat, np.array(q), np.array(dq), np.array(ddq)
+        )
 
     def evaluate_reference(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike) -> LawOutput:
         """The same as :meth:`evaluate` through the vectorised reference modules (slow)."""

@@ -34,8 +34,7 @@ def arm_ik(
     s2 = math.sqrt(s2sq)
     if s2 < SINGULAR_SIN_THETA2:
         raise KinematicsError(
-            f"arm {arm} is singular at t = {t:.4f} s (wrist at ({x:.4f}, {y:.4f}) m "
-            "from its base)",
+            f"arm {arm} is singular at t = {t:.4f} s (wrist at ({x:.4f}, {y:.4f}) m from its base)",
             arm=arm,
             t=t,
         )
@@ -67,7 +66,10 @@ def object_ik(sys: SystemParams, pose, dpose, ddpose, elbows, t: float):
     ax, ay, ab = ddpose
     c, s = math.cos(tb), math.sin(tb)
     out = []
-    for arm, sgn, base, off, sigma in (("L", -1.0, 0.0, 0.0, elbows[0]), ("R", 1.0, sys.a0, math.pi, elbows[1])):
+    for arm, sgn, base, off, sigma in (
+        ("L", -1.0, 0.0, 0.0, elbows[0]),
+        ("R", 1.0, sys.a0, math.pi, elbows[1]),
+    ):
         b3 = sgn * sys.b3
         out.append(
             arm_ik(
@@ -109,11 +111,15 @@ def chain_from_right(sys: SystemParams, thR, dthR, ddthR, sigma_L: int, t: float
     yp = a1 * s1 + a2 * s12 + b3 * s123
     vx = -a1 * s1 * d1 - a2 * s12 * d12 - b3 * s123 * d123
     vy = a1 * c1 * d1 + a2 * c12 * d12 + b3 * c123 * d123
-    ax = -a1 * (s1 * e1 + c1 * d1 * d1) - a2 * (s12 * e12 + c12 * d12 * d12) - b3 * (
-        s123 * e123 + c123 * d123 * d123
+    ax = (
+        -a1 * (s1 * e1 + c1 * d1 * d1)
+        - a2 * (s12 * e12 + c12 * d12 * d12)
+        - b3 * (s123 * e123 + c123 * d123 * d123)
     )
-    ay = a1 * (c1 * e1 - s1 * d1 * d1) + a2 * (c12 * e12 - s12 * d12 * d12) + b3 * (
-        c123 * e123 - s123 * d123 * d123
+    ay = (
+        a1 * (c1 * e1 - s1 * d1 * d1)
+        + a2 * (c12 * e12 - s12 * d12 * d12)
+        + b3 * (c123 * e123 - s123 * d123 * d123)
     )
     tb = t123 - math.pi
     tb = math.atan2(math.sin(tb), math.cos(tb))
@@ -152,7 +158,9 @@ def h0_terms(sys: SystemParams, q, dq):
     K1 = a3 * c3 * I12 + a2 * m3 * b3 * (a1 * c23 + a2 * c3 + b3) - a2 * I3
     K2 = a3 * c3 * I2 + a2 * m3 * b3 * (a2 * c3 + b3) - a2 * I3
     K3 = a2 * (m3 * b3 * b3 - I3)
-    K0 = a3 * c3 * B2 + a2 * m3 * b3 * (a1 * d1 * d1 * s23 + a2 * d12 * d12 * s3 - sys.g * math.cos(q[8]))
+    K0 = a3 * c3 * B2 + a2 * m3 * b3 * (
+        a1 * d1 * d1 * s23 + a2 * d12 * d12 * s3 - sys.g * math.cos(q[8])
+    )
     return K1, K2, K3, K0, s3
 
 

@@ -72,7 +72,9 @@ def features(
 
 
 def cost(f) -> float:
-    return float("inf") if f is None else float(sum((a - b) ** 2 for a, b in zip(f, TARGET)))
+    if f is None:
+        return float("inf")
+    return float(sum((a - b) ** 2 for a, b in zip(f, TARGET, strict=True)))
 
 
 def refine(sys_, start, elbows, traj, step=0.004, tol=1e-7):
@@ -109,10 +111,10 @@ def search(coarse_step: float = 0.01, out=sys.stdout):
         best.sort()
         print(f"elbows {elbows}: {len(best)} coarse candidates", file=out)
         seen = []
-        for c, st in best[:12]:
+        for _c, st in best[:12]:
             x, cx = refine(sys_, st, elbows, traj)
             f = features(sys_, x, elbows, traj, dt=0.001)
-            if f is None or any(abs(a - b) > ROUNDING for a, b in zip(f, TARGET)):
+            if f is None or any(abs(a - b) > ROUNDING for a, b in zip(f, TARGET, strict=False)):
                 continue
             if any(np.linalg.norm(x - s) < 1e-3 for s in seen):
                 continue
@@ -141,7 +143,7 @@ def search(coarse_step: float = 0.01, out=sys.stdout):
     c, elbows, xy = min(fits, key=lambda e: e[0])
     start = (round(float(xy[0]), 4), round(float(xy[1]), 4), 0.0)
     f = features(sys_, start, elbows, traj, dt=0.0005)
-    ok = f is not None and all(abs(a - b) <= ROUNDING for a, b in zip(f, TARGET))
+    ok = f is not None and all(abs(a - b) <= ROUNDING for a, b in zip(f, TARGET, strict=False))
     if not ok:
         elbows, x, f = min(found, key=lambda e: np.linalg.norm(e[1] - np.array([0.15, 0.06, 0])))
         start = tuple(round(float(v), 4) for v in x)

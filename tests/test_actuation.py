@@ -1,4 +1,5 @@
-"""The general torque solve against the paper's closed form Ê and an independent null-space solve."""
+"""The general torque solve against the paper's closed form Ê and an independent null-space
+solve."""
 
 from __future__ import annotations
 
@@ -46,7 +47,9 @@ def test_solve_satisfies_all_nine_equations(paper_sys, states):
         for S in NONREDUNDANT_SETS:
             tau, lam = solve_torques(paper_sys, S, q, dq, ddq)
             x = np.concatenate([tau, lam])
-            np.testing.assert_allclose(system_matrix(paper_sys, S, q) @ x, b, atol=1e-9 * (1 + np.abs(x).max()))
+            np.testing.assert_allclose(
+                system_matrix(paper_sys, S, q) @ x, b, atol=1e-9 * (1 + np.abs(x).max())
+            )
 
 
 def test_paper_E_rows_are_feasible_motions(paper_sys, states):
@@ -78,7 +81,10 @@ def test_reduced_determinants_are_proportional_across_sets(paper_sys, states):
         np.testing.assert_allclose(ratios, ratios[0], rtol=1e-7)
 
 
-@pytest.mark.parametrize("joints", [("L1", "L2", "R1", "R2"), ("L1", "L2", "L3", "R1", "R2"), tuple("L1 L2 L3 R1 R2 R3".split())])
+@pytest.mark.parametrize(
+    "joints",
+    [("L1", "L2", "R1", "R2"), ("L1", "L2", "L3", "R1", "R2"), tuple("L1 L2 L3 R1 R2 R3".split())],
+)
 def test_redundant_sets_give_minimum_norm_torques(paper_sys, states, joints):
     """Reference: τ = pinv(Tᵀ B_S) Tᵀ b with T an orthonormal null-space basis of Φ_q (SVD)."""
     S = ActuationSet(joints)
@@ -90,4 +96,6 @@ def test_redundant_sets_give_minimum_norm_torques(paper_sys, states, joints):
         B = np.eye(9)[:, list(S.indices)]
         ref = np.linalg.lstsq(T.T @ B, T.T @ b, rcond=None)[0]
         np.testing.assert_allclose(tau, ref, atol=1e-9 * (1 + np.abs(ref).max()))
-        np.testing.assert_allclose(B @ tau + constraint_jacobian(paper_sys, q).T @ lam, b, atol=1e-9)
+        np.testing.assert_allclose(
+            B @ tau + constraint_jacobian(paper_sys, q).T @ lam, b, atol=1e-9
+        )

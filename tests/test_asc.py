@@ -41,11 +41,17 @@ def test_determinant_and_collinearity_cross_zero_together():
         t = plan.times(0.01)
         q = plan.joints(t)[0]
         for S in NONREDUNDANT_SETS:
-            def qt(tt):
+
+            def qt(tt, plan=plan):
                 return plan.joints(np.array([tt]))[0]
 
-            t_det = crossing_times(t, asc_measure(sys, S, q), lambda tt: float(asc_measure(sys, S, qt(tt))[0]))
-            t_geo = crossing_times(t, collinearity(sys, S, q), lambda tt: float(collinearity(sys, S, qt(tt))[0]))
+            t_det = crossing_times(
+                t, asc_measure(sys, S, q), lambda tt, S=S: float(asc_measure(sys, S, qt(tt))[0])
+            )
+            t_geo = crossing_times(
+                t, collinearity(sys, S, q),
+                lambda tt, S=S: float(collinearity(sys, S, qt(tt))[0]),
+            )
             assert len(t_det) == len(t_geo), S.name
             np.testing.assert_allclose(t_det, t_geo, atol=1e-6, err_msg=S.name)
             n_cross += len(t_det)
@@ -63,7 +69,9 @@ def test_paper_set_asc_is_sin_theta3R_zero():
     def qt(tt):
         return plan.joints(np.array([tt]))[0]
 
-    t_det = crossing_times(t, asc_measure(scn.system, S, q), lambda tt: float(asc_measure(scn.system, S, qt(tt))[0]))
+    t_det = crossing_times(
+        t, asc_measure(scn.system, S, q), lambda tt: float(asc_measure(scn.system, S, qt(tt))[0])
+    )
     t_s3 = crossing_times(t, np.sin(q[:, 5]), lambda tt: float(np.sin(qt(tt)[0, 5])))
     assert len(t_det) == 1
     np.testing.assert_allclose(t_det, t_s3, atol=1e-8)
@@ -75,7 +83,7 @@ def test_paper_scenario_asc_time_and_neighbourhood():
     t_asc = planned_asc_times(scn)["L1-L2-R1"]
     assert len(t_asc) == 1
     assert t_asc[0] == pytest.approx(3.04, abs=0.01)
-    (t0, t1), = threshold_windows(scn)
+    ((t0, t1),) = threshold_windows(scn)
     assert t0 == pytest.approx(2.84, abs=0.02)
     assert t1 == pytest.approx(3.24, abs=0.02)
     assert t0 < t_asc[0] < t1

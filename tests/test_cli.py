@@ -12,18 +12,50 @@ import pytest
 from experiments.cli import main
 
 REQUIRED_SUMMARY = {
-    "t_asc_s", "window_s", "energy_J", "net_work_J", "max_abs_torque_Nm", "max_abs_F0_N",
-    "max_path_deviation_m", "completed", "error",
+    "t_asc_s",
+    "window_s",
+    "energy_J",
+    "net_work_J",
+    "max_abs_torque_Nm",
+    "max_abs_F0_N",
+    "max_path_deviation_m",
+    "completed",
+    "error",
 }
 REQUIRED_COLUMNS = {
-    "t", "tau_L1", "tau_L2", "tau_R1", "lam_L_x", "lam_L_y", "lam_L_m", "lam_R_x", "lam_R_y",
-    "lam_R_m", "F0_raw", "F0", "in_window", "dev_P", "x_p", "y_p", "theta_b",
+    "t",
+    "tau_L1",
+    "tau_L2",
+    "tau_R1",
+    "lam_L_x",
+    "lam_L_y",
+    "lam_L_m",
+    "lam_R_x",
+    "lam_R_y",
+    "lam_R_m",
+    "F0_raw",
+    "F0",
+    "in_window",
+    "dev_P",
+    "x_p",
+    "y_p",
+    "theta_b",
 }
 
 
 def test_plan_writes_summary_and_timeseries(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["plan", "--set", "trajectory.duration=3.5", "--set", "sim.plan_timestep=0.002", "--out", str(out)])
+    rc = main(
+        [
+            "plan",
+            "--set",
+            "trajectory.duration=3.5",
+            "--set",
+            "sim.plan_timestep=0.002",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     s = json.loads((out / "summary.json").read_text())
     assert REQUIRED_SUMMARY <= set(s)
@@ -41,7 +73,10 @@ def test_plan_writes_summary_and_timeseries(tmp_path, capsys):
 
 def test_plan_reads_a_scenario_file_and_redundant_set(tmp_path):
     scn = tmp_path / "s.toml"
-    scn.write_text('[trajectory]\nduration = 1.0\n[control]\nactuated = ["L1", "L2", "R1", "R2"]\nmethod = "none"\n')
+    scn.write_text(
+        '[trajectory]\nduration = 1.0\n[control]\n'
+        'actuated = ["L1", "L2", "R1", "R2"]\nmethod = "none"\n'
+    )
     out = tmp_path / "run"
     assert main(["plan", str(scn), "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
@@ -50,7 +85,17 @@ def test_plan_reads_a_scenario_file_and_redundant_set(tmp_path):
 
 def test_plan_with_method_none_through_the_asc_is_not_completed(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["plan", "--set", "control.method=none", "--set", "trajectory.duration=3.5", "--out", str(out)])
+    rc = main(
+        [
+            "plan",
+            "--set",
+            "control.method=none",
+            "--set",
+            "trajectory.duration=3.5",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 1
     s = json.loads((out / "summary.json").read_text())
     assert s["completed"] is False and "ASC of L1-L2-R1 at t = 3.0" in s["error"]
@@ -65,15 +110,26 @@ def test_plan_with_method_none_through_the_asc_is_not_completed(tmp_path, capsys
         (["--set", "nosection.x=1"], "unknown section [nosection]"),
         (["--set", 'control.actuated=["L1","L2","Q7"]'], "unknown joint(s) Q7"),
         (["--set", 'control.actuated=["L1","L2"]'], "at least 3 must be actuated"),
-        (["--set", "control.kp=\"fast\""], "kp must be a number"),
+        (["--set", 'control.kp="fast"'], "kp must be a number"),
         (["--set", "trajectory.start=[0.6,0.5,0.0]"], "arm L is out of reach at t = 0.0000 s"),
-        (["--set", "trajectory.start=[0.1582,0.0498,0.0]", "--set", "trajectory.velocity=[0.1,0.0,0.0]"], "out of reach at t = "),
+        (
+            [
+                "--set",
+                "trajectory.start=[0.1582,0.0498,0.0]",
+                "--set",
+                "trajectory.velocity=[0.1,0.0,0.0]",
+            ],
+            "out of reach at t = ",
+        ),
         (["--set", "control.weights=[1,0,1]"], "weights[1] must be > 0"),
         (["--set", "control.window=[3.3,2.8]"], "must satisfy 0 <= t0 < t1"),
         (["--set", "sim.timestep=0"], "timestep must be > 0"),
         (["--set", "system.m3=inf"], "m3 must be finite"),
         (["--set", 'control.method="magic"'], "method must be one of"),
-        (["--set", "control.method=paper", "--set", 'control.actuated=["L1","L2","R2"]'], "derived for L1-L2-R1 only"),
+        (
+            ["--set", "control.method=paper", "--set", 'control.actuated=["L1","L2","R2"]'],
+            "derived for L1-L2-R1 only",
+        ),
         (["--set", "noequals"], "expected section.key=value"),
     ],
 )
@@ -103,5 +159,10 @@ def test_asc_json_lists_all_twenty_sets(capsys):
 
 
 def test_console_script_runs():
-    out = subprocess.run([sys.executable, "-m", "experiments.cli", "asc"], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "asc"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0 and "L1-L2-R1" in out.stdout and "<- active" in out.stdout

@@ -17,9 +17,8 @@ from controller.dynamics import (
     constraint_jacobian,
     mass_matrix,
 )
-from controller.trajectory import PlannedMotion
 from controller.params import Scenario, TrajectoryParams
-from tests.conftest import random_states
+from controller.trajectory import PlannedMotion
 
 
 def _points(sys, q):
@@ -30,7 +29,10 @@ def _points(sys, q):
         out.append(np.array([base + sys.b1 * np.cos(t1), sys.b1 * np.sin(t1)]))
         out.append(
             np.array(
-                [base + sys.a1 * np.cos(t1) + sys.b2 * np.cos(t12), sys.a1 * np.sin(t1) + sys.b2 * np.sin(t12)]
+                [
+                    base + sys.a1 * np.cos(t1) + sys.b2 * np.cos(t12),
+                    sys.a1 * np.sin(t1) + sys.b2 * np.sin(t12),
+                ]
             )
         )
     out.append(q[6:8].copy())
@@ -54,13 +56,13 @@ def _jacobians(sys, q, h=1e-6):
 
 
 def _M_ref(sys, q):
-    M = sum(m * Ji.T @ Ji for m, Ji in zip(_masses(sys), _jacobians(sys, q)))
+    M = sum(m * Ji.T @ Ji for m, Ji in zip(_masses(sys), _jacobians(sys, q), strict=False))
     M[8, 8] += sys.inertia3
     return M
 
 
 def _U_ref(sys, q):
-    return sys.g * sum(m * p[1] for m, p in zip(_masses(sys), _points(sys, q)))
+    return sys.g * sum(m * p[1] for m, p in zip(_masses(sys), _points(sys, q), strict=False))
 
 
 def _h_ref(sys, q, dq, h=1e-5):
@@ -107,11 +109,21 @@ def test_constraint_jacobian_and_bias_match_differences(paper_sys, states):
         np.testing.assert_allclose(constraint(paper_sys, q), 0.0, atol=1e-12)
         J = constraint_jacobian(paper_sys, q)
         Jfd = np.stack(
-            [(constraint(paper_sys, q + h * e) - constraint(paper_sys, q - h * e)) / (2 * h) for e in np.eye(9)],
+            [
+                (constraint(paper_sys, q + h * e) - constraint(paper_sys, q - h * e)) / (2 * h)
+                for e in np.eye(9)
+            ],
             axis=-1,
         )
         np.testing.assert_allclose(J, Jfd, atol=1e-8)
-        Jdot_dq = (constraint_jacobian(paper_sys, q + h * dq) - constraint_jacobian(paper_sys, q - h * dq)) @ dq / (2 * h)
+        Jdot_dq = (
+            (
+                constraint_jacobian(paper_sys, q + h * dq)
+                - constraint_jacobian(paper_sys, q - h * dq)
+            )
+            @ dq
+            / (2 * h)
+        )
         np.testing.assert_allclose(constraint_bias(paper_sys, q, dq), Jdot_dq, atol=1e-8)
 
 
@@ -128,7 +140,7 @@ def test_energy_balance_along_planned_motion_with_bounded_set():
     """Net actuator work = ΔK + ΔU (no friction, no external force), here for L1-L2-L3, which has
     no ASC on this motion, and for the redundant set L1-L2-R1-R2 through the L12-R1 ASC."""
     scn = Scenario(trajectory=TrajectoryParams(duration=4.0, velocity=(0.0416, 0.0208, 0.05)))
-    plan = PlannedMotion(scn.system, scn.trajectory)
+    PlannedMotion(scn.system, scn.trajectory)
     # a non-constant-speed motion: s(t) = t + 0.3 sin t, so the object accelerates
     t = np.linspace(0.0, 4.0, 4001)
     s, ds, dds = t + 0.3 * np.sin(t), 1 + 0.3 * np.cos(t), -0.3 * np.sin(t)

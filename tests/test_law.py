@@ -12,7 +12,6 @@ from controller.kinematics import right_arm_to_chain
 from controller.law import ASCLaw, paper_route_torques, planned_F0
 from controller.params import ControlParams, Scenario, SystemParams
 from controller.planner import planned_asc_times, simulate
-from tests.conftest import random_states
 
 PAPER = ActuationSet(("L1", "L2", "R1"))
 
@@ -53,7 +52,9 @@ def test_bounded_F0_never_exceeds_the_saturation(H0):
     assert abs(f0_bounded(sys, H0, z0, 50.0)) == pytest.approx(50.0, rel=1e-12)
     assert f0_bounded(sys, H0, 0.0, 50.0) == 0.0
     # far from the ASC the bounded form approaches eq. 57
-    np.testing.assert_allclose(f0_bounded(sys, H0, 0.9, 50.0), f0_raw(sys, H0, 0.9), rtol=2 * (z0 / 0.9) ** 2)
+    np.testing.assert_allclose(
+        f0_bounded(sys, H0, 0.9, 50.0), f0_raw(sys, H0, 0.9), rtol=2 * (z0 / 0.9) ** 2
+    )
 
 
 def test_bounded_F0_at_H0_zero_is_zero():
@@ -72,7 +73,7 @@ def test_deviation_is_weighted_minimum_norm_solution_of_eq49(weights):
     law = _law(weights=weights)
     sys = law.sys
     plan_q, plan_dq, _ = law.plan.joints(np.array(2.95))
-    for k, (dth, off) in enumerate([(0.0, 0.0), (0.05, 0.02), (-0.1, -0.03)]):
+    for _k, (dth, off) in enumerate([(0.0, 0.0), (0.05, 0.02), (-0.1, -0.03)]):
         thR = plan_q[3:6] + off
         dthR = plan_dq[3:6] + dth
         out = law.evaluate(2.95, thR, dthR)
@@ -85,7 +86,9 @@ def test_deviation_is_weighted_minimum_norm_solution_of_eq49(weights):
         ref = np.linalg.solve(kkt, rhs)[:3]
         np.testing.assert_allclose(out.alpha_hat, ref, rtol=1e-10, atol=1e-12)
         # eq. 49 holds with the bounded F0 for the deviated accelerations
-        assert K @ out.ddq[3:6] + K0 == pytest.approx(sys.a2 * sys.a3 * F0 * z, rel=1e-10, abs=1e-14)
+        assert K @ out.ddq[3:6] + K0 == pytest.approx(
+            sys.a2 * sys.a3 * F0 * z, rel=1e-10, abs=1e-14
+        )
         assert out.F0 == pytest.approx(F0, rel=1e-12)
 
 
@@ -101,7 +104,13 @@ def test_fast_path_matches_reference_in_and_out_of_window():
         assert a.in_window == b.in_window
         for name in ("tau", "lam", "alpha", "alpha_hat", "q", "dq", "ddq"):
             ref = getattr(b, name)
-            np.testing.assert_allclose(getattr(a, name), ref, rtol=1e-10, atol=1e-10 * (1 + np.abs(ref).max()), err_msg=name)
+            np.testing.assert_allclose(
+                getattr(a, name),
+                ref,
+                rtol=1e-10,
+                atol=1e-10 * (1 + np.abs(ref).max()),
+                err_msg=name,
+            )
         assert a.F0 == pytest.approx(b.F0, rel=1e-10)
 
 
@@ -136,7 +145,7 @@ def test_paper_run_keeps_F0_and_torques_bounded_through_the_asc():
     scn = Scenario()
     r = simulate(scn)
     assert r.completed, r.error
-    (t0, t1), = r.windows
+    ((t0, t1),) = r.windows
     assert t0 < r.t_asc[0] < t1
     assert np.all(np.abs(r.F0) <= scn.control.F0_max * (1 + 1e-9))
     assert np.all(np.isfinite(r.tau))

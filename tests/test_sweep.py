@@ -221,3 +221,22 @@ def test_bad_set_names_the_override(tmp_path, capsys):
     assert "control.kq=3" in err and "unknown key 'kq'" in err
     with pytest.raises(ScenarioError, match="windows"):
         load_sweep(_sweep_file(tmp_path, "windows = 3\n"))
+
+
+def test_a_run_meeting_the_asc_with_method_none_fails_and_the_sweep_goes_on(tmp_path):
+    """Issue 5.2: the ASC at 3.038 s met with method "none" is a failed run with its reason
+    and time in sweep.csv; the "paper" run of the same sweep completes."""
+    f = _sweep_file(
+        tmp_path,
+        'set = ["trajectory.duration=3.2"]\nF0_max = [50]\n'
+        '[sweep.grid]\n"control.method" = ["none", "paper"]\n',
+    )
+    res = run_sweep(load_sweep(f), tmp_path / "o", workers=1, progress=False, figures=False,
+                    record=False)
+    none, paper = res.rows
+    assert not none["completed"] and paper["completed"], res.rows
+    assert "ASC of L1-L2-R1 at t = 3.0380 s" in none["error"]
+    assert 49.9 < paper["max_abs_F0_N"] <= 50.0 + 1e-9  # saturates at F0*, never beyond
+    rows = list(csv.DictReader((tmp_path / "o" / "sweep.csv").open()))
+    assert [r["completed"] for r in rows] == ["false", "true"]
+    assert rows[0]["error"] == none["error"] and rows[0]["control.method"] == "none"

@@ -1,10 +1,13 @@
-"""The ``asc-testbed`` command line.
+"""asc-testbed: MuJoCo validation testbed for two planar 3R arms near their ASCs.
 
     asc-testbed plan [SCENARIO.toml] [--set section.key=value ...] --out DIR
     asc-testbed run  [SCENARIO.toml] [--set ...] --out DIR
     asc-testbed asc  [SCENARIO.toml] [--set ...] [--json]
     asc-testbed sweep [SWEEP.toml] [--set ...] --out DIR [--workers N] [--scheduler ADDR] [--force]
     asc-testbed reproduce --out DIR
+    asc-testbed view DIR [DIR ...] [--print]
+    asc-testbed bench [--json] [--repeat N] [--scaling]
+    asc-testbed compare [SCENARIO.toml] [--set ...] --out DIR
 
 Bad input exits with status 2 and one line ``error: ...``; a run that does not complete
 writes its summary with completed = false and exits with status 1.

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.asc import all_crossings
+from controller.asc import all_crossings, asc_measure
 from controller.errors import TestbedError
 from controller.law import ASCLaw, LawOutput
 from controller.params import Scenario
 from controller.result import RunResult
 from controller.trajectory import PlannedMotion
 
-__all__ = ["simulate", "planned_asc_times"]
+__all__ = ["simulate", "planned_asc_times", "unprotected_asc_error", "actual_asc_error"]
 
 
 def planned_asc_times(scenario: Scenario, sets=None) -> dict[str, list[float]]:
@@ -52,6 +52,38 @@ def unprotected_asc_error(
         f"ASC of {law.S.name} at t = {bare[0]:.4f} s on the planned motion with no "
         f"neighbourhood (method {law.ctrl.method!r}): the required torques are unbounded "
         f"(sampled peak |tau| = {peak:.4g} N m)"
+    )
+
+
+def actual_asc_error(
+    law: ASCLaw, t: np.ndarray, q: np.ndarray, in_window: np.ndarray, tau: np.ndarray
+) -> str | None:
+    """The error text for an ASC that the run's actual state crosses outside every
+    neighbourhood, or None.
+
+    The neighbourhoods are placed around the ASCs of the *planned* motion, but the chain
+    deviates from the plan (the paper's method lets it sag), so its actual crossing of the
+    ASC (a sign change of det [B_S | Φ_qᵀ] between two samples) can move out of the window;
+    there the torques are unbounded again however the sampled peak looks. Checked for the
+    methods "paper" and "none" on non-redundant sets (the other methods handle the ASC
+    themselves); a crossing counts as covered if either of its two samples is in the window.
+    """
+    if law.ctrl.method not in ("paper", "none") or law.S.redundant or len(t) < 2:
+        return None
+    m = np.sign(asc_measure(law.sys, law.S, q))
+    k = np.flatnonzero((m[1:] * m[:-1]) < 0)
+    bare = [i for i in k if not (in_window[i] or in_window[i + 1])]
+    if not bare:
+        return None
+    i = bare[0]
+    tc = 0.5 * float(t[i] + t[i + 1])  # to within half a sample interval
+    lo, hi = max(0, i - 50), min(len(t), i + 52)
+    peak = float(np.max(np.abs(tau[lo:hi]))) if tau.size else float("nan")
+    wins = ", ".join(f"[{a:.4f}, {b:.4f}]" for a, b in law.windows) or "none"
+    return (
+        f"the chain crossed the ASC of {law.S.name} at t = {tc:.4f} s outside the "
+        f"neighbourhood ({wins} s; method {law.ctrl.method!r}): the torques there are "
+        f"unbounded (sampled peak |tau| near it = {peak:.4g} N m)"
     )
 
 
@@ -98,6 +130,12 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
     if error is None:
         t_last = float(t_grid[n - 1]) if n else None
         error = unprotected_asc_error(law, t_asc, np.array([r.tau for r in rec]), t_last)
+    if error is None and n:
+        error = actual_asc_error(
+            law, t_grid[:n], np.array([r.q for r in rec]).reshape(n, 9),
+            np.array([r.in_window for r in rec], dtype=bool),
+            np.array([r.tau for r in rec]).reshape(n, len(law.S.joints)),
+        )
     return RunResult(
         scenario=scenario,
         t=t_grid[:n],

@@ -43,7 +43,7 @@ from controller.law import ASCLaw, LawOutput
 from controller.methods import make_law
 from controller.native import CTX_STATUS, callback_pointer
 from controller.params import Scenario
-from controller.planner import _active_asc, unprotected_asc_error
+from controller.planner import _active_asc, actual_asc_error, unprotected_asc_error
 from controller.result import LAMBDA_NAMES, RunResult
 from experiments.model import QPOS_NAMES, build_model, set_state
 from experiments.native_control import native_context
@@ -294,6 +294,8 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
     t_asc = _active_asc(scenario, law)
     if error is None:
         error = unprotected_asc_error(law, t_asc, tau, float(t[-1]) if n else None)
+    if error is None and n:
+        error = actual_asc_error(law, t, np.asarray(rec_q).reshape(n, 9), in_win, tau)
     extra = {f"mj_{name}": mj[:, i] for i, name in enumerate(LAMBDA_NAMES)}
     extra["weld_pos_m"] = weld[:, 0]
     extra["weld_rot_rad"] = weld[:, 1]

@@ -95,3 +95,22 @@ def test_a_failing_run_reports_mujocos_warning_in_its_error_not_on_stdout(capfd)
     assert "arm L is out of reach at t = 2.87" in r.error, r.error
     assert "MuJoCo warned first: Nan, Inf or huge value in CTRL" in r.error, r.error
     assert "WARNING" not in out and "WARNING" not in err
+
+
+def test_a_crossing_of_the_asc_outside_the_window_is_a_failed_run():
+    """With I3 = 0.05 kg m² (6x the paper's) the sag delays the chain's actual crossing of
+    sin θ3R = 0 to 3.34 s, after the threshold window (2.84-3.24 s, placed on the planned
+    motion) has closed: the torques spike to ~3e3 N m. The run must not count as completed.
+    Reference for the time: the sign change of sin θ3R itself (the collinearity of the
+    passive joints), not the determinant the check uses."""
+    from dataclasses import replace
+
+    scn = _scn()
+    scn = replace(scn, system=replace(scn.system, I3=0.05))
+    for r in (run_mujoco(scn), simulate(scn)):
+        assert not r.completed
+        assert "crossed the ASC of L1-L2-R1 at t = 3.34" in r.error, r.error
+        s3 = np.sin(r.q[:, 5])
+        k = np.flatnonzero(np.sign(s3[1:]) != np.sign(s3[:-1]))
+        assert len(k) == 1 and not r.in_window[k[0]] and not r.in_window[k[0] + 1]
+        assert f"t = {0.5 * (r.t[k[0]] + r.t[k[0] + 1]):.4f} s" in r.error

@@ -302,7 +302,12 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
     # outside the neighbourhood, after the start-up transient of the soft welds (the first
     # forward pass at t = 0 differs by ~1e-3 relative; from 10 ms on by ~1e-6)
     away = ~in_win & (t >= STARTUP_S) & np.array([not law.in_window(x) for x in t], dtype=bool)
-    rel = np.abs(mj - lam).max(axis=1) / np.maximum(np.abs(lam).max(axis=1), 1e-12)
+    # relative to the sample's largest component, floored at 1 % of the run's peak wrist
+    # force: where the forces pass near zero (e.g. g = 0) a pure per-sample ratio would
+    # divide MuJoCo's ~1e-6 N soft-weld noise by ~1e-7 N and report 15
+    mag = np.abs(lam).max(axis=1)
+    floor = 0.01 * float(mag[away].max()) if away.any() else 0.0
+    rel = np.abs(mj - lam).max(axis=1) / np.maximum(mag, max(floor, 1e-12))
     extra_summary = {
         "max_weld_violation_m": float(weld[:, 0].max()) if n else None,
         "max_weld_violation_rad": float(weld[:, 1].max()) if n else None,

@@ -114,3 +114,18 @@ def test_a_crossing_of_the_asc_outside_the_window_is_a_failed_run():
         k = np.flatnonzero(np.sign(s3[1:]) != np.sign(s3[:-1]))
         assert len(k) == 1 and not r.in_window[k[0]] and not r.in_window[k[0] + 1]
         assert f"t = {0.5 * (r.t[k[0]] + r.t[k[0] + 1]):.4f} s" in r.error
+
+
+def test_wrist_force_error_is_meaningful_when_the_forces_pass_near_zero():
+    """g = 0: the wrist forces are only inertial and pass within 1e-7 N of zero; the error
+    metric (floored at 1 % of the run's peak) stays at the soft-weld level instead of
+    dividing 2e-6 N of noise by 1e-7 N (which reported 15 before the floor)."""
+    from dataclasses import replace
+
+    from controller.params import TrajectoryParams
+
+    scn = _scn(method="none")
+    scn = replace(scn, system=replace(scn.system, g=0.0), trajectory=TrajectoryParams(duration=2.5))
+    r = run_mujoco(scn)
+    assert r.completed, r.error
+    assert r.summary()["wrist_force_max_rel_error"] < 5e-3  # measured 1.7e-3 over 10 s

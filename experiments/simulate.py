@@ -312,6 +312,7 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
         "max_weld_violation_m": float(weld[:, 0].max()) if n else None,
         "max_weld_violation_rad": float(weld[:, 1].max()) if n else None,
         "wrist_force_max_rel_error": float(rel[away].max()) if away.any() else None,
+        "wrist_force_max_abs_error_N": float(np.abs(mj - lam)[away].max()) if away.any() else None,
         "wrist_force_rel_error_t0": float(rel[0]) if n else None,
         "simulator": f"mujoco {mujoco.__version__}",
         "timestep_s": float(scenario.sim.timestep),

@@ -117,9 +117,9 @@ def test_a_crossing_of_the_asc_outside_the_window_is_a_failed_run():
 
 
 def test_wrist_force_error_is_meaningful_when_the_forces_pass_near_zero():
-    """g = 0: the wrist forces are only inertial and pass within 1e-7 N of zero; the error
-    metric (floored at 1 % of the run's peak) stays at the soft-weld level instead of
-    dividing 2e-6 N of noise by 1e-7 N (which reported 15 before the floor)."""
+    """g = 0: the wrist forces are only inertial, at most 4 mN on this motion; MuJoCo's
+    absolute wrist-force error stays at the soft-weld level (measured 4.7e-5 N), while a
+    relative error is ill-posed there (0.3 even with the 1 % floor)."""
     from dataclasses import replace
 
     from controller.params import TrajectoryParams
@@ -128,4 +128,6 @@ def test_wrist_force_error_is_meaningful_when_the_forces_pass_near_zero():
     scn = replace(scn, system=replace(scn.system, g=0.0), trajectory=TrajectoryParams(duration=2.5))
     r = run_mujoco(scn)
     assert r.completed, r.error
-    assert r.summary()["wrist_force_max_rel_error"] < 5e-3  # measured 1.7e-3 over 10 s
+    s = r.summary()
+    assert s["wrist_force_max_abs_error_N"] < 1e-4  # N, measured 4.7e-5
+    assert np.abs(r.lam).max() < 0.01  # N: the premise, forces of a few mN

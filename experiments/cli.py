@@ -140,6 +140,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from experiments.sweep_spec import load_sweep
 
     _check_workers(args)
+    if args.scheduler is not None:
+        from experiments.sweep import check_scheduler
+
+        check_scheduler(args.scheduler)
     spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
     res = run_sweep(
         spec,

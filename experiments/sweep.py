@@ -27,6 +27,7 @@ import fcntl
 import io
 import multiprocessing
 import os
+import re
 import shutil
 import sys
 import time
@@ -187,6 +188,18 @@ def _executor_pool(todo, folder, record, done, workers: int) -> None:
             raise
 
 
+_SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):\d{1,5}$")
+
+
+def check_scheduler(address: str) -> None:
+    """Raise TestbedError unless address looks like a Dask scheduler, tcp://host:port."""
+    if not _SCHEDULER.match(address):
+        raise TestbedError(
+            f"--scheduler {address!r}: expected a Dask scheduler address such as "
+            "tcp://127.0.0.1:8786"
+        )
+
+
 def _executor_dask(todo, folder, record, done, scheduler: str) -> None:
     try:
         from distributed import Client, as_completed
@@ -196,7 +209,7 @@ def _executor_dask(todo, folder, record, done, scheduler: str) -> None:
         ) from None
     try:
         client = Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
     try:
         specs = [spec for _, spec in todo]
@@ -232,6 +245,8 @@ def run_sweep(
         figures: write the sweep's figures into out/figures.
         progress: a progress bar over runs on stderr.
     """
+    if scheduler is not None:
+        check_scheduler(scheduler)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     lock = _lock(out)

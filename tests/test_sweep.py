@@ -199,6 +199,16 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
     assert code == 2 and len(err) == 1 and "Dask scheduler tcp://127.0.0.1:9" in err[0]
 
 
+@pytest.mark.parametrize("address", ["foo", "tcp://host", "127.0.0.1:8786", "tcp://h:port"])
+def test_a_malformed_scheduler_address_is_bad_input(tmp_path, capsys, address):
+    f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(f), "--out", str(out), "--quiet", "--scheduler", address]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--scheduler {address!r}" in err[0]
+    assert not out.exists()
+
+
 def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path):
     import fcntl
 

@@ -65,9 +65,10 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     """Analytic run of the law (no MuJoCo): summary.json + timeseries.csv in --out."""
     from controller.planner import simulate
-    from experiments.outputs import write_run
+    from experiments.outputs import check_out_dir, write_run
 
     scn = scenario_from_args(args)
+    check_out_dir(args.out)
     result = simulate(scn)
     out = write_run(result, Path(args.out))
     s = result.summary()
@@ -81,10 +82,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """Closed-loop MuJoCo run: the same outputs as plan, from MuJoCo's state, plus MuJoCo's
     wrist forces and the weld violation."""
-    from experiments.outputs import write_run
+    from experiments.outputs import check_out_dir, write_run
     from experiments.simulate import run_mujoco
 
     scn = scenario_from_args(args)
+    check_out_dir(args.out)
     result = run_mujoco(scn, progress=not args.quiet)
     out = write_run(result, Path(args.out))
     s = result.summary()
@@ -145,6 +147,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
         check_scheduler(args.scheduler)
     spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
+    from experiments.outputs import check_out_dir
+
+    check_out_dir(args.out)
     res = run_sweep(
         spec,
         Path(args.out),
@@ -172,6 +177,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from experiments.reproduce import reproduce
 
     _check_workers(args)
+    from experiments.outputs import check_out_dir
+
+    check_out_dir(args.out)
     return reproduce(
         Path(args.out), workers=args.workers, force=args.force, progress=not args.quiet
     )
@@ -272,6 +280,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return COMMANDS[args.command](args)
     except TestbedError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. an output folder that cannot be written
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)

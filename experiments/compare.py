@@ -224,7 +224,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
             red = ActuationSet.parse(args.redundant_set)
         except TestbedError as exc:
             raise TestbedError(f"--redundant-set {args.redundant_set}: {exc}") from None
-    out = Path(args.out)
+    from experiments.outputs import check_out_dir
+
+    out = check_out_dir(args.out)
     rows, results, skipped = compare(
         base, out, methods, red, record=not args.no_record, progress=not args.quiet
     )

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.errors import TestbedError
 from controller.result import RunResult
 from controller.scenario import scenario_to_toml
 
-__all__ = ["write_run", "provenance", "write_json", "read_summary"]
+__all__ = ["write_run", "check_out_dir", "provenance", "write_json", "read_summary"]
 
 
 def _fmt(v: float) -> str:
@@ -106,6 +107,26 @@ def _atomic(path: Path, data: bytes) -> None:
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
     tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def check_out_dir(path: Path | str) -> Path:
+    """The output folder path, checked before any work is done (nothing is created here).
+
+    Raises:
+        TestbedError: the path exists and is not a folder, or its nearest existing parent is
+            not a writable folder.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise TestbedError(f"--out {p}: exists and is not a folder")
+    parent = p
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise TestbedError(f"--out {p}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise TestbedError(f"--out {p}: {parent} is not writable")
+    return p
 
 
 def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None) -> Path:

@@ -291,3 +291,24 @@ def test_bad_sweep_file_is_one_line_naming_the_file(tmp_path, capsys, case):
     err = _one_error_line(capsys.readouterr().err)
     assert fragment in err and "sw.toml" in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["plan", "run", "sweep", "reproduce", "compare"])
+@pytest.mark.parametrize("below", [False, True])
+def test_an_out_path_that_is_a_file_is_bad_input(tmp_path, capsys, command, below):
+    """--out naming an existing file (or a folder below one) fails before any work, with one
+    line, and leaves the file as it was."""
+    blocker = tmp_path / "taken.txt"
+    blocker.write_text("keep me\n")
+    out = blocker / "sub" if below else blocker
+    argv = [command, "--out", str(out)]
+    if command in ("plan", "run", "compare"):
+        argv += ["--set", "trajectory.duration=0.1"]
+    if command == "sweep":
+        f = tmp_path / "s.toml"
+        f.write_text('[sweep]\nset = ["trajectory.duration=0.1"]\nF0_max = [50]\n')
+        argv.insert(1, str(f))
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --out ") and "not a folder" in err[0]
+    assert blocker.read_text() == "keep me\n"

@@ -28,6 +28,10 @@ def _read(address: int, n: int, dtype) -> np.ndarray:
 
 
 def _qpos_field_offset(data: mujoco.MjData) -> int | None:
+    """Offset of the first mjData word that holds qpos's address: only an upper bound for
+    the search of ``time`` (in MuJoCo 4.0.1 it is the ``buffer`` field, 160672, which holds the
+    same address as ``qpos`` at 160688 because qpos is the first array of the buffer; the
+    batch option's checked table, experiments/batch.py, has the exact field offsets)."""
     base, target = int(data._address), int(data.qpos.ctypes.data)
     for off in range(0, _SCAN_LIMIT, _CHUNK):
         hit = np.flatnonzero(_read(base + off, _CHUNK, np.uint64) == target)

@@ -41,14 +41,10 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     (load_scenario also checks that the planned motion stays in both arms' workspaces)."""
     text, source = None, "<paper scenario>"
     if args.scenario is not None:
-        path = Path(args.scenario)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise TestbedError(f"{path}: cannot read scenario: {exc.strerror}") from None
-        except UnicodeDecodeError:
-            raise TestbedError(f"{path}: scenario is not UTF-8 text") from None
-        source = str(path)
+        from experiments.outputs import read_text
+
+        text = read_text(args.scenario, "scenario")
+        source = str(Path(args.scenario))
     return load_scenario(text, source, args.set or [])
 
 

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.errors import TestbedError
+from controller.errors import ScenarioError, TestbedError
 from controller.result import RunResult
 from controller.scenario import scenario_to_toml
 
-__all__ = ["write_run", "check_out_dir", "provenance", "write_json", "read_summary"]
+__all__ = ["write_run", "check_out_dir", "read_text", "provenance", "write_json", "read_summary"]
 
 
 def _fmt(v: float) -> str:
@@ -107,6 +107,21 @@ def _atomic(path: Path, data: bytes) -> None:
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
     tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def read_text(path: Path | str, what: str) -> str:
+    """The UTF-8 text of an input file (a scenario, a sweep file).
+
+    Raises:
+        ScenarioError: one line naming the file and why it cannot be read.
+    """
+    path = Path(path)
+    try:
+        return path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read {what}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: {what} is not UTF-8 text") from None
 
 
 def check_out_dir(path: Path | str) -> Path:

@@ -179,13 +179,10 @@ def load_sweep(path: Path | None, extra_sets: list[str] | None = None) -> SweepS
     extra = list(extra_sets or [])
     if path is None:
         return default_sweep(base_sets=extra)
+    from experiments.outputs import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read sweep file: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: sweep file is not UTF-8 text") from None
+    text = read_text(path, "sweep file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -23,7 +23,6 @@ the runs' completion (a failed "none" is a result), 2 for bad input.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -159,19 +158,10 @@ def _record(result: RunResult, folder: Path, method: str) -> None:
     write_recording(result, folder / RECORDING_NAME, props, recording_name=method)
 
 
-def _fmt(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else str(v))
-    return str(v)
-
-
 def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
-    lines = [",".join(COLUMNS)] + [",".join(_fmt(r[c]) for c in COLUMNS) for r in rows]
-    tmp = path.parent / f".{path.name}.tmp"
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
+    from experiments.outputs import write_rows_csv
+
+    write_rows_csv(path, rows, list(COLUMNS))
 
 
 def format_table(rows: list[dict[str, object]]) -> str:
@@ -181,7 +171,7 @@ def format_table(rows: list[dict[str, object]]) -> str:
     body = [
         (
             str(r["method"]),
-            _fmt(r["completed"]),
+            "true" if r["completed"] else "false",
             f"{r['energy_J']:.4g}",
             f"{r['max_abs_torque_Nm']:.4g}",
             f"{1e3 * r['max_path_deviation_m']:.4g}",

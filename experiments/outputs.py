@@ -18,7 +18,10 @@ from controller.errors import ScenarioError, TestbedError
 from controller.result import RunResult
 from controller.scenario import scenario_to_toml
 
-__all__ = ["write_run", "check_out_dir", "read_text", "provenance", "write_json", "read_summary"]
+__all__ = [
+    "write_run", "check_out_dir", "read_text", "write_rows_csv", "provenance", "write_json",
+    "read_summary",
+]
 
 
 def _fmt(v: float) -> str:
@@ -107,6 +110,32 @@ def _atomic(path: Path, data: bytes) -> None:
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
     tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def _cell(v: object) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, (list, tuple)):
+        return " ".join(_cell(x) for x in v)
+    return str(v)
+
+
+def write_rows_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
+    """Summary rows (sweep.csv, compare.csv) as CSV, atomically: floats as repr, booleans as
+    true/false, None as an empty cell, lists space-separated."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n", extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: _cell(r.get(k)) for k in columns})
+    _atomic(Path(path), buf.getvalue().encode())
 
 
 def read_text(path: Path | str, what: str) -> str:

@@ -22,9 +22,7 @@ reach) is written with ``completed = false`` and its reason and time; the sweep 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import csv
 import fcntl
-import io
 import multiprocessing
 import os
 import re
@@ -298,35 +296,14 @@ def _bar(total: int, initial: int, enabled: bool):
     )
 
 
-def _csv_text(rows: list[dict]) -> str:
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    from experiments.outputs import write_rows_csv
+
     extra = ["energy_abs_net_power_J"]
     cols = list(ROW_COLUMNS) + extra + sorted(
         {k for r in rows for k in r} - set(ROW_COLUMNS) - set(extra)
     )
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
-    w.writeheader()
-    for r in rows:
-        w.writerow({k: _cell(r.get(k)) for k in cols})
-    return buf.getvalue()
-
-
-def _cell(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, (list, tuple)):
-        return " ".join(_cell(x) for x in v)
-    return str(v)
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(_csv_text(rows))
-    os.replace(tmp, path)
+    write_rows_csv(path, rows, cols)
 
 
 def format_table(rows: Iterable[dict]) -> str:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from controller import scalar
+from controller.compiled import scalar
 from controller.actuation import ActuationSet, solve_torques
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError

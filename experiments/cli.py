@@ -41,7 +41,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     (load_scenario also checks that the planned motion stays in both arms' workspaces)."""
     text, source = None, "<paper scenario>"
     if args.scenario is not None:
-        from experiments.outputs import read_text
+        from experiments.output.folders import read_text
 
         text = read_text(args.scenario, "scenario")
         source = str(Path(args.scenario))
@@ -61,7 +61,7 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     """Analytic run of the law (no MuJoCo): summary.json + timeseries.csv in --out."""
     from controller.planner import simulate
-    from experiments.outputs import check_out_dir, write_run
+    from experiments.output.folders import check_out_dir, write_run
 
     scn = scenario_from_args(args)
     check_out_dir(args.out)
@@ -78,8 +78,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """Closed-loop MuJoCo run: the same outputs as plan, from MuJoCo's state, plus MuJoCo's
     wrist forces and the weld violation."""
-    from experiments.outputs import check_out_dir, write_run
-    from experiments.simulate import run_mujoco
+    from experiments.output.folders import check_out_dir, write_run
+    from experiments.sim.simulate import run_mujoco
 
     scn = scenario_from_args(args)
     check_out_dir(args.out)
@@ -134,16 +134,16 @@ def cmd_asc(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """One MuJoCo run per neighbourhood width; sweep.csv, the printed table, figures."""
-    from experiments.sweep import format_table, run_sweep
-    from experiments.sweep_spec import load_sweep
+    from experiments.commands.sweep import format_table, run_sweep
+    from experiments.commands.sweep_spec import load_sweep
 
     _check_workers(args)
     if args.scheduler is not None:
-        from experiments.sweep import check_scheduler
+        from experiments.commands.sweep import check_scheduler
 
         check_scheduler(args.scheduler)
     spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
-    from experiments.outputs import check_out_dir
+    from experiments.output.folders import check_out_dir
 
     check_out_dir(args.out)
     res = run_sweep(
@@ -170,10 +170,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """The paper's table beside the testbed's (MuJoCo runs of the two neighbourhoods)."""
-    from experiments.reproduce import reproduce
+    from experiments.commands.reproduce import reproduce
 
     _check_workers(args)
-    from experiments.outputs import check_out_dir
+    from experiments.output.folders import check_out_dir
 
     check_out_dir(args.out)
     return reproduce(
@@ -188,21 +188,21 @@ def _check_workers(args: argparse.Namespace) -> None:
 
 def cmd_view(args: argparse.Namespace) -> int:
     """Open the rerun viewer on run or sweep folders (experiments/record.py)."""
-    from experiments.record import cmd_view as view
+    from experiments.output.record import cmd_view as view
 
     return view(args)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Steps/s, callback cost, logging overhead, sweep time (experiments/bench.py)."""
-    from experiments.bench import cmd_bench as bench
+    from experiments.commands.bench import cmd_bench as bench
 
     return bench(args)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """All ASC remedies on the same motion in MuJoCo, one table (experiments/compare.py)."""
-    from experiments.compare import cmd_compare as compare
+    from experiments.commands.compare import cmd_compare as compare
 
     return compare(args)
 
@@ -251,13 +251,13 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("reproduce", help="the paper's numbers beside the testbed's")
     rp.add_argument("--out", required=True, help="output folder")
     _add_exec_args(rp)
-    from experiments.record import add_view_parser
+    from experiments.output.record import add_view_parser
 
     add_view_parser(sub)
-    from experiments.bench import add_bench_parser
+    from experiments.commands.bench import add_bench_parser
 
     add_bench_parser(sub)
-    from experiments.compare import add_compare_parser
+    from experiments.commands.compare import add_compare_parser
 
     add_compare_parser(sub)
     return p

@@ -15,8 +15,8 @@ from controller.params import SystemParams
 from controller.planner import planned_asc_times, simulate
 from controller.scenario import load_scenario
 from controller.trajectory import PlannedMotion
-from experiments import calibrate
-from experiments.energy_definitions import INTEGRANDS, definition_names, integrate
+from experiments.studies import calibrate
+from experiments.studies.energy_definitions import INTEGRANDS, definition_names, integrate
 
 BY_NAME = {i.name: i for i in INTEGRANDS}
 

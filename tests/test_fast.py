@@ -15,12 +15,12 @@ import zlib
 import numpy as np
 import pytest
 
-from controller import fast
+from controller.compiled import fast
 from controller.errors import TestbedError
 from controller.law import ASCLaw
 from controller.params import ControlParams, Scenario, SystemParams, TrajectoryParams
-from experiments.model import MEASURED_SIM
-from experiments.simulate import run_mujoco
+from experiments.sim.model import MEASURED_SIM
+from experiments.sim.simulate import run_mujoco
 
 pytestmark = pytest.mark.skipif(not fast.AVAILABLE, reason="numba not installed")
 
@@ -200,9 +200,9 @@ def test_mujoco_run_stops_with_the_same_kinematics_error(native):
 def test_native_callback_finds_the_time_and_is_inert_without_a_context():
     import mujoco
 
-    from controller import native
-    from experiments.model import build_model
-    from experiments.native_control import mjdata_time_offset, native_context
+    from controller.compiled import native
+    from experiments.sim.model import build_model
+    from experiments.sim.native_control import mjdata_time_offset, native_context
 
     scn = _mj()
     model = build_model(scn)

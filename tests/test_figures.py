@@ -15,8 +15,8 @@ from controller.errors import TestbedError
 from controller.law import threshold_windows
 from controller.params import PAPER_START, Scenario
 from controller.planner import simulate
-from experiments import figures
-from experiments.outputs import write_run
+from experiments.output import figures
+from experiments.output.folders import write_run
 
 SIZE = (1300, 676)  # figures._SIZE (10 x 5.2 in) at DPI 130, px
 

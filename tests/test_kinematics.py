@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller import scalar
+from controller.compiled import scalar
 from controller.errors import KinematicsError
 from controller.kinematics import (
     arm_forward,

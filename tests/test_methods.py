@@ -20,12 +20,12 @@ from controller.errors import ActuationError, ScenarioError
 from controller.f0 import h0_coefficients
 from controller.law import PAPER_SET
 from controller.params import PAPER_START, TrajectoryParams
-from controller.redundant import RedundantLaw
+from controller.methods.redundant import RedundantLaw
 from controller.scenario import load_scenario
-from controller.switching import SwitchLaw
+from controller.methods.switching import SwitchLaw
 from controller.trajectory import PlannedMotion
 from experiments.cli import main
-from experiments.compare import COLUMNS, METHODS, compare
+from experiments.commands.compare import COLUMNS, METHODS, compare
 
 V = np.array(TrajectoryParams().velocity)
 START = [round(float(x), 12) for x in np.array(PAPER_START) + 2.5 * V]
@@ -223,7 +223,7 @@ def test_switch_without_a_good_candidate_stops_with_a_clear_error():
 
 
 def test_consistent_plan_meets_eq49_at_the_asc_and_its_torques_stay_finite():
-    from controller.consistent import ConsistentLaw
+    from controller.methods.consistent import ConsistentLaw
 
     scn = scenario("control.method=consistent")
     law = ConsistentLaw(scn)
@@ -268,7 +268,7 @@ def test_consistent_run_tracks_the_corrected_plan_in_mujoco(cmp):
     (info,) = r.summary()["consistent_corrections"]
     # the deviation is the planned one (sampled at 1 ms), not a sag
     assert r.summary()["max_path_deviation_m"] == pytest.approx(0.02, rel=0.01)  # measured 0.99
-    from controller.consistent import ConsistentLaw
+    from controller.methods.consistent import ConsistentLaw
 
     qc = ConsistentLaw(r.scenario).plan.joints(r.t)[0]
     assert np.abs(r.q[:, 6:8] - qc[:, 6:8]).max() < 1e-5  # m: tracks the corrected plan
@@ -280,7 +280,7 @@ def test_consistent_run_tracks_the_corrected_plan_in_mujoco(cmp):
 def test_consistent_needs_the_paper_set_and_room_for_its_window():
     with pytest.raises(ScenarioError, match="'consistent' uses eq. 49, derived for L1-L2-R1"):
         scenario("control.method=consistent", 'control.actuated=["L1","L2","R2"]')
-    from controller.consistent import ConsistentLaw
+    from controller.methods.consistent import ConsistentLaw
 
     with pytest.raises(ScenarioError, match="consistent correction at the ASC t = 0.5380 s"):
         ConsistentLaw(scenario("control.method=consistent", "control.consistent_deviation=1.0"))

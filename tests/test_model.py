@@ -13,7 +13,7 @@ from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ScenarioError
 from controller.kinematics import joint_positions
 from controller.params import JOINTS, ControlParams, Scenario, SystemParams
-from experiments.model import (
+from experiments.sim.model import (
     MEASURED_SIM,
     PAPER_MODEL_PATH,
     POINT_MASS_INERTIA,
@@ -26,8 +26,8 @@ from experiments.model import (
     to_xml,
     weld_violation,
 )
-from experiments.weld_study import Setting, run_case
-from experiments.wrench import wrist_lambda, wrist_lambda_cfrc
+from experiments.studies.weld_study import Setting, run_case
+from experiments.sim.wrench import wrist_lambda, wrist_lambda_cfrc
 
 SYS = SystemParams()
 WELDED = ("L_link3", "R_link3", "object")
@@ -59,7 +59,7 @@ def test_loads_and_steps_without_warnings(path):
 
 def test_checked_in_model_equals_generator(model):
     assert PAPER_MODEL_PATH.read_text() == to_xml(Scenario()), (
-        "mjcf/two_arm_3r.xml is stale: run python -m experiments.model"
+        "mjcf/two_arm_3r.xml is stale: run python -m experiments.sim.model"
     )
     fresh = build_model(Scenario())
     for field in ("body_mass", "body_inertia", "body_ipos", "body_pos", "site_pos", "site_quat",
@@ -222,8 +222,8 @@ def test_unknown_integrator_raises():
 
 def test_default_sim_params_are_the_measured_choice():
     assert Scenario().sim == MEASURED_SIM, (
-        "controller.params.SimParams defaults differ from experiments.model.MEASURED_SIM, the "
-        "settings measured in mjcf/README.md; update one of them (then python -m experiments.model)"
+        "controller.params.SimParams defaults differ from experiments.sim.model.MEASURED_SIM, the "
+        "settings measured in mjcf/README.md; update one of them (then python -m experiments.sim.model)"
     )
 
 

@@ -11,8 +11,8 @@ import pytest
 from controller.law import ASCLaw
 from controller.params import ControlParams, Scenario
 from controller.planner import planned_asc_times, simulate
-from experiments.model import MEASURED_SIM
-from experiments.simulate import run_mujoco
+from experiments.sim.model import MEASURED_SIM
+from experiments.sim.simulate import run_mujoco
 
 
 def _scn(**control) -> Scenario:

@@ -16,8 +16,8 @@ from controller.errors import TestbedError
 from controller.params import Scenario
 from controller.planner import simulate
 from controller.result import LAMBDA_NAMES, RunResult
-from experiments import record
-from experiments.record import (
+from experiments.output import record
+from experiments.output.record import (
     APPLICATION_ID,
     RECORDING_NAME,
     energy_so_far,
@@ -236,7 +236,7 @@ def test_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
 
 
 def test_mujoco_wrist_forces_side_by_side(tmp_path):
-    from experiments.simulate import run_mujoco
+    from experiments.sim.simulate import run_mujoco
 
     np.seterr(all="ignore")
     res = run_mujoco(_short(0.1))

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from experiments.cli import main
-from experiments.reproduce import PAPER, _spec, paper_table
+from experiments.commands.reproduce import PAPER, _spec, paper_table
 
 
 def _rows(e_narrow: float, e_wide: float, key: str = "energy_J") -> list[dict]:

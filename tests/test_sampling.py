@@ -7,9 +7,9 @@ import numpy as np
 
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
-from experiments.model import QPOS_NAMES, build_model, set_state, weld_violation
-from experiments.sampling import SampleBuffer
-from experiments.wrench import wrist_lambda
+from experiments.sim.model import QPOS_NAMES, build_model, set_state, weld_violation
+from experiments.sim.sampling import SampleBuffer
+from experiments.sim.wrench import wrist_lambda
 
 
 def test_sample_columns_match_wrist_lambda_and_weld_violation():

@@ -1,6 +1,6 @@
 """Compiled kernel of the law for the per-step hot path (numba; numpy only, no MuJoCo).
 
-The same formulas as :meth:`controller.law.ASCLaw.evaluate` (through :mod:`controller.scalar`)
+The same formulas as :meth:`controller.law.ASCLaw.evaluate` (through :mod:`controller.compiled.scalar`)
 for the actuation set L1-L2-R1, compiled with numba and called with the simulator's raw
 arrays, so one evaluation costs well under a microsecond plus the call:
 

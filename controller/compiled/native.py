@@ -3,7 +3,7 @@
 ``mujoco.set_mjcb_control`` installs a ctypes function pointer directly as MuJoCo's
 ``mjcb_control``, so this callback runs with no Python at all: per RK4 stage it reads the
 time from the ``mjData*`` it is given (at a byte offset the caller determines), θR and θ̇R
-from qpos/qvel, runs :func:`controller.fast._law` and writes the torques into ctrl.
+from qpos/qvel, runs :func:`controller.compiled.fast._law` and writes the torques into ctrl.
 
 The callback ``void(const void* m, void* d)`` has no user-data argument, so it finds its
 context (addresses of the parameter, window, index, output and simulator arrays, the time
@@ -25,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from controller import fast
+from controller.compiled import fast
 
 __all__ = ["available", "NativeContext", "callback_pointer"]
 
@@ -191,7 +191,7 @@ class NativeContext:
 
     @property
     def status(self) -> int:
-        """0, or the first non-OK status (controller.fast.STATUS_*) of this run."""
+        """0, or the first non-OK status (controller.compiled.fast.STATUS_*) of this run."""
         return int(self.ctx[CTX_STATUS])
 
     def failure(self) -> tuple[int, float, np.ndarray, np.ndarray]:

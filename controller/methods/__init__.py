@@ -5,9 +5,9 @@ method         law
 =============  ==============================================================================
 "paper"        :class:`controller.law.ASCLaw`: bounded F0 (eq. 58), deviations (eq. 56), L12-R1
 "none"         :class:`controller.law.ASCLaw`: plain PD, any set (fails at an ASC of a 3-set)
-"redundant"    :class:`controller.redundant.RedundantLaw`: 4-6 joints, weighted minimum norm
-"switch"       :class:`controller.switching.SwitchLaw`: hand over between non-redundant sets
-"consistent"   :class:`controller.consistent.ConsistentLaw`: plan corrected to satisfy eq. 49
+"redundant"    :class:`controller.methods.redundant.RedundantLaw`: 4-6 joints, weighted minimum norm
+"switch"       :class:`controller.methods.switching.SwitchLaw`: hand over between non-redundant sets
+"consistent"   :class:`controller.methods.consistent.ConsistentLaw`: plan corrected to satisfy eq. 49
 =============  ==============================================================================
 
 Every law has the same interface (``evaluate(t, θR, θ̇R) -> LawOutput``, ``plan``, ``S``,
@@ -27,15 +27,15 @@ def make_law(scenario: Scenario) -> ASCLaw:
     """A fresh law for the scenario's method (stateful laws: one per run)."""
     method = scenario.control.method
     if method == "redundant":
-        from controller.redundant import RedundantLaw
+        from controller.methods.redundant import RedundantLaw
 
         return RedundantLaw(scenario)
     if method == "switch":
-        from controller.switching import SwitchLaw
+        from controller.methods.switching import SwitchLaw
 
         return SwitchLaw(scenario)
     if method == "consistent":
-        from controller.consistent import ConsistentLaw
+        from controller.methods.consistent import ConsistentLaw
 
         return ConsistentLaw(scenario)
     return ASCLaw(scenario)

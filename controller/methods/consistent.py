@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from controller import scalar
+from controller.compiled import scalar
 from controller.asc import all_crossings
 from controller.errors import KinematicsError, ScenarioError
 from controller.f0 import h0_coefficients

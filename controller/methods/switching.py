@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller import scalar
+from controller.compiled import scalar
 from controller.actuation import NONREDUNDANT_SETS, ActuationSet, selection_matrix
 from controller.asc import all_crossings
 from controller.conditioning import inverse_condition

@@ -10,13 +10,13 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     default: the compiled law as a native callback; also timed from a Python callback, and
     with ``--python-law`` the Python law);
 (c) ``logging_overhead_fraction``: the rerun logging of a run with the default sampling
-    (every 1 ms): the time of experiments.record.write_recording (buffered columns, one
+    (every 1 ms): the time of experiments.output.record.write_recording (buffered columns, one
     send_columns per entity, saved to the .rrd; rerun already imported in the process, as
     in every sweep worker after its first run) as a fraction of that run's wall time.
     ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
     building the result, write_run (timeseries.csv ...) and the recording, as a fraction of
     the run's total wall time including them;
-(d) ``sweep_wall_s``: wall time of the default sweep (experiments.sweep.run_sweep, its default
+(d) ``sweep_wall_s``: wall time of the default sweep (experiments.commands.sweep.run_sweep, its default
     workers, recordings and figures) in a temporary folder.
 
 Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
@@ -61,7 +61,7 @@ def bare_steps_per_s(scenario: Scenario, law: ASCLaw) -> float:
     """(a): mj_step steps/s with no callback, ctrl held at the law's torques at t = 0."""
     import mujoco
 
-    from experiments.model import build_model, set_state
+    from experiments.sim.model import build_model, set_state
 
     model = build_model(scenario)
     data = mujoco.MjData(model)
@@ -82,7 +82,7 @@ def testbed_steps_per_s(
     scenario: Scenario, law: ASCLaw, fast: bool = True, native: bool = True
 ) -> float:
     """(b): closed-loop steps/s of run_mujoco over the whole duration, 2 samples recorded."""
-    from experiments.simulate import run_mujoco
+    from experiments.sim.simulate import run_mujoco
 
     timing: dict[str, float] = {}
     T = scenario.trajectory.duration
@@ -94,8 +94,8 @@ def testbed_steps_per_s(
 
 def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str, float]:
     """(c): a run with the default recording, then its outputs written into folder."""
-    from experiments.outputs import write_run
-    from experiments.simulate import run_mujoco
+    from experiments.output.folders import write_run
+    from experiments.sim.simulate import run_mujoco
 
     timing: dict[str, float] = {}
     r = run_mujoco(scenario, law, timing=timing)
@@ -104,7 +104,7 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
     write_s = time.perf_counter() - t0
     rec_s = None
     try:
-        from experiments.record import write_recording
+        from experiments.output.record import write_recording
     except ImportError:  # hook: the rerun writer is optional in this measurement
         write_recording = None
     if write_recording is not None:
@@ -127,8 +127,8 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
 def sweep_wall(folder: Path) -> tuple[float | None, int | None, str]:
     """(d): wall time of the default sweep, s, its number of runs, and a note."""
     try:
-        from experiments.sweep import run_sweep
-        from experiments.sweep_spec import default_sweep
+        from experiments.commands.sweep import run_sweep
+        from experiments.commands.sweep_spec import default_sweep
     except ImportError as exc:
         return None, None, f"sweep not measured: {exc}"
     sweep = default_sweep()
@@ -146,8 +146,8 @@ def sweep_scaling(
 ) -> list[dict[str, float]]:
     """Wall time of sweeps of n runs (F0* evenly from 50 N to 200 N on the paper scenario,
     all of which complete; recordings on, figures off) for each number of workers, s."""
-    from experiments.sweep import run_sweep
-    from experiments.sweep_spec import build_sweep
+    from experiments.commands.sweep import run_sweep
+    from experiments.commands.sweep_spec import build_sweep
 
     out = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -174,7 +174,7 @@ def machine() -> dict[str, object]:
     """Where the numbers were taken."""
     import mujoco
 
-    from controller import fast
+    from controller.compiled import fast
 
     cpu = platform.processor() or platform.machine()
     try:
@@ -202,7 +202,7 @@ def run_bench(
     python_law: bool = False,
 ) -> dict[str, object]:
     """All measurements; returns the JSON-ready report (see the module docstring)."""
-    from controller import fast
+    from controller.compiled import fast
 
     if repeat < 1:
         raise TestbedError(f"--repeat must be ≥ 1, got {repeat}")
@@ -333,11 +333,11 @@ def _profile(duration: float | None, fast: bool) -> int:
         raise TestbedError(
             "--profile needs pyinstrument: pip install -c constraints.txt -e '.[bench]'"
         ) from None
-    from experiments.simulate import run_mujoco
+    from experiments.sim.simulate import run_mujoco
 
     scn = _paper_scenario(duration)
     law = ASCLaw(scn)
-    from controller import fast as fastmod
+    from controller.compiled import fast as fastmod
 
     fastmod.compile_seconds()
     prof = Profiler(interval=0.0005)

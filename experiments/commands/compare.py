@@ -9,12 +9,12 @@ method overrides only ``control.method`` (and, for "redundant", ``control.actuat
 * "paper", "consistent": derived for L1-L2-R1 (eq. 49); left out for another nominal set;
 * "none": the plain PD law on the nominal set: expected to fail at its ASC;
 * "redundant": ``--redundant-set`` or, by default, the nominal set plus the passive joint that
-  keeps it best conditioned over the planned motion (:func:`controller.redundant.best_extra_joint`;
+  keeps it best conditioned over the planned motion (:func:`controller.methods.redundant.best_extra_joint`;
   L1-L2-R1 + R2 on the paper motion);
 * "switch": the nominal set with ``control.switch_sets`` as candidates.
 
-Writes ``DIR/<method>/`` (a run folder of :func:`experiments.outputs.write_run`, plus
-``recording.rrd`` from :func:`experiments.record.write_recording`), ``DIR/compare.csv`` with the
+Writes ``DIR/<method>/`` (a run folder of :func:`experiments.output.folders.write_run`, plus
+``recording.rrd`` from :func:`experiments.output.record.write_recording`), ``DIR/compare.csv`` with the
 columns of :data:`COLUMNS` (also printed), ``DIR/compare.json`` (the rows with each run's error
 and per-joint peaks) and ``DIR/compare.png``. Exit status 0 when the table is written, whatever
 the runs' completion (a failed "none" is a result), 2 for bad input.
@@ -32,7 +32,7 @@ from controller.actuation import ActuationSet
 from controller.errors import ScenarioError, TestbedError
 from controller.law import PAPER_SET
 from controller.params import Scenario
-from controller.redundant import best_extra_joint
+from controller.methods.redundant import best_extra_joint
 from controller.result import RunResult
 from controller.scenario import load_scenario, scenario_to_toml
 
@@ -124,9 +124,9 @@ def compare(
     Returns:
         (rows, results by method, skipped methods with the reason).
     """
-    from experiments.compare_figure import write_figure
-    from experiments.outputs import write_json, write_run
-    from experiments.simulate import run_mujoco
+    from experiments.output.compare_figure import write_figure
+    from experiments.output.folders import write_json, write_run
+    from experiments.sim.simulate import run_mujoco
 
     out = Path(out)
     scenarios, skipped = method_scenarios(base, methods, redundant_set)
@@ -151,7 +151,7 @@ def compare(
 
 def _record(result: RunResult, folder: Path, method: str) -> None:
     try:
-        from experiments.record import RECORDING_NAME, write_recording
+        from experiments.output.record import RECORDING_NAME, write_recording
     except ImportError:  # rerun recordings not available: the table does not need them
         return
     props = {"method": method, "actuated": "-".join(result.actuation.joints)}
@@ -159,7 +159,7 @@ def _record(result: RunResult, folder: Path, method: str) -> None:
 
 
 def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
-    from experiments.outputs import write_rows_csv
+    from experiments.output.folders import write_rows_csv
 
     write_rows_csv(path, rows, list(COLUMNS))
 
@@ -214,7 +214,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             red = ActuationSet.parse(args.redundant_set)
         except TestbedError as exc:
             raise TestbedError(f"--redundant-set {args.redundant_set}: {exc}") from None
-    from experiments.outputs import check_out_dir
+    from experiments.output.folders import check_out_dir
 
     out = check_out_dir(args.out)
     rows, results, skipped = compare(

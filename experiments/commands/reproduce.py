@@ -22,8 +22,8 @@ from pathlib import Path
 from controller.actuation import ActuationSet
 from controller.law import threshold_windows
 from controller.planner import planned_asc_times
-from experiments.sweep import format_table, run_sweep
-from experiments.sweep_spec import PAPER_WINDOW, SweepSpec, build_sweep
+from experiments.commands.sweep import format_table, run_sweep
+from experiments.commands.sweep_spec import PAPER_WINDOW, SweepSpec, build_sweep
 
 __all__ = ["PAPER", "reproduce", "paper_table"]
 
@@ -57,7 +57,7 @@ _ENERGY_KEYS = {"abs_work": "energy_J", "abs_net_power": "energy_abs_net_power_J
 def _calibrated() -> tuple[list[str], str] | None:
     """(overrides, energy definition) of the calibration, or None when it found none."""
     try:
-        from experiments.calibrate import CALIBRATED
+        from experiments.studies.calibrate import CALIBRATED
     except ImportError:
         return None
     if not CALIBRATED:

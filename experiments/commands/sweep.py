@@ -37,7 +37,7 @@ from typing import Any
 
 from controller.errors import TestbedError
 from controller.scenario import scenario_to_toml
-from experiments.sweep_spec import RunSpec, SweepSpec
+from experiments.commands.sweep_spec import RunSpec, SweepSpec
 
 __all__ = ["run_sweep", "run_one", "SweepOutcome", "ROW_COLUMNS", "format_table", "is_complete"]
 
@@ -124,8 +124,8 @@ def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any
     the folder is written with completed = false. An unexpected exception (a bug) is
     reported in the row only, with no folder, so that the next sweep retries it.
     """
-    from experiments.outputs import read_summary, write_run
-    from experiments.simulate import run_mujoco
+    from experiments.output.folders import read_summary, write_run
+    from experiments.sim.simulate import run_mujoco
 
     final = Path(sweep_dir) / spec.name
     tmp = Path(sweep_dir) / f".{spec.name}.tmp-{os.getpid()}"
@@ -134,7 +134,7 @@ def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any
         result = run_mujoco(spec.scenario)
         write_run(result, tmp)
         if record:
-            from experiments.record import write_recording
+            from experiments.output.record import write_recording
 
             props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
             write_recording(result, tmp / RECORDING, props, recording_name=spec.name)
@@ -234,7 +234,7 @@ def run_sweep(
     """Run every member of the sweep that is not complete in out; write out/sweep.csv.
 
     Args:
-        sweep: validated sweep (experiments.sweep_spec.load_sweep).
+        sweep: validated sweep (experiments.commands.sweep_spec.load_sweep).
         out: sweep folder; one subfolder per run.
         workers: processes (default: one per core; 1 runs in this process).
         scheduler: address of a Dask distributed scheduler (overrides workers).
@@ -251,7 +251,7 @@ def run_sweep(
     t0 = time.perf_counter()
     try:
         _clean_stale(out)
-        from experiments.outputs import read_summary
+        from experiments.output.folders import read_summary
 
         rows: list[dict | None] = [None] * len(sweep.runs)
         todo = []
@@ -297,7 +297,7 @@ def _bar(total: int, initial: int, enabled: bool):
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
-    from experiments.outputs import write_rows_csv
+    from experiments.output.folders import write_rows_csv
 
     extra = ["energy_abs_net_power_J"]
     cols = list(ROW_COLUMNS) + extra + sorted(
@@ -348,7 +348,7 @@ def _pick_pair(sweep: SweepSpec, rows: list[dict]) -> tuple[RunSpec, RunSpec] | 
 
 def _figures(sweep: SweepSpec, out: Path, rows: list[dict]) -> list[Path]:
     try:
-        from experiments import figures
+        from experiments.output import figures
     except ImportError:
         return []
     fig_dir = out / "figures"

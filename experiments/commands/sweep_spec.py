@@ -179,7 +179,7 @@ def load_sweep(path: Path | None, extra_sets: list[str] | None = None) -> SweepS
     extra = list(extra_sets or [])
     if path is None:
         return default_sweep(base_sets=extra)
-    from experiments.outputs import read_text
+    from experiments.output.folders import read_text
 
     path = Path(path)
     text = read_text(path, "sweep file")

@@ -1,6 +1,6 @@
 """Matplotlib figures (PNG): the paper's figures 4-8 and the energy/deviation trade-off.
 
-The figures read run folders written by :func:`experiments.outputs.write_run`
+The figures read run folders written by :func:`experiments.output.folders.write_run`
 (``timeseries.csv``, ``summary.json``) and recompute no physics, except fig. 4, which is
 eq. 57 on the planned motion (:func:`controller.law.planned_F0`).
 

@@ -1,8 +1,8 @@
 """Runs of one model as a :class:`mujoco.batch.Batch`, the law compiled as a C callback.
 
 The batch steps many simulations of one model on a thread pool; Python ``mjcb_*`` callbacks are
-not allowed there. So the law's kernel (:func:`controller.fast._law`, the same compiled code as
-the callback of :func:`experiments.simulate.run_mujoco`) is wrapped in a numba ``cfunc``
+not allowed there. So the law's kernel (:func:`controller.compiled.fast._law`, the same compiled code as
+the callback of :func:`experiments.sim.simulate.run_mujoco`) is wrapped in a numba ``cfunc``
 installed as ``mjcb_control``: it runs at every RK4 stage, as in ``run_mujoco``, so a batch run
 is the same discretisation of the closed loop (the sweep's runs come out bit for bit equal,
 tests/test_batch.py).
@@ -22,7 +22,7 @@ through one ``forward`` in a second batch of (runs x samples) simulations, the e
 mj_forward per sample of ``run_mujoco``. Stepping with a ``step`` + ``forward`` call per
 sample (10,000 pairs for a 10 s run) was slower than the process pool.
 
-``python -m experiments.batch [--repeats N]`` measures it against a 2-process pool of
+``python -m experiments.sim.batch [--repeats N]`` measures it against a 2-process pool of
 run_mujoco on the default sweep. Decision (measured, README "Batch option"): not the sweep default.
 """
 
@@ -37,7 +37,7 @@ import mujoco.batch
 import numpy as np
 
 from controller.errors import TestbedError
-from controller.fast import (
+from controller.compiled.fast import (
     AVAILABLE,
     BUF_SIZE,
     BUF_TAU,
@@ -51,9 +51,9 @@ from controller.law import ASCLaw
 from controller.methods import make_law
 from controller.params import Scenario
 from controller.result import RunResult
-from experiments.model import QPOS_NAMES, build_spec, set_state, to_xml
-from experiments.sampling import SampleBuffer
-from experiments.simulate import _RUN_LOCK, WORKSPACE_LIMIT_M, _result, run_mujoco
+from experiments.sim.model import QPOS_NAMES, build_spec, set_state, to_xml
+from experiments.sim.sampling import SampleBuffer
+from experiments.sim.simulate import _RUN_LOCK, WORKSPACE_LIMIT_M, _result, run_mujoco
 
 __all__ = ["run_batch", "BatchUnavailable"]
 
@@ -110,7 +110,7 @@ def _cfunc():
     from numba.core import cgutils
     from numba.extending import intrinsic
 
-    from controller import fast
+    from controller.compiled import fast
 
     law = fast._law
     w_time, w_qpos, w_qvel = (_LAYOUT[k] // 8 for k in ("time", "qpos", "qvel"))
@@ -159,7 +159,7 @@ def run_batch(
     timing: dict[str, float] | None = None,
 ) -> list[RunResult]:
     """Run scenarios that share one MuJoCo model as one batch; the same RunResults as
-    :func:`experiments.simulate.run_mujoco` for each (same discretisation, law at every RK4
+    :func:`experiments.sim.simulate.run_mujoco` for each (same discretisation, law at every RK4
     stage).
 
     Args:
@@ -270,7 +270,7 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
             ids = np.flatnonzero(alive)
             nstep = min(chunk, n_steps - k)
             rec = b.rollout(nstep, record=(spec_i,), ids=ids.astype(np.int32))[spec_i]
-            # run_mujoco's per-step check (controller.fast.state_check) and the kernel
+            # run_mujoco's per-step check (controller.compiled.fast.state_check) and the kernel
             # status, at every step of the chunk; a run that fails is redone by run_mujoco
             bad = (
                 ~np.isfinite(rec[:, :, c_q]).all(axis=(1, 2))
@@ -343,7 +343,7 @@ def _same(a: RunResult, b: RunResult) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     """Measure the batch against a 2-process pool of run_mujoco on the default sweep:
-    ``python -m experiments.batch [--repeats N] [--workers W]``."""
+    ``python -m experiments.sim.batch [--repeats N] [--workers W]``."""
     import argparse
     import concurrent.futures as cf
     import multiprocessing
@@ -351,7 +351,7 @@ def main(argv: list[str] | None = None) -> int:
     import resource
     import statistics
 
-    from experiments.sweep_spec import default_sweep
+    from experiments.commands.sweep_spec import default_sweep
 
     ap = argparse.ArgumentParser(description=main.__doc__)
     ap.add_argument("--repeats", type=int, default=3)

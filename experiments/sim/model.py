@@ -12,7 +12,7 @@ the checked-in ``mjcf/two_arm_3r.xml`` keeps its comments), and ``build_spec`` p
 - link3L's frame has the object's orientation (θ123L = θb); link3R points from D to P
   (θ123R = θb + π), so its hand site P_R is rotated by π about z to match the object's frame.
 
-Run ``python -m experiments.model`` to regenerate ``mjcf/two_arm_3r.xml`` from the defaults.
+Run ``python -m experiments.sim.model`` to regenerate ``mjcf/two_arm_3r.xml`` from the defaults.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ __all__ = [
     "write_paper_model",
 ]
 
-MJCF_DIR = Path(__file__).resolve().parent.parent / "mjcf"
+MJCF_DIR = Path(__file__).resolve().parents[2] / "mjcf"
 PAPER_MODEL_PATH = MJCF_DIR / "two_arm_3r.xml"
 """The paper model generated from the default Scenario (checked in)."""
 SCENE_PATH = MJCF_DIR / "scene.xml"

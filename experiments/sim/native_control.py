@@ -1,4 +1,4 @@
-"""Installing the native control callback of :mod:`controller.native` for one MuJoCo run.
+"""Installing the native control callback of :mod:`controller.compiled.native` for one MuJoCo run.
 
 The callback reads the time from the ``mjData`` struct it is handed, so it needs the byte
 offset of ``mjData.time``. The Python bindings do not expose struct offsets; it is found
@@ -76,9 +76,9 @@ def mjdata_time_offset(data: mujoco.MjData) -> int | None:
 
 
 def native_context(fl, data: mujoco.MjData, idx: np.ndarray):
-    """A :class:`controller.native.NativeContext` for this run, or None where the native
+    """A :class:`controller.compiled.native.NativeContext` for this run, or None where the native
     callback is unavailable (no numba, unsupported law, offset not found)."""
-    from controller import native
+    from controller.compiled import native
 
     if not (fl is not None and fl.supported and native.available()):
         return None

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from controller.errors import TestbedError
-from controller.fast import (
+from controller.compiled.fast import (
     BUF_SIZE,
     CHECK_NOT_FINITE,
     CHECK_OK,
@@ -41,13 +41,13 @@ from controller.fast import (
 )
 from controller.law import ASCLaw, LawOutput
 from controller.methods import make_law
-from controller.native import CTX_STATUS, callback_pointer
+from controller.compiled.native import CTX_STATUS, callback_pointer
 from controller.params import Scenario
 from controller.planner import _active_asc, actual_asc_error, unprotected_asc_error
 from controller.result import LAMBDA_NAMES, RunResult
-from experiments.model import QPOS_NAMES, build_model, set_state
-from experiments.native_control import native_context
-from experiments.sampling import SampleBuffer
+from experiments.sim.model import QPOS_NAMES, build_model, set_state
+from experiments.sim.native_control import native_context
+from experiments.sim.sampling import SampleBuffer
 
 __all__ = ["run_mujoco", "TorqueSource"]
 
@@ -90,7 +90,7 @@ def run_mujoco(
         source: replaces law.evaluate as the torque source (e.g. open-loop torques).
         progress: print a progress line on stderr.
         fast: evaluate the law in the callback through the compiled kernel of
-            :mod:`controller.fast` (set L1-L2-R1; other sets, ``source`` and a missing numba
+            :mod:`controller.compiled.fast` (set L1-L2-R1; other sets, ``source`` and a missing numba
             use the Python ``law.evaluate``). False: always the Python law.
         native: with the kernel, install it as a native C callback (controller/native.py,
             no Python per RK4 stage) where available; False: a Python callback that calls

@@ -34,7 +34,7 @@ def wrist_lambda(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """λ (6,) in N, N, N m from the wrist force/torque sensors of the last forward pass.
 
     Requires the sensors "B_force", "B_torque", "D_force", "D_torque" of
-    :func:`experiments.model.to_xml`.
+    :func:`experiments.sim.model.to_xml`.
     """
     out = np.empty(6)
     for j, site in enumerate(WRIST_SITES):

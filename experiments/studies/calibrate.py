@@ -24,7 +24,7 @@ Searched (physically reasonable ranges):
   nearest [2.64, 3.44] s (least squares on the two edges);
   ``eps_state``: the paper's |sin θ3R| < ε (eq. 58's condition) on the actual state, with ε
   = mean |sin θ3R*| of the planned motion at the window edges (2.84/3.24 s, 2.64/3.44 s);
-* every energy definition of :mod:`experiments.energy_definitions` (whole motion and
+* every energy definition of :mod:`experiments.studies.energy_definitions` (whole motion and
   neighbourhood only), plus the excess over the unmodified motion (planned torques of L12-R1
   outside the neighbourhood, where they are finite) and the range of K + U.
 
@@ -34,7 +34,7 @@ midpoints, θb0 = 0, σL = +1), stage ``links`` (all b1/b2 with the two best gai
 "Best" = smallest max(|rel. error narrow|, |rel. error wide|) over the schemes and the
 definitions in joules, both runs completed.
 
-    python -m experiments.calibrate [--out DIR] [--quick]
+    python -m experiments.studies.calibrate [--out DIR] [--quick]
 
 writes ``DIR/calibration.csv`` (one row per candidate x scheme x energy definition) and
 ``DIR/closest.json``, and prints the closest combinations. ``--quick`` runs two gain pairs
@@ -62,7 +62,7 @@ from controller.params import PAPER_START, SystemParams
 from controller.planner import simulate
 from controller.result import RunResult
 from controller.scenario import load_scenario
-from experiments.calibration_setup import (
+from experiments.studies.calibration_setup import (
     PAPER_NARROW_WINDOW,
     PAPER_WIDE_WINDOW,
     StateWindowLaw,
@@ -71,8 +71,8 @@ from experiments.calibration_setup import (
     plan_reference,
     wide_threshold_F0,
 )
-from experiments.energy_definitions import INTEGRANDS, definition_names, integrate, units_of
-from experiments.find_start_pose import features
+from experiments.studies.energy_definitions import INTEGRANDS, definition_names, integrate, units_of
+from experiments.studies.find_start_pose import features
 
 __all__ = [
     "PAPER_ENERGY_J",

@@ -1,6 +1,6 @@
 """Helpers of the energy calibration: start-pose refit, neighbourhood definitions, references.
 
-Used by :mod:`experiments.calibrate`. For a system (b1, b2) and a start orientation θb0:
+Used by :mod:`experiments.studies.calibrate`. For a system (b1, b2) and a start orientation θb0:
 the start pose whose planned motion has the paper's ASC time and F0* = 50 N window
 (:func:`fit_start`), the F0* whose threshold window is nearest the paper's wider window
 (:func:`wide_threshold_F0`), the paper's |sin θ3R| < ε neighbourhood on the actual state
@@ -18,7 +18,7 @@ import numpy as np
 from controller.law import ASCLaw, LawOutput, planned_F0
 from controller.params import PAPER_START, Scenario, SystemParams, TrajectoryParams
 from controller.trajectory import PlannedMotion
-from experiments.find_start_pose import ROUNDING, features
+from experiments.studies.find_start_pose import ROUNDING, features
 
 __all__ = [
     "PAPER_NARROW_WINDOW",

@@ -16,7 +16,7 @@ object level at the start, the natural example and the family member nearest the
 (0.15, 0.06, 0)), fitted in (x_p0, y_p0) and rounded to 0.1 mm, provided its residuals stay
 within the rounding.
 
-    python -m experiments.find_start_pose [--coarse-step 0.01]
+    python -m experiments.studies.find_start_pose [--coarse-step 0.01]
 """
 
 from __future__ import annotations

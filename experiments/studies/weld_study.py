@@ -9,8 +9,8 @@ Four cases, each from the "home" keyframe (paper start pose and velocity):
 - paper:    the paper's closed-loop motion, controller.law.ASCLaw fed by MuJoCo's θR, 10 s.
 
 For each setting it prints the max weld violation over the run (position m / rotation rad,
-from the site frames, experiments.model.weld_violation) and the mean wall time of mj_step
-alone, µs. Usage: ``python -m experiments.weld_study [--quick] [--jobs N] [--out FILE]``.
+from the site frames, experiments.sim.model.weld_violation) and the mean wall time of mj_step
+alone, µs. Usage: ``python -m experiments.studies.weld_study [--quick] [--jobs N] [--out FILE]``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 from controller.actuation import ActuationSet, solve_torques
 from controller.law import ASCLaw
 from controller.params import Scenario, SimParams
-from experiments.model import build_spec, home_state, set_state, weld_violation
+from experiments.sim.model import build_spec, home_state, set_state, weld_violation
 
 CASES: dict[str, float] = {"passive": 3.0, "sine": 3.0, "gravcomp": 3.0, "paper": 10.0}
 """Case name → duration, s."""

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from controller.errors import TestbedError
+from experiments.commands.sweep_spec import default_sweep
 from experiments.sim.batch import run_batch
 from experiments.sim.simulate import run_mujoco
-from experiments.commands.sweep_spec import default_sweep
 
 pytest.importorskip("numba")
 

@@ -19,10 +19,10 @@ from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError
 from controller.f0 import h0_coefficients
 from controller.law import PAPER_SET
-from controller.params import PAPER_START, TrajectoryParams
 from controller.methods.redundant import RedundantLaw
-from controller.scenario import load_scenario
 from controller.methods.switching import SwitchLaw
+from controller.params import PAPER_START, TrajectoryParams
+from controller.scenario import load_scenario
 from controller.trajectory import PlannedMotion
 from experiments.cli import main
 from experiments.commands.compare import COLUMNS, METHODS, compare

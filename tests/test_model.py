@@ -26,8 +26,8 @@ from experiments.sim.model import (
     to_xml,
     weld_violation,
 )
-from experiments.studies.weld_study import Setting, run_case
 from experiments.sim.wrench import wrist_lambda, wrist_lambda_cfrc
+from experiments.studies.weld_study import Setting, run_case
 
 SYS = SystemParams()
 WELDED = ("L_link3", "R_link3", "object")
@@ -223,7 +223,8 @@ def test_unknown_integrator_raises():
 def test_default_sim_params_are_the_measured_choice():
     assert Scenario().sim == MEASURED_SIM, (
         "controller.params.SimParams defaults differ from experiments.sim.model.MEASURED_SIM, the "
-        "settings measured in mjcf/README.md; update one of them (then python -m experiments.sim.model)"
+        "settings measured in mjcf/README.md; update one of them "
+        "(then python -m experiments.sim.model)"
     )
 
 

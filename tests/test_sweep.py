@@ -19,9 +19,9 @@ import pytest
 
 from controller.errors import ScenarioError
 from experiments.cli import main
-from experiments.output.folders import read_summary
 from experiments.commands.sweep import ROW_COLUMNS, run_sweep
 from experiments.commands.sweep_spec import DEFAULT_F0_MAX, PAPER_WINDOW, default_sweep, load_sweep
+from experiments.output.folders import read_summary
 
 
 def _sweep_file(tmp_path: Path, body: str, name: str = "s.toml") -> Path:

@@ -1,14 +1,14 @@
 """The law of a scenario's ``control.method`` (paper section 7: the three remedies of an ASC).
 
-=============  ==============================================================================
-method         law
-=============  ==============================================================================
-"paper"        :class:`controller.law.ASCLaw`: bounded F0 (eq. 58), deviations (eq. 56), L12-R1
-"none"         :class:`controller.law.ASCLaw`: plain PD, any set (fails at an ASC of a 3-set)
-"redundant"    :class:`controller.methods.redundant.RedundantLaw`: 4-6 joints, weighted minimum norm
-"switch"       :class:`controller.methods.switching.SwitchLaw`: hand over between non-redundant sets
-"consistent"   :class:`controller.methods.consistent.ConsistentLaw`: plan corrected to satisfy eq. 49
-=============  ==============================================================================
+=============  =========================================  ======================================
+method         law                                        what it does
+=============  =========================================  ======================================
+"paper"        :class:`controller.law.ASCLaw`             bounded F0 (eq. 58), deviations (56)
+"none"         :class:`controller.law.ASCLaw`             plain PD, any set (fails at an ASC)
+"redundant"    :class:`.redundant.RedundantLaw`           4-6 joints, weighted minimum norm
+"switch"       :class:`.switching.SwitchLaw`              hand over between non-redundant sets
+"consistent"   :class:`.consistent.ConsistentLaw`         plan corrected to satisfy eq. 49
+=============  =========================================  ======================================
 
 Every law has the same interface (``evaluate(t, θR, θ̇R) -> LawOutput``, ``plan``, ``S``,
 ``windows``, ``in_window``, ``extra_columns``, ``extra_summary``), so the analytic planner and

@@ -56,8 +56,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from controller.compiled import scalar
 from controller.asc import all_crossings
+from controller.compiled import scalar
 from controller.errors import KinematicsError, ScenarioError
 from controller.f0 import h0_coefficients
 from controller.kinematics import right_arm_to_chain

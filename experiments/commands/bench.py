@@ -16,8 +16,8 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
     building the result, write_run (timeseries.csv ...) and the recording, as a fraction of
     the run's total wall time including them;
-(d) ``sweep_wall_s``: wall time of the default sweep (experiments.commands.sweep.run_sweep, its default
-    workers, recordings and figures) in a temporary folder.
+(d) ``sweep_wall_s``: wall time of the default sweep (experiments.commands.sweep.run_sweep,
+    its default workers, recordings and figures) in a temporary folder.
 
 Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
 min/max. ``ratio`` = median (b) / median (a); the target is ≥ 0.5, i.e. the callback and the

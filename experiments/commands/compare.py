@@ -9,15 +9,16 @@ method overrides only ``control.method`` (and, for "redundant", ``control.actuat
 * "paper", "consistent": derived for L1-L2-R1 (eq. 49); left out for another nominal set;
 * "none": the plain PD law on the nominal set: expected to fail at its ASC;
 * "redundant": ``--redundant-set`` or, by default, the nominal set plus the passive joint that
-  keeps it best conditioned over the planned motion (:func:`controller.methods.redundant.best_extra_joint`;
-  L1-L2-R1 + R2 on the paper motion);
+  keeps it best conditioned over the planned motion
+  (:func:`controller.methods.redundant.best_extra_joint`; L1-L2-R1 + R2 on the paper motion);
 * "switch": the nominal set with ``control.switch_sets`` as candidates.
 
 Writes ``DIR/<method>/`` (a run folder of :func:`experiments.output.folders.write_run`, plus
-``recording.rrd`` from :func:`experiments.output.record.write_recording`), ``DIR/compare.csv`` with the
-columns of :data:`COLUMNS` (also printed), ``DIR/compare.json`` (the rows with each run's error
-and per-joint peaks) and ``DIR/compare.png``. Exit status 0 when the table is written, whatever
-the runs' completion (a failed "none" is a result), 2 for bad input.
+``recording.rrd`` from :func:`experiments.output.record.write_recording`),
+``DIR/compare.csv`` with the columns of :data:`COLUMNS` (also printed), ``DIR/compare.json``
+(the rows with each run's error and per-joint peaks) and ``DIR/compare.png``. Exit status 0
+when the table is written, whatever the runs' completion (a failed "none" is a result), 2 for
+bad input.
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ import numpy as np
 from controller.actuation import ActuationSet
 from controller.errors import ScenarioError, TestbedError
 from controller.law import PAPER_SET
-from controller.params import Scenario
 from controller.methods.redundant import best_extra_joint
+from controller.params import Scenario
 from controller.result import RunResult
 from controller.scenario import load_scenario, scenario_to_toml
 

@@ -21,7 +21,10 @@ from controller.actuation import NONREDUNDANT_SETS, ActuationSet, system_matrix
 from controller.kinematics import joint_positions
 from controller.params import SystemParams
 
-__all__ = ["asc_measure", "collinearity", "smallest_singular_value", "crossing_times"]
+__all__ = [
+    "asc_measure", "asc_sine", "collinearity", "smallest_singular_value", "crossing_times",
+    "all_crossings",
+]
 
 
 def asc_measure(sys: SystemParams, S: ActuationSet, q: npt.ArrayLike) -> np.ndarray:
@@ -47,6 +50,31 @@ def collinearity(sys: SystemParams, S: ActuationSet, q: npt.ArrayLike) -> np.nda
     p1, p2, p3 = (pos[j] for j in S.unactuated)
     u, v = p2 - p1, p3 - p1
     return 0.5 * (u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0])
+
+
+def asc_sine(sys: SystemParams, S: ActuationSet, q: npt.ArrayLike) -> np.ndarray:
+    """Signed, dimensionless ASC measure of a non-redundant set S, (...,).
+
+    The sine of the largest angle of the triangle of the three unactuated joints p1, p2, p3
+    (in the order L1..R3), signed by the triangle's orientation:
+
+        s_S = (p2 - p1) × (p3 - p1) / (d_a d_b),
+
+    with d_a, d_b the two shorter sides (they enclose the largest angle, so |s_S| ≤ 1). It is 0
+    exactly when the three joints are collinear (the ASC, section 6) and changes sign there,
+    like det [B_S | Φ_qᵀ]. For L1-L2-R1 (unactuated L3 = B, R2, R3 = D) the largest angle is the
+    one at D whenever the elbow-to-B side is the longest, and then |s_S| = |sin θ3R|, the
+    paper's measure of eq. 58; in particular near its ASC (tests/test_asc.py).
+    """
+    if S.redundant:
+        raise ValueError("the ASC measure is defined for non-redundant (3-joint) sets")
+    pos = joint_positions(sys, q)
+    p1, p2, p3 = (pos[j] for j in S.unactuated)
+    u, v, w = p2 - p1, p3 - p1, p3 - p2
+    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    d = np.sort(np.stack([np.hypot(*u.T[:2]), np.hypot(*v.T[:2]), np.hypot(*w.T[:2])], -1), -1)
+    den = d[..., 0] * d[..., 1]
+    return np.where(den > 0.0, cross / np.where(den > 0.0, den, 1.0), 0.0)
 
 
 def crossing_times(

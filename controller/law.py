@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from controller.compiled import scalar
 from controller.actuation import ActuationSet, solve_torques
+from controller.compiled import scalar
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
 from controller.f0 import f0_bounded, f0_raw, h0_coefficients
@@ -104,6 +104,12 @@ class ASCLaw:
         if windows is None:
             windows = self._default_windows()
         self.windows = [(float(a), float(b)) for a, b in windows]
+        self.monitored = None if self.S.redundant else self.S
+        """The set whose ASC crossings the run watches at every step (controller.verdict)."""
+        self.asc_verdict = self.ctrl.method in ("paper", "none", "consistent")
+        """True if a crossing of the monitored set's ASC outside every neighbourhood fails the
+        run (the torques of this law are unbounded there); subclasses that handle the ASC
+        otherwise (switching) set it False."""
 
     def _default_windows(self) -> list[tuple[float, float]]:
         if self.ctrl.method != "paper":

@@ -56,6 +56,9 @@ class RunResult:
     joints: tuple[str, ...] | None = None
     """The joints of the tau columns; None: control.actuated. Method "switch" gives the
     union of its candidate sets (zero torque on the joints passive at a sample)."""
+    peaks: dict[str, object] = field(default_factory=dict)
+    """Peaks and crossings over every step and law call (controller.verdict), which replace
+    the sampled peaks in the summary; empty: the summary falls back to the samples."""
 
     @property
     def actuation(self) -> ActuationSet:
@@ -83,7 +86,11 @@ class RunResult:
         return self.dq[:, list(self.actuation.indices)]
 
     def summary(self) -> dict[str, object]:
-        """The summary.json content (JSON-ready; floats in SI units)."""
+        """The summary.json content (JSON-ready; floats in SI units).
+
+        Energies are integrated over the samples (trapezoidal rule); the peaks and the verdict
+        come from every step and every law call (:attr:`peaks`) when the run provides them.
+        """
         S = self.actuation
         ok = np.all(np.isfinite(self.tau), axis=1)
         dev = self.path_deviation()
@@ -113,6 +120,7 @@ class RunResult:
             "completed": bool(self.completed),
             "error": self.error,
         }
+        out.update(self.peaks)
         out.update(self.extra_summary)
         return out
 

@@ -41,3 +41,12 @@ def test_bench_table_and_bad_repeat(capsys):
     assert "ratio (b)/(a)" in out and "bare mj_step" in out
     assert main(["bench", "--repeat", "0"]) == 2
     assert capsys.readouterr().err.strip() == "error: --repeat must be ≥ 1, got 0"
+
+
+def test_bench_runs_across_the_asc_at_the_default_duration(capsys):
+    """Issue 11.1: the bench at its default 10 s crosses the ASC with two samples per run;
+    its closed-loop runs must complete (a sample-based check once failed them at 5.0 s)."""
+    assert main(["bench", "--repeat", "1", "--no-sweep", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["duration_s"] == 10.0 and r["steps_per_run"] == 40000
+    assert r["testbed_steps_per_s"] > 0 and r["kernel_python_callback_steps_per_s"] > 0

@@ -101,19 +101,30 @@ def test_a_crossing_of_the_asc_outside_the_window_is_a_failed_run():
     """With I3 = 0.05 kg m² (6x the paper's) the sag delays the chain's actual crossing of
     sin θ3R = 0 to 3.34 s, after the threshold window (2.84-3.24 s, placed on the planned
     motion) has closed: the torques spike to ~3e3 N m. The run must not count as completed.
-    Reference for the time: the sign change of sin θ3R itself (the collinearity of the
-    passive joints), not the determinant the check uses."""
+    Reference for the time: the sign change of sin θ3R itself in a run that is not stopped,
+    sampled at every step (the monitor uses the triangle of the passive joints instead)."""
     from dataclasses import replace
 
     scn = _scn()
     scn = replace(scn, system=replace(scn.system, I3=0.05))
+    free = ASCLaw(scn)
+    free.asc_verdict = False  # the same run, not stopped at the crossing
+    ref = run_mujoco(scn, free, record_dt=scn.sim.timestep, t_end=3.5)
+    s3 = np.sin(ref.q[:, 5])
+    k = np.flatnonzero(np.sign(s3[1:]) != np.sign(s3[:-1]))
+    assert len(k) == 1 and not ref.in_window[k[0]] and not ref.in_window[k[0] + 1]
+    t_lo, t_hi = ref.t[k[0]], ref.t[k[0] + 1]
     for r in (run_mujoco(scn), simulate(scn)):
         assert not r.completed
         assert "crossed the ASC of L1-L2-R1 at t = 3.34" in r.error, r.error
-        s3 = np.sin(r.q[:, 5])
-        k = np.flatnonzero(np.sign(s3[1:]) != np.sign(s3[:-1]))
-        assert len(k) == 1 and not r.in_window[k[0]] and not r.in_window[k[0] + 1]
-        assert f"t = {0.5 * (r.t[k[0]] + r.t[k[0] + 1]):.4f} s" in r.error
+        t_c = float(r.error.split(" at t = ")[1].split(" s")[0])
+        crossings = r.summary()["asc_crossings"]
+        assert crossings[-1]["covered"] is False
+        if "MuJoCo" in r.error:  # the same simulation: between the two steps, 4 decimals
+            assert t_lo - 5e-5 <= t_c <= t_hi + 5e-5
+            assert t_lo <= crossings[-1]["t_s"] <= t_hi
+        else:  # the analytic planner (1 ms RK4) agrees with MuJoCo's crossing to 1 ms
+            assert abs(crossings[-1]["t_s"] - t_lo) < 1e-3
 
 
 def test_wrist_force_error_is_meaningful_when_the_forces_pass_near_zero():

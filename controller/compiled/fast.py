@@ -1,8 +1,9 @@
 """Compiled kernel of the law for the per-step hot path (numba; numpy only, no MuJoCo).
 
-The same formulas as :meth:`controller.law.ASCLaw.evaluate` (through :mod:`controller.compiled.scalar`)
-for the actuation set L1-L2-R1, compiled with numba and called with the simulator's raw
-arrays, so one evaluation costs well under a microsecond plus the call:
+The same formulas as :meth:`controller.law.ASCLaw.evaluate` (through
+:mod:`controller.compiled.scalar`) for the actuation set L1-L2-R1, compiled with numba and
+called with the simulator's raw arrays, so one evaluation costs well under a microsecond plus
+the call:
 
 1. planned motion at t: constant-velocity object pose, closed-form IK of both arms;
 2. PD command α = θ̈R* + kd (θ̇R* - θ̇R) + kp wrap(θR* - θR);
@@ -45,6 +46,7 @@ __all__ = [
     "FastLaw",
     "law_kernel",
     "control_kernel",
+    "call_peaks",
     "compile_seconds",
     "output_from_row",
     "state_check",
@@ -297,9 +299,22 @@ def law_kernel(t, thR, dthR, p, win, buf):
     return _law(t, thR[0], thR[1], thR[2], dthR[0], dthR[1], dthR[2], p, win, buf)
 
 
-def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf):
+def call_peaks(buf, stats):
+    """Add the call in buf to the per-call peaks (controller.verdict.CALL_SIZE layout)."""
+    for i in range(3):
+        a = abs(buf[BUF_TAU + i])
+        if a > stats[i] and math.isfinite(a):
+            stats[i] = a
+    a = abs(buf[BUF_F0])
+    if a > stats[6] and math.isfinite(a):
+        stats[6] = a
+    stats[7] += 1.0
+
+
+def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf, stats):
     """Hot-path entry: θR = qpos[idx[0:3]], θ̇R = qvel[idx[3:6]]; on STATUS_OK writes
-    ctrl[idx[6 + i]] = τ_i (T1L, T2L, T1R) and the full output into buf."""
+    ctrl[idx[6 + i]] = τ_i (T1L, T2L, T1R), the full output into buf, and the call into the
+    per-call peaks stats."""
     st = _law(
         t, qpos[idx[0]], qpos[idx[1]], qpos[idx[2]], qvel[idx[3]], qvel[idx[4]], qvel[idx[5]],
         p, win, buf,
@@ -308,6 +323,7 @@ def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf):
         ctrl[idx[6]] = buf[BUF_TAU]
         ctrl[idx[7]] = buf[BUF_TAU + 1]
         ctrl[idx[8]] = buf[BUF_TAU + 2]
+        call_peaks(buf, stats)
     return st
 
 
@@ -359,6 +375,7 @@ if AVAILABLE:
     _wrap = _jit(_wrap)
     _law = _jit(_law)
     law_kernel = _jit(law_kernel)
+    call_peaks = _jit(call_peaks)
     control_kernel = _jit(control_kernel)
     state_check = _jit(state_check)
 
@@ -376,7 +393,10 @@ def compile_seconds() -> float:
     win = np.zeros((0, 2))
     buf = np.zeros(BUF_SIZE)
     t0 = time.perf_counter()
-    control_kernel(0.0, np.zeros(9), np.zeros(9), p, win, np.zeros(9, np.int64), np.zeros(3), buf)
+    control_kernel(
+        0.0, np.zeros(9), np.zeros(9), p, win, np.zeros(9, np.int64), np.zeros(3), buf,
+        np.zeros(8),
+    )
     law_kernel(0.0, np.zeros(3), np.zeros(3), p, win, buf)
     # warn is MuJoCo's strided int32 view data.warning.number: compile for that layout
     state_check(np.zeros(9), np.zeros(9), np.zeros(16, np.int32)[1::2], 0, 1, 2.0)

@@ -29,11 +29,11 @@ from controller.compiled import fast
 
 __all__ = ["available", "NativeContext", "callback_pointer"]
 
-SYMBOL = "asc_testbed_native_ctx_v1"
+SYMBOL = "asc_testbed_native_ctx_v2"
 """Name of the exported int64 that holds the address of the active context (0: none)."""
 
 (CTX_P, CTX_WIN, CTX_NWIN, CTX_IDX, CTX_BUF, CTX_TIME_OFF, CTX_CTRL, CTX_NU, CTX_QPOS,
- CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL) = range(14)
+ CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL, CTX_STATS) = range(15)
 CTX_SIZE = 16
 
 _SLOT = (ctypes.c_int64 * 1)()
@@ -107,6 +107,7 @@ if fast.AVAILABLE:
             ctrl[idx[6]] = buf[0]
             ctrl[idx[7]] = buf[1]
             ctrl[idx[8]] = buf[2]
+            fast.call_peaks(buf, carray(_f64(c[CTX_STATS]), (8,)))
             return
         c[CTX_STATUS] = st
         fail = carray(_f64(c[CTX_FAIL]), (7,))
@@ -152,9 +153,13 @@ class NativeContext:
         idx: int64 (9,): qpos addresses of θR, qvel addresses of θ̇R, ctrl indices of the set.
         time_offset: byte offset of the time (float64) in the structure the callback's
             second argument points to.
+        stats: float64 (8,): the per-call peaks (controller.verdict.CALL_SIZE), updated by
+            every call whose status is OK.
     """
 
-    def __init__(self, fl, qpos, qvel, ctrl, idx, time_offset: int):
+    def __init__(self, fl, qpos, qvel, ctrl, idx, time_offset: int, stats: np.ndarray):
+        if not (stats.dtype == np.float64 and stats.flags.c_contiguous and stats.size >= 8):
+            raise ValueError("stats must be a C-contiguous float64 array of 8")
         arrays = {
             "p": np.ascontiguousarray(fl.params, dtype=np.float64),
             "win": np.ascontiguousarray(fl.windows, dtype=np.float64).reshape(-1, 2),
@@ -165,7 +170,7 @@ class NativeContext:
         for name, a in (("qpos", qpos), ("qvel", qvel), ("ctrl", ctrl), ("buf", fl.buf)):
             if not (a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable):
                 raise ValueError(f"{name} must be a writable C-contiguous float64 array")
-        self._keep = (arrays, qpos, qvel, ctrl)
+        self._keep = (arrays, qpos, qvel, ctrl, stats)
         self.fail = arrays["fail"]
         c = np.zeros(CTX_SIZE, dtype=np.int64)
         c[CTX_P] = arrays["p"].ctypes.data
@@ -178,6 +183,7 @@ class NativeContext:
         c[CTX_QPOS], c[CTX_NQ] = qpos.ctypes.data, qpos.shape[0]
         c[CTX_QVEL], c[CTX_NV] = qvel.ctypes.data, qvel.shape[0]
         c[CTX_FAIL] = self.fail.ctypes.data
+        c[CTX_STATS] = stats.ctypes.data
         self.ctx = c
 
     def activate(self) -> None:

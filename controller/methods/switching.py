@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.compiled import scalar
 from controller.actuation import NONREDUNDANT_SETS, ActuationSet, selection_matrix
 from controller.asc import all_crossings
+from controller.compiled import scalar
 from controller.conditioning import inverse_condition
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
@@ -82,6 +82,8 @@ class SwitchLaw(ASCLaw):
         """The union of all candidate joints: the torque layout and MuJoCo's motors."""
         self.c_off, self.c_on = (float(x) for x in scenario.control.switch_thresholds)
         self._col = {j: i for i, j in enumerate(self.S.joints)}
+        self.monitored = self.nominal  # its crossings are reported; switching handles them
+        self.asc_verdict = False
         plan_dt = min(scenario.sim.plan_timestep, 0.01)
         self.t_asc_nominal = all_crossings(
             self.sys, self.plan.times(plan_dt), lambda tt: self.plan.joints(tt)[0], (self.nominal,)

@@ -1,8 +1,8 @@
 """Runs of one model as a :class:`mujoco.batch.Batch`, the law compiled as a C callback.
 
 The batch steps many simulations of one model on a thread pool; Python ``mjcb_*`` callbacks are
-not allowed there. So the law's kernel (:func:`controller.compiled.fast._law`, the same compiled code as
-the callback of :func:`experiments.sim.simulate.run_mujoco`) is wrapped in a numba ``cfunc``
+not allowed there. So the law's kernel (:func:`controller.compiled.fast._law`, the same compiled
+code as the callback of :func:`experiments.sim.simulate.run_mujoco`) is wrapped in a numba ``cfunc``
 installed as ``mjcb_control``: it runs at every RK4 stage, as in ``run_mujoco``, so a batch run
 is the same discretisation of the closed loop (the sweep's runs come out bit for bit equal,
 tests/test_batch.py).
@@ -36,7 +36,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from controller.errors import TestbedError
+from controller.compiled import monitor as cm
 from controller.compiled.fast import (
     AVAILABLE,
     BUF_SIZE,
@@ -47,13 +47,15 @@ from controller.compiled.fast import (
     compile_seconds,
     output_from_row,
 )
+from controller.errors import TestbedError
 from controller.law import ASCLaw
 from controller.methods import make_law
 from controller.params import Scenario
 from controller.result import RunResult
+from controller.verdict import CALL_SIZE, Monitor
 from experiments.sim.model import QPOS_NAMES, build_spec, set_state, to_xml
 from experiments.sim.sampling import SampleBuffer
-from experiments.sim.simulate import _RUN_LOCK, WORKSPACE_LIMIT_M, _result, run_mujoco
+from experiments.sim.simulate import _RUN_LOCK, WORKSPACE_LIMIT_M, _peaks, _result, run_mujoco
 
 __all__ = ["run_batch", "BatchUnavailable"]
 
@@ -65,7 +67,8 @@ U_STATUS = U_IDX + 9  # first non-OK kernel status, 0 while all OK
 U_STATUS_T = U_STATUS + 1  # its time, s
 U_NWIN = U_STATUS + 2  # number of neighbourhoods
 U_BUF = U_NWIN + 1  # kernel buffer (BUF_SIZE)
-U_WIN = U_BUF + BUF_SIZE  # neighbourhoods (nwin x 2), s
+U_STATS = U_BUF + BUF_SIZE  # per-call peaks (controller.verdict.CALL_SIZE)
+U_WIN = U_STATS + CALL_SIZE  # neighbourhoods (nwin x 2), s
 SAMPLES_PER_CALL = 250
 """Samples per rollout call (1000 steps of the default sampling; 9 runs: about 14 MB)."""
 _BIG = 1 << 16
@@ -113,6 +116,7 @@ def _cfunc():
     from controller.compiled import fast
 
     law = fast._law
+    peaks = fast.call_peaks
     w_time, w_qpos, w_qvel = (_LAYOUT[k] // 8 for k in ("time", "qpos", "qvel"))
     w_ctrl, w_ud = _LAYOUT["ctrl"] // 8, _LAYOUT["userdata"] // 8
     nwords = w_ud + 1
@@ -144,6 +148,8 @@ def _cfunc():
         for i in range(3):
             a = int(ud[U_IDX + 6 + i])
             ctrl[a] = ud[U_BUF + BUF_TAU + i] if st == STATUS_OK else 0.0
+        if st == STATUS_OK:
+            peaks(ud[U_BUF:U_BUF + BUF_SIZE], ud[U_STATS:U_STATS + CALL_SIZE])
         if st != STATUS_OK and ud[U_STATUS] == 0.0:
             ud[U_STATUS] = st
             ud[U_STATUS_T] = t
@@ -244,6 +250,8 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
         ud[i, U_NWIN] = fl.windows.shape[0]
         ud[i, U_WIN:U_WIN + fl.windows.size] = fl.windows.ravel()
     time_[...] = 0.0
+    mons = [Monitor(s.system, s.trajectory, w.monitored, w.windows) for s, w in
+            zip(scenarios, laws, strict=True)]  # fmt: skip
     # sample k is the state after step ks[k] (run_mujoco: every `every` steps and the last)
     ks = np.unique(np.r_[np.arange(0, n_steps + 1, every), n_steps])
     spec_i = int(mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -254,10 +262,15 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
 
     c_q, c_v = comp(mujoco.mjtState.mjSTATE_QPOS), comp(mujoco.mjtState.mjSTATE_QVEL)
     c_u = comp(mujoco.mjtState.mjSTATE_USERDATA)
+    c_t = comp(mujoco.mjtState.mjSTATE_TIME).start
+    q_state = np.array([c_q.start + a for a in qadr], dtype=np.int64)
     ix, iy = c_q.start + qadr[6], c_q.start + qadr[7]
     nst = b.nstate
     states = np.empty((n, ks.size, nst))
     states[:, 0] = b.state
+    for i, mon in enumerate(mons):  # the initial state, as run_mujoco
+        cm.monitor_rows(states[i, :1, c_t], states[i, :1], q_state, mon.params, mon.win,
+                        mon.state)  # fmt: skip
     alive = np.ones(n, dtype=bool)
     chunk = every * SAMPLES_PER_CALL
     t0 = time.perf_counter()
@@ -279,6 +292,13 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
                 | (np.hypot(rec[:, :, ix], rec[:, :, iy]) > WORKSPACE_LIMIT_M).any(axis=1)
                 | (rec[:, -1, c_u.start + U_STATUS] != 0.0)
             )
+            # the per-step monitor of run_mujoco on every recorded state: a run crossing an
+            # ASC outside its neighbourhoods is redone by run_mujoco (which reports it)
+            for r, i in enumerate(ids):
+                mon = mons[i]
+                hit = cm.monitor_rows(rec[r, :, c_t], rec[r], q_state, mon.params, mon.win,
+                                      mon.state)  # fmt: skip
+                bad[r] |= hit >= 0 and laws[i].asc_verdict
             alive[ids[bad]] = False
             sel = (ks > k) & (ks <= k + nstep)
             states[ids, np.flatnonzero(sel)[0]:np.flatnonzero(sel)[-1] + 1] = (
@@ -317,9 +337,10 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
         sb.n = m
         law_rows = f["userdata"][rows, U_BUF:U_BUF + BUF_SIZE].copy()
         rec_out = [output_from_row(law_rows[j]) for j in range(m)]
+        stats = f["userdata"][rows, U_STATS:U_STATS + CALL_SIZE][-1].copy()
         out[i] = _result(
             scenarios[i], laws[i], sb.t, sb.q, sb.dq, rec_out,
-            sb.wrist_lambda(), sb.weld_violation(), None,
+            sb.wrist_lambda(), sb.weld_violation(), None, _peaks(stats, laws[i], mons[i]),
         )
     tm["result_s"] = time.perf_counter() - t2
     return out

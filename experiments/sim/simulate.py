@@ -9,9 +9,17 @@ planned motion. For L1-L2-R1 the law is the compiled kernel of controller/fast.p
 as a native C callback (controller/native.py, experiments/native_control.py) or called from
 a Python callback; otherwise, or with fast=False, the Python law.
 
-Samples are taken every ``record_every`` steps after an extra mj_forward at the sampled state,
-so the law's output, MuJoCo's wrist forces (force/torque sensors at B and D) and the weld
-violation all belong to the same MuJoCo state.
+A step is mj_step split into its parts (mj_checkPos, mj_checkVel, mj_forward, mj_checkAcc and
+the integrator: bit for bit mj_step, tests/test_mujoco_runs.py), so that a sample is taken
+right after the step's own mj_forward, with no extra forward: the law's output, MuJoCo's wrist
+forces (force/torque sensors at B and D) and the weld violation belong to the same state, the
+one the step starts from. (Integrators without a split, e.g. "discrete", take mj_step and an
+extra mj_forward per sample.)
+
+The verdict is decided at every step (controller.verdict): after each step the state goes
+through the compiled per-step monitor (ASC crossings of the law's set, the peaks of the path
+deviation and of the weld violation) and the health check; every law call adds its torques
+and F0 to the per-call peaks. A crossing outside every neighbourhood ends the run there.
 """
 
 from __future__ import annotations
@@ -25,7 +33,6 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 
-from controller.errors import TestbedError
 from controller.compiled.fast import (
     BUF_SIZE,
     CHECK_NOT_FINITE,
@@ -39,12 +46,20 @@ from controller.compiled.fast import (
     output_from_row,
     state_check,
 )
+from controller.compiled.native import CTX_STATUS, callback_pointer
+from controller.errors import TestbedError
 from controller.law import ASCLaw, LawOutput
 from controller.methods import make_law
-from controller.compiled.native import CTX_STATUS, callback_pointer
 from controller.params import Scenario
-from controller.planner import _active_asc, actual_asc_error, unprotected_asc_error
+from controller.planner import active_asc_times
 from controller.result import LAMBDA_NAMES, RunResult
+from controller.verdict import (
+    CALL_SIZE,
+    Monitor,
+    call_peaks,
+    uncovered_error,
+    update_call_peaks,
+)
 from experiments.sim.model import QPOS_NAMES, build_model, set_state
 from experiments.sim.native_control import native_context
 from experiments.sim.sampling import SampleBuffer
@@ -68,6 +83,18 @@ WORKSPACE_LIMIT_M = 2.0
 """A run whose object leaves |P| < 2 m (four arm lengths) is unstable."""
 
 
+def _integrator(model: mujoco.MjModel):
+    """The integrator step that follows mj_forward inside mj_step, or None (no split)."""
+    kind = mujoco.mjtIntegrator(model.opt.integrator)
+    if kind == mujoco.mjtIntegrator.mjINT_RK4:
+        return lambda m, d: mujoco.mj_RungeKutta(m, d, 4)
+    if kind == mujoco.mjtIntegrator.mjINT_EULER:
+        return mujoco.mj_Euler
+    if kind in (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST):
+        return mujoco.mj_implicit
+    return None
+
+
 def run_mujoco(
     scenario: Scenario,
     law: ASCLaw | None = None,
@@ -85,23 +112,25 @@ def run_mujoco(
         scenario: resolved scenario (model, timestep, integrator and weld settings from it).
         law: the law (default make_law(scenario), the scenario's control.method); MuJoCo
             gets motors on law.S (for method "switch" the union of its candidate sets).
-        record_dt: sampling interval of the results, s (a multiple of the timestep).
+        record_dt: sampling interval of the results, s (a multiple of the timestep). The
+            verdict and the peaks do not depend on it (every step is monitored).
         t_end: stop time, s (default the trajectory's duration).
         source: replaces law.evaluate as the torque source (e.g. open-loop torques).
         progress: print a progress line on stderr.
         fast: evaluate the law in the callback through the compiled kernel of
-            :mod:`controller.compiled.fast` (set L1-L2-R1; other sets, ``source`` and a missing numba
-            use the Python ``law.evaluate``). False: always the Python law.
-        native: with the kernel, install it as a native C callback (controller/native.py,
+            :mod:`controller.compiled.fast` (set L1-L2-R1; other sets, ``source`` and a missing
+            numba use the Python ``law.evaluate``). False: always the Python law.
+        native: with the kernel, install it as a native C callback (controller/compiled/native.py,
             no Python per RK4 stage) where available; False: a Python callback that calls
             the kernel (same results).
         timing: if given, filled with wall_s (the stepping loop), sample_s (recording samples:
-            the extra mj_forward, law output, wrist forces, weld violation), result_s
-            (building the RunResult) and steps.
+            copies of the state, sensors, law output), result_s (building the RunResult) and
+            steps.
 
     Returns:
         RunResult from MuJoCo's state, with extra columns mj_lam_*, weld_pos_m, weld_rot_rad
-        and summary keys max_weld_violation_m/_rad, wrist_force_max_rel_error.
+        and summary keys max_weld_violation_m/_rad, wrist_force_max_rel_error; its peaks
+        and crossings from every step.
     """
     law = make_law(scenario) if law is None else law
     evaluate = law.evaluate if source is None else source
@@ -113,8 +142,9 @@ def run_mujoco(
     every = max(1, int(round(record_dt / dt)))
     qadr = [int(model.joint(n).qposadr[0]) for n in QPOS_NAMES]
     vadr = [int(model.joint(n).dofadr[0]) for n in QPOS_NAMES]
+    qadr_arr = np.array(qadr, dtype=np.int64)
     act = [model.actuator(j).id for j in law.S.joints]
-    # the methods of controller/methods.py (subclasses) change the plan or the set: Python path
+    # the methods of controller/methods (subclasses) change the plan or the set: Python path
     fl = FastLaw(law) if fast and source is None and type(law) is ASCLaw else None
     compile_seconds()  # compile or load the kernels once per process, outside the timing
     use_fast = fl is not None and fl.supported
@@ -123,9 +153,12 @@ def run_mujoco(
     idx = np.array([*qadr[3:6], *vadr[3:6], *act], dtype=np.int64)
     kernel = control_kernel
     params, wins, buf = (fl.params, fl.windows, fl.buf) if use_fast else (None, None, None)
+    stats = np.zeros(CALL_SIZE)  # peaks of |tau|, |F0| over every law call
     sampling = [False]
     warn = data.warning.number
-    nctx = native_context(fl, data, idx) if use_fast and native else None
+    nctx = native_context(fl, data, idx, stats) if use_fast and native else None
+    mon = Monitor(scenario.system, scenario.trajectory, law.monitored, law.windows)
+    integrate = _integrator(model)
 
     q0, dq0, _ = law.plan.joints(np.asarray(0.0))
     set_state(model, data, q0, dq0)
@@ -138,7 +171,7 @@ def run_mujoco(
             d.ctrl[:] = 0.0
             return
         if use_fast:
-            status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf)
+            status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf, stats)
             if status == STATUS_OK:
                 if sampling[0]:  # the kernel's buffer holds the complete LawOutput
                     state["out"] = _IN_KERNEL_BUFFER
@@ -154,6 +187,7 @@ def run_mujoco(
             d.ctrl[:] = 0.0
             return
         d.ctrl[act] = out.tau
+        update_call_peaks(stats, out.tau, out.F0)
         state["out"] = out
 
     samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_SIZE)
@@ -162,6 +196,9 @@ def run_mujoco(
     wall0 = time.perf_counter()
     sample_s = 0.0
     nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1] if nctx is not None else None
+    fwd, chk_pos, chk_vel, chk_acc = (
+        mujoco.mj_forward, mujoco.mj_checkPos, mujoco.mj_checkVel, mujoco.mj_checkAcc
+    )
     _RUN_LOCK.acquire()  # mjcb_control (and the native slot) are process-global
     # MuJoCo's warnings go into the run's error message instead of stdout (process-global too)
     warnings_seen: list[str] = []
@@ -172,12 +209,20 @@ def run_mujoco(
         if nctx is not None:
             nctx.activate()
         mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
+        mon.step(data.time, qpos, qadr_arr)  # the initial state
         for k in range(n_steps + 1):
-            if k % every == 0 or k == n_steps:
-                ts = time.perf_counter()
-                sampling[0] = True
-                mujoco.mj_forward(model, data)
+            sample = k % every == 0 or k == n_steps
+            last = k == n_steps
+            split = integrate is not None and not last
+            if split:
+                chk_pos(model, data)
+                chk_vel(model, data)
+            if split or sample:
+                sampling[0] = sample
+                fwd(model, data)  # the step's own forward: the sample's state and sensors
                 sampling[0] = False
+            if sample:
+                ts = time.perf_counter()
                 if nctx is not None:
                     _native_outcome(nctx, fl, state)
                 if state["error"] is not None:
@@ -192,13 +237,24 @@ def run_mujoco(
                 if progress and (k // every) % 500 == 0:
                     _progress(data.time, T, wall0)
                 sample_s += time.perf_counter() - ts
-            if k == n_steps:
+            if last:
                 break
-            mujoco.mj_step(model, data)
+            if split:
+                chk_acc(model, data)
+                integrate(model, data)
+            else:
+                mujoco.mj_step(model, data)
             if nctx is not None and nstatus[0]:
                 _native_outcome(nctx, fl, state)
             error = _check(data, state, qpos, qvel, warn, qadr)
             if error:
+                break
+            if mon.step(data.time, qpos, qadr_arr) and law.asc_verdict:
+                peak = float(np.max(stats[: len(act)])) if stats[7] else None
+                error = (
+                    f"{uncovered_error(law, mon.uncovered_t, peak)} (MuJoCo run stopped at "
+                    f"t = {data.time:.4f} s)"
+                )
                 break
     finally:
         mujoco.set_mjcb_control(None)
@@ -215,7 +271,7 @@ def run_mujoco(
     ]
     result = _result(
         scenario, law, samples.t[:n], samples.q[:n], samples.dq[:n], rec_out,
-        samples.wrist_lambda(), samples.weld_violation(), error,
+        samples.wrist_lambda(), samples.weld_violation(), error, _peaks(stats, law, mon),
     )
     if timing is not None:
         timing.update(
@@ -225,6 +281,14 @@ def run_mujoco(
             steps=float(round(data.time / dt)),
         )
     return result
+
+
+def _peaks(stats: np.ndarray, law: ASCLaw, mon: Monitor) -> dict[str, object]:
+    """The summary's peaks and crossings from every law call and every step."""
+    out = call_peaks(stats, law.S.joints)
+    out.update(mon.peaks())
+    out.update(mon.summary())
+    return out
 
 
 def _native_outcome(nctx, fl: FastLaw, state: dict) -> None:
@@ -282,7 +346,9 @@ def _progress(t: float, T: float, wall0: float, end: bool = False) -> None:
     sys.stderr.flush()
 
 
-def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error) -> RunResult:
+def _result(
+    scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error, peaks
+) -> RunResult:
     n = len(rec_t)
     nS = len(law.S.joints)
     t = np.array(rec_t)
@@ -291,11 +357,7 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
     weld = np.array(rec_weld).reshape(n, 2)
     in_win = np.array([o.in_window for o in rec_out], dtype=bool)
     tau = np.array([o.tau for o in rec_out]).reshape(n, nS)
-    t_asc = _active_asc(scenario, law)
-    if error is None:
-        error = unprotected_asc_error(law, t_asc, tau, float(t[-1]) if n else None)
-    if error is None and n:
-        error = actual_asc_error(law, t, np.asarray(rec_q).reshape(n, 9), in_win, tau)
+    t_asc = active_asc_times(scenario, law)
     extra = {f"mj_{name}": mj[:, i] for i, name in enumerate(LAMBDA_NAMES)}
     extra["weld_pos_m"] = weld[:, 0]
     extra["weld_rot_rad"] = weld[:, 1]
@@ -309,8 +371,6 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
     floor = 0.01 * float(mag[away].max()) if away.any() else 0.0
     rel = np.abs(mj - lam).max(axis=1) / np.maximum(mag, max(floor, 1e-12))
     extra_summary = {
-        "max_weld_violation_m": float(weld[:, 0].max()) if n else None,
-        "max_weld_violation_rad": float(weld[:, 1].max()) if n else None,
         "wrist_force_max_rel_error": float(rel[away].max()) if away.any() else None,
         "wrist_force_max_abs_error_N": float(np.abs(mj - lam)[away].max()) if away.any() else None,
         "wrist_force_rel_error_t0": float(rel[0]) if n else None,
@@ -336,4 +396,5 @@ def _result(scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, erro
         extra={**extra, **law.extra_columns(rec_out)},
         extra_summary={**extra_summary, **law.extra_summary()},
         joints=law.S.joints,
+        peaks=peaks,
     )

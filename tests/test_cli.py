@@ -166,3 +166,16 @@ def test_console_script_runs():
         timeout=120,
     )
     assert out.returncode == 0 and "L1-L2-R1" in out.stdout and "<- active" in out.stdout
+
+
+@pytest.mark.parametrize("command", ["plan", "run"])
+def test_every_run_folder_has_a_recording_unless_no_record(tmp_path, command):
+    """Issue 11.2: `run --out x` wrote no recording.rrd, so `view x` failed."""
+    sets = ["--set", "trajectory.duration=0.2", "--set", "sim.plan_timestep=0.002"]
+    out = tmp_path / "r"
+    assert main([command, *sets, "--out", str(out)]) == 0
+    assert (out / "recording.rrd").stat().st_size > 0 and (out / "summary.json").exists()
+    assert main(["view", "--print", str(out)]) == 0
+    bare = tmp_path / "bare"
+    assert main([command, *sets, "--out", str(bare), "--no-record"]) == 0
+    assert (bare / "summary.json").exists() and not (bare / "recording.rrd").exists()

@@ -16,15 +16,14 @@ from controller.errors import TestbedError
 from controller.params import Scenario
 from controller.planner import simulate
 from controller.result import LAMBDA_NAMES, RunResult
+from experiments.commands.view import find_recordings, view
 from experiments.output import record
 from experiments.output.record import (
     APPLICATION_ID,
     RECORDING_NAME,
     energy_so_far,
-    find_recordings,
     recording_id,
     scene_indices,
-    view,
     write_recording,
 )
 
@@ -278,6 +277,10 @@ def test_view_dry_run_and_errors(result, tmp_path, capsys):
     assert out[1:3] == ["-m", "rerun"]
     assert out[3:] == [str(sweep / "w1" / RECORDING_NAME), str(sweep / "w2" / RECORDING_NAME)]
     assert find_recordings([sweep / "w2"]) == [sweep / "w2" / RECORDING_NAME]
+    # a sweep's overlay opens first, then the runs; a file stands for itself
+    write_recording(result, sweep / "sweep.rrd", PROPS)
+    assert find_recordings([sweep])[0] == sweep / "sweep.rrd"
+    assert find_recordings([sweep / "sweep.rrd"]) == [sweep / "sweep.rrd"]
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(TestbedError, match="no recording.rrd"):

@@ -378,6 +378,7 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
         default=None,
         help="instead: profile one default-recording run with pyinstrument ([bench] extra)",
     )
+    p.set_defaults(func=cmd_bench)
     return p
 
 

@@ -126,7 +126,7 @@ def compare(
         (rows, results by method, skipped methods with the reason).
     """
     from experiments.output.compare_figure import write_figure
-    from experiments.output.folders import write_json, write_run
+    from experiments.output.folders import write_json, write_outputs
     from experiments.sim.simulate import run_mujoco
 
     out = Path(out)
@@ -136,9 +136,8 @@ def compare(
         if progress:
             print(f"{m}: MuJoCo run ...", file=sys.stderr)
         result = run_mujoco(scn, t_end=t_end)
-        folder = write_run(result, out / m)
-        if record:
-            _record(result, folder, m)
+        props = {"method": m, "actuated": result.actuation.name}
+        write_outputs(result, out / m, record=record, properties=props, name=m)
         results[m] = result
         rows.append(table_row(m, result))
         s = result.summary()
@@ -148,15 +147,6 @@ def compare(
     write_json(out / "compare.json", {"rows": details, "skipped": skipped})
     write_figure(results, out / "compare.png")
     return rows, results, skipped
-
-
-def _record(result: RunResult, folder: Path, method: str) -> None:
-    try:
-        from experiments.output.record import RECORDING_NAME, write_recording
-    except ImportError:  # rerun recordings not available: the table does not need them
-        return
-    props = {"method": method, "actuated": "-".join(result.actuation.joints)}
-    write_recording(result, folder / RECORDING_NAME, props, recording_name=method)
 
 
 def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
@@ -199,11 +189,12 @@ def add_compare_parser(sub) -> None:
                    "+ the best-conditioned extra joint)")  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="no rerun recordings")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=cmd_compare)
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Run the comparison; print the table and where it is."""
-    from experiments.cli import scenario_from_args
+    from experiments.commands.common import scenario_from_args
 
     base = scenario_from_args(args)
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())

@@ -25,7 +25,7 @@ from controller.planner import planned_asc_times
 from experiments.commands.sweep import format_table, run_sweep
 from experiments.commands.sweep_spec import PAPER_WINDOW, SweepSpec, build_sweep
 
-__all__ = ["PAPER", "reproduce", "paper_table"]
+__all__ = ["PAPER", "reproduce", "paper_table", "add_reproduce_parser", "cmd_reproduce"]
 
 
 @dataclass(frozen=True)
@@ -208,3 +208,25 @@ def reproduce(out: Path, workers: int | None = None, force: bool = False,
     print(f"recordings: {out}/*/*/recording.rrd (open with: asc-testbed view {out})")
     print(f"figures: {out}/*/figures/*.png")
     return status
+
+
+def add_reproduce_parser(sub) -> None:
+    """Register ``reproduce``."""
+    from experiments.commands.common import add_exec_args
+
+    rp = sub.add_parser("reproduce", help="the paper's numbers beside the testbed's")
+    rp.add_argument("--out", required=True, help="output folder")
+    add_exec_args(rp)
+    rp.set_defaults(func=cmd_reproduce)
+
+
+def cmd_reproduce(args) -> int:
+    """The paper's table beside the testbed's (MuJoCo runs of the two neighbourhoods)."""
+    from experiments.commands.common import check_workers
+    from experiments.output.folders import check_out_dir
+
+    check_workers(args)
+    check_out_dir(args.out)
+    return reproduce(
+        Path(args.out), workers=args.workers, force=args.force, progress=not args.quiet
+    )

@@ -39,7 +39,10 @@ from controller.errors import TestbedError
 from controller.scenario import scenario_to_toml
 from experiments.commands.sweep_spec import RunSpec, SweepSpec
 
-__all__ = ["run_sweep", "run_one", "SweepOutcome", "ROW_COLUMNS", "format_table", "is_complete"]
+__all__ = [
+    "run_sweep", "run_one", "SweepOutcome", "ROW_COLUMNS", "format_table", "is_complete",
+    "add_sweep_parser", "cmd_sweep",
+]
 
 ROW_COLUMNS: tuple[str, ...] = (
     "name",
@@ -124,7 +127,7 @@ def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any
     the folder is written with completed = false. An unexpected exception (a bug) is
     reported in the row only, with no folder, so that the next sweep retries it.
     """
-    from experiments.output.folders import read_summary, write_run
+    from experiments.output.folders import read_summary, write_outputs
     from experiments.sim.simulate import run_mujoco
 
     final = Path(sweep_dir) / spec.name
@@ -132,12 +135,8 @@ def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any
     try:
         shutil.rmtree(tmp, ignore_errors=True)
         result = run_mujoco(spec.scenario)
-        write_run(result, tmp)
-        if record:
-            from experiments.output.record import write_recording
-
-            props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
-            write_recording(result, tmp / RECORDING, props, recording_name=spec.name)
+        props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
+        write_outputs(result, tmp, record=record, properties=props, name=spec.name)
         if final.exists():
             shutil.rmtree(final)
         os.rename(tmp, final)
@@ -358,3 +357,62 @@ def _figures(sweep: SweepSpec, out: Path, rows: list[dict]) -> list[Path]:
     if pair and all((out / s.name / "summary.json").is_file() for s in pair):
         paths += figures.paper_figures(sweep.base, out / pair[0].name, out / pair[1].name, fig_dir)
     return paths
+
+
+# --- command line -------------------------------------------------------------------------
+
+
+def add_sweep_parser(sub) -> None:
+    """Register ``sweep``."""
+    from experiments.commands.common import add_exec_args, add_record_args
+
+    sw = sub.add_parser(
+        "sweep",
+        help="MuJoCo runs over neighbourhood widths (resumable, parallel)",
+        description="Runs already complete in --out are skipped; an interrupted sweep is "
+        "resumed by the same command. --force redoes every run.",
+    )
+    sw.add_argument("sweep", nargs="?", help="sweep TOML (default: F0* 20-100 N + 2.64-3.44 s)")
+    sw.add_argument(
+        "--set", action="append", metavar="SECTION.KEY=VALUE",
+        help="override one key of the base scenario (repeatable)",
+    )
+    sw.add_argument("--out", required=True, help="sweep folder")
+    add_exec_args(sw)
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
+    add_record_args(sw)
+    sw.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    sw.set_defaults(func=cmd_sweep)
+
+
+def cmd_sweep(args) -> int:
+    """One MuJoCo run per neighbourhood width; sweep.csv, the printed table, figures."""
+    from experiments.commands.common import check_workers
+    from experiments.commands.sweep_spec import load_sweep
+    from experiments.output.folders import check_out_dir
+
+    check_workers(args)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
+    check_out_dir(args.out)
+    res = run_sweep(
+        spec,
+        Path(args.out),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        force=args.force,
+        record=not args.no_record,
+        figures=not args.no_figures,
+        progress=not args.quiet,
+    )
+    print(format_table(res.rows))
+    skipped = len(res.rows) - len(res.ran)
+    print(
+        f"{res.folder / 'sweep.csv'}: {len(res.rows)} runs ({len(res.ran)} run now, {skipped} "
+        f"complete already), {sum(not r['completed'] for r in res.rows)} not completed; "
+        f"wall {res.wall_s:.1f} s"
+    )
+    if res.figures:
+        print(f"figures: {res.figures[0].parent}")
+    return 0 if res.all_completed else 1

@@ -19,8 +19,8 @@ from controller.result import RunResult
 from controller.scenario import scenario_to_toml
 
 __all__ = [
-    "write_run", "check_out_dir", "read_text", "write_rows_csv", "provenance", "write_json",
-    "read_summary",
+    "write_run", "write_outputs", "check_out_dir", "read_text", "write_rows_csv", "provenance",
+    "write_json", "read_summary",
 ]
 
 
@@ -196,3 +196,32 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
     write_json(tmp, result.summary())
     os.replace(tmp, out / "summary.json")
     return out
+
+
+def write_outputs(
+    result: RunResult,
+    out: Path,
+    *,
+    record: bool = True,
+    properties: dict[str, object] | None = None,
+    name: str | None = None,
+) -> Path:
+    """Everything a run folder holds: the rerun recording (``recording.rrd``, unless
+    record is False) and then :func:`write_run` (summary.json last). Returns the folder.
+
+    Args:
+        properties: the recording's ``parameters`` property (e.g. the swept values; default
+            the method and the actuation set).
+        name: the recording's name in the viewer (default: the folder's name).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    if record:
+        from experiments.output.record import RECORDING_NAME, write_recording
+
+        props = properties if properties is not None else {
+            "method": result.scenario.control.method, "actuated": result.actuation.name,
+        }  # fmt: skip
+        write_recording(result, out / RECORDING_NAME, props, recording_name=name)
+    return write_run(result, out)

@@ -33,11 +33,8 @@ coordinates (y up); ``scene/world`` carries a static transform that flips y, bec
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import subprocess
-import sys
 import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -45,7 +42,6 @@ from pathlib import Path
 import numpy as np
 
 from controller.energy import power
-from controller.errors import TestbedError
 from controller.kinematics import joint_positions
 from controller.result import LAMBDA_NAMES, RunResult
 from controller.scenario import scenario_to_toml
@@ -57,11 +53,6 @@ __all__ = [
     "recording_id",
     "energy_so_far",
     "scene_indices",
-    "find_recordings",
-    "view_command",
-    "view",
-    "add_view_parser",
-    "cmd_view",
 ]
 
 RECORDING_NAME = "recording.rrd"
@@ -390,58 +381,3 @@ def _summary_values(result: RunResult) -> dict[str, object]:
             "error": s["error"],
         }
     )
-
-
-# --- view ---------------------------------------------------------------------------------
-
-
-def find_recordings(paths: Sequence[Path]) -> list[Path]:
-    """The .rrd files given: a file itself, or every .rrd under a folder (recursively),
-    sorted, temporary files excluded. Raises TestbedError if none is found."""
-    found: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_file() and p.suffix == ".rrd":
-            found.append(p)
-        elif p.is_dir():
-            found.extend(sorted(f for f in p.rglob("*.rrd") if not f.name.startswith(".")))
-        elif not p.exists():
-            raise TestbedError(f"{p}: no such file or folder")
-        else:
-            raise TestbedError(f"{p}: not a .rrd recording or a folder")
-    if not found:
-        where = ", ".join(str(p) for p in paths)
-        raise TestbedError(f"{where}: no {RECORDING_NAME} (or other .rrd) found")
-    return list(dict.fromkeys(found))
-
-
-def view_command(paths: Sequence[Path]) -> list[str]:
-    """The command that opens the rerun viewer on the recordings found in paths."""
-    return [sys.executable, "-m", "rerun", *(str(f) for f in find_recordings(paths))]
-
-
-def view(paths: list[Path], dry_run: bool = False) -> int:
-    """Open the rerun viewer on a run folder's .rrd or on every .rrd under a sweep folder.
-
-    With dry_run the command is printed and not run. Returns the viewer's exit status.
-    """
-    cmd = view_command(paths)
-    if dry_run:
-        print(" ".join(cmd))
-        return 0
-    try:
-        return subprocess.run(cmd, check=False).returncode
-    except OSError as exc:
-        raise TestbedError(f"cannot start the rerun viewer: {exc}") from None
-
-
-def cmd_view(args: argparse.Namespace) -> int:
-    """``asc-testbed view PATH... [--print]``."""
-    return view([Path(p) for p in args.paths], dry_run=args.print)
-
-
-def add_view_parser(sub) -> None:
-    """Register the ``view`` subcommand on an argparse subparsers object."""
-    sv = sub.add_parser("view", help="open the rerun viewer on a run or a sweep folder")
-    sv.add_argument("paths", nargs="+", help="run folder, sweep folder or .rrd file")
-    sv.add_argument("--print", action="store_true", help="only print the viewer command")
-    sv.set_defaults(func=cmd_view)

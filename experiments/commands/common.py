@@ -1,0 +1,61 @@
+"""What the commands share: the scenario arguments, executor options, output folders.
+
+Every command module registers itself with ``add_parser(subparsers)`` (which sets
+``func``) and runs with ``run(args) -> exit status``; :mod:`experiments.cli` only parses and
+dispatches.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from controller.errors import TestbedError
+from controller.params import Scenario
+from controller.scenario import load_scenario
+
+__all__ = [
+    "add_scenario_args", "scenario_from_args", "add_exec_args", "check_workers",
+    "add_record_args",
+]
+
+
+def add_scenario_args(p: argparse.ArgumentParser, what: str = "scenario TOML") -> None:
+    """SCENARIO (optional positional) and repeatable --set SECTION.KEY=VALUE."""
+    p.add_argument("scenario", nargs="?", help=f"{what} (default: the paper scenario)")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="SECTION.KEY=VALUE",
+        help="override one key (TOML value syntax; repeatable)",
+    )
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Load SCENARIO (or the embedded paper scenario) with the --set overrides
+    (load_scenario also checks that the planned motion stays in both arms' workspaces)."""
+    text, source = None, "<paper scenario>"
+    if args.scenario is not None:
+        from experiments.output.folders import read_text
+
+        text = read_text(args.scenario, "scenario")
+        source = str(Path(args.scenario))
+    return load_scenario(text, source, args.set or [])
+
+
+def add_exec_args(p: argparse.ArgumentParser) -> None:
+    """--workers, --force, --quiet of the commands that run many MuJoCo runs."""
+    p.add_argument("--workers", type=int, help="processes (default: one per core)")
+    p.add_argument("--force", action="store_true", help="redo runs that are complete")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_record_args(p: argparse.ArgumentParser) -> None:
+    """--no-record: skip the rerun recording that every run folder gets by default."""
+    p.add_argument("--no-record", action="store_true", help="no rerun recording (recording.rrd)")
+
+
+def check_workers(args: argparse.Namespace) -> None:
+    """--workers must be at least 1 (TestbedError otherwise)."""
+    if getattr(args, "workers", None) is not None and args.workers < 1:
+        raise TestbedError(f"--workers must be >= 1, got {args.workers}")

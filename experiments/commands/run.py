@@ -1,0 +1,99 @@
+"""``asc-testbed plan`` and ``asc-testbed run``: one run of a scenario into a run folder.
+
+    asc-testbed plan [SCENARIO.toml] [--set ...] --out DIR [--no-record]
+    asc-testbed run  [SCENARIO.toml] [--set ...] --out DIR [--no-record] [--quiet]
+
+``plan`` integrates the law analytically (controller.planner, no MuJoCo); ``run`` simulates
+the closed chain in MuJoCo with the law in the control callback (experiments.sim.simulate).
+Both write the same run folder (experiments.output.folders.write_outputs): summary.json,
+timeseries.csv, scenario.toml, provenance.json and recording.rrd. Exit status 1 when the run
+does not complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from experiments.commands.common import add_record_args, add_scenario_args, scenario_from_args
+
+__all__ = ["add_plan_parser", "add_run_parser", "cmd_plan", "cmd_run", "summary_line"]
+
+
+def add_plan_parser(sub) -> None:
+    """Register ``plan``."""
+    p = sub.add_parser("plan", help="analytic run of the law (no MuJoCo)")
+    add_scenario_args(p)
+    p.add_argument("--out", required=True, help="output folder")
+    add_record_args(p)
+    p.set_defaults(func=cmd_plan)
+
+
+def add_run_parser(sub) -> None:
+    """Register ``run``."""
+    p = sub.add_parser("run", help="closed-loop MuJoCo run with the law in the callback")
+    add_scenario_args(p)
+    p.add_argument("--out", required=True, help="output folder")
+    add_record_args(p)
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_run)
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Analytic run of the law (no MuJoCo): the run folder in --out."""
+    from controller.planner import simulate
+    from experiments.output.folders import check_out_dir, write_outputs
+
+    scn = scenario_from_args(args)
+    check_out_dir(args.out)
+    result = simulate(scn)
+    out = write_outputs(result, Path(args.out), record=not args.no_record)
+    print(summary_line(result.summary(), out))
+    return _status(result)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Closed-loop MuJoCo run: the same outputs as plan, from MuJoCo's state, plus MuJoCo's
+    wrist forces and the weld violation."""
+    from experiments.output.folders import check_out_dir, write_outputs
+    from experiments.sim.simulate import run_mujoco
+
+    scn = scenario_from_args(args)
+    check_out_dir(args.out)
+    result = run_mujoco(scn, progress=not args.quiet)
+    out = write_outputs(result, Path(args.out), record=not args.no_record)
+    s = result.summary()
+    print(summary_line(s, out))
+    print(
+        f"  weld violation max {_num(s['max_weld_violation_m']):.3g} m, "
+        f"{_num(s['max_weld_violation_rad']):.3g} rad; wrist force rel. error (outside the "
+        f"neighbourhood) {_num(s['wrist_force_max_rel_error']):.3g}"
+    )
+    return _status(result)
+
+
+def _status(result) -> int:
+    if not result.completed:
+        print(f"run not completed: {result.error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _num(v: float | None) -> float:
+    return float("nan") if v is None else float(v)
+
+
+def summary_line(s: dict, out: Path) -> str:
+    """One line: the folder, completion, ASC, window, energy and the peaks."""
+    tau = ", ".join(f"{j} {v:.3f}" for j, v in s["max_abs_torque_Nm"].items() if v is not None)
+    win = s["window_s"]
+    win_txt = f"[{win[0]:.3f}, {win[1]:.3f}] s" if win else "none"
+    asc = ", ".join(f"{t:.3f}" for t in s["t_asc_s"]) or "none"
+    f0 = s["max_abs_F0_N"]
+    dev = s["max_path_deviation_m"]
+    return (
+        f"{out}: completed={s['completed']} ASC t={asc} s window={win_txt} "
+        f"energy={s['energy_J']:.3f} J max|tau| N m: {tau}; "
+        f"max|F0|={_num(f0):.3f} N max dev P={_num(dev) * 1e3:.3f} mm"
+    )

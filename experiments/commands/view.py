@@ -1,0 +1,84 @@
+"""``asc-testbed view``: the rerun viewer on recordings, run folders and sweep folders.
+
+    asc-testbed view PATH [PATH ...] [--print]
+
+A PATH is a ``.rrd`` file, a run folder (its ``recording.rrd``) or a study folder (every
+``.rrd`` below it; a sweep's overlay ``sweep.rrd`` first, so the viewer opens on it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from controller.errors import TestbedError
+from experiments.output.record import RECORDING_NAME
+
+__all__ = ["find_recordings", "view_command", "view", "add_view_parser", "cmd_view"]
+
+FIRST = ("sweep.rrd",)
+"""Recordings opened first in a folder (the overlay of a sweep)."""
+
+
+def find_recordings(paths: Sequence[Path]) -> list[Path]:
+    """The .rrd files given: a file itself, or every .rrd under a folder (recursively; the
+    FIRST names before the rest, each group sorted), temporary files excluded.
+
+    Raises:
+        TestbedError: a path does not exist, is neither a folder nor a .rrd, or no recording
+            is found.
+    """
+    found: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_file() and p.suffix == ".rrd":
+            found.append(p)
+        elif p.is_dir():
+            files = sorted(f for f in p.rglob("*.rrd") if not f.name.startswith("."))
+            found.extend(sorted(files, key=lambda f: (f.name not in FIRST or f.parent != p)))
+        elif not p.exists():
+            raise TestbedError(f"{p}: no such file or folder")
+        else:
+            raise TestbedError(f"{p}: not a .rrd recording or a folder")
+    if not found:
+        where = ", ".join(str(p) for p in paths)
+        raise TestbedError(
+            f"{where}: no {RECORDING_NAME} (or other .rrd) found; run folders get one unless "
+            "--no-record was given"
+        )
+    return list(dict.fromkeys(found))
+
+
+def view_command(paths: Sequence[Path]) -> list[str]:
+    """The command that opens the rerun viewer on the recordings found in paths."""
+    return [sys.executable, "-m", "rerun", *(str(f) for f in find_recordings(paths))]
+
+
+def view(paths: list[Path], dry_run: bool = False) -> int:
+    """Open the rerun viewer on the recordings found in paths.
+
+    With dry_run the command is printed and not run. Returns the viewer's exit status.
+    """
+    cmd = view_command(paths)
+    if dry_run:
+        print(" ".join(cmd))
+        return 0
+    try:
+        return subprocess.run(cmd, check=False).returncode
+    except OSError as exc:
+        raise TestbedError(f"cannot start the rerun viewer: {exc}") from None
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """``asc-testbed view PATH... [--print]``."""
+    return view([Path(p) for p in args.paths], dry_run=args.print)
+
+
+def add_view_parser(sub) -> None:
+    """Register the ``view`` subcommand on an argparse subparsers object."""
+    sv = sub.add_parser("view", help="open the rerun viewer on a run or a sweep folder")
+    sv.add_argument("paths", nargs="+", help="run folder, sweep folder or .rrd file")
+    sv.add_argument("--print", action="store_true", help="only print the viewer command")
+    sv.set_defaults(func=cmd_view)

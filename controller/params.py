@@ -15,6 +15,7 @@ __all__ = [
     "TrajectoryParams",
     "ControlParams",
     "SimParams",
+    "ChecksParams",
     "Scenario",
     "PAPER_START",
 ]
@@ -156,6 +157,28 @@ class SimParams:
 
 
 @dataclass(frozen=True)
+class ChecksParams:
+    """Gates on a run's result for continuous integration (controller/checks.py).
+
+    Each limit is compared with the run's summary, whose peaks cover every step and every
+    law call (controller/verdict.py); a check not given is not made. A failed check makes
+    plan, run and sweep exit with status 1.
+    """
+
+    max_abs_torque_Nm: float | tuple[tuple[str, float], ...] | None = None
+    """Largest allowed |τ_j|, N m: one number for every motor of the run, or a table per
+    joint ({L1 = 25.0, L2 = 12.0}; only those joints are checked)."""
+    max_abs_F0_N: float | None = None
+    """Largest allowed |F0| (the bounded force of the active set), N."""
+    max_path_deviation_m: float | None = None
+    """Largest allowed |P - P*|, m."""
+    max_weld_violation_m: float | None = None
+    """Largest allowed weld position violation, m (MuJoCo runs only; not applicable to plan)."""
+    require_completed: bool = True
+    """The run must complete (no NaN, no MuJoCo warning, no uncovered ASC, in reach)."""
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One fully resolved scenario: everything a run depends on."""
 
@@ -163,6 +186,7 @@ class Scenario:
     trajectory: TrajectoryParams = field(default_factory=TrajectoryParams)
     control: ControlParams = field(default_factory=ControlParams)
     sim: SimParams = field(default_factory=SimParams)
+    checks: ChecksParams = field(default_factory=ChecksParams)
 
     @property
     def n_steps(self) -> int:

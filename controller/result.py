@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.actuation import ActuationSet
+from controller.checks import checks_passed, evaluate_checks
 from controller.energy import actuator_energy, mechanical_energy_variation, net_work
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
@@ -122,7 +123,15 @@ class RunResult:
         }
         out.update(self.peaks)
         out.update(self.extra_summary)
+        checks = evaluate_checks(self.scenario.checks, out, self.simulator == "mujoco")
+        out["checks"] = checks
+        out["checks_passed"] = checks_passed(checks)
         return out
+
+    @property
+    def simulator(self) -> str:
+        """"mujoco" for a MuJoCo run, "analytic" for the planner."""
+        return "mujoco" if "simulator" in self.extra_summary else "analytic"
 
     def columns(self) -> dict[str, np.ndarray]:
         """The timeseries.csv columns, in order."""

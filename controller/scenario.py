@@ -19,6 +19,8 @@ from controller.actuation import ActuationSet
 from controller.errors import ActuationError, KinematicsError, ScenarioError
 from controller.kinematics import arm_inverse, wrist_motion
 from controller.params import (
+    JOINTS,
+    ChecksParams,
     ControlParams,
     Scenario,
     SimParams,
@@ -42,6 +44,7 @@ _SECTIONS: dict[str, type] = {
     "trajectory": TrajectoryParams,
     "control": ControlParams,
     "sim": SimParams,
+    "checks": ChecksParams,
 }
 
 
@@ -150,6 +153,27 @@ def _thresholds(where: str, v: Any) -> tuple[float, float]:
     return off, on
 
 
+def _torque_limit(where: str, v: Any) -> float | tuple[tuple[str, float], ...]:
+    """A positive number, or a table joint -> positive number (kept in the order L1..R3)."""
+    if isinstance(v, dict):
+        if not v:
+            raise ScenarioError(f"{where} must not be an empty table")
+        bad = [k for k in v if k not in JOINTS]
+        if bad:
+            raise ScenarioError(
+                f"{where}: unknown joint(s) {', '.join(map(str, bad))}; joints are "
+                + " ".join(JOINTS)
+            )
+        return tuple((j, _positive(f"{where}.{j}", v[j])) for j in JOINTS if j in v)
+    return _positive(where, v)
+
+
+def _bool(where: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise ScenarioError(f"{where} must be true or false, got {v!r}")
+    return v
+
+
 def _int_positive(where: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
         raise ScenarioError(f"{where} must be a positive integer, got {v!r}")
@@ -189,6 +213,13 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "tolerance": _positive,
         "iterations": _int_positive,
         "plan_timestep": _positive,
+    },
+    "checks": {
+        "max_abs_torque_Nm": _torque_limit,
+        "max_abs_F0_N": _positive,
+        "max_path_deviation_m": _positive,
+        "max_weld_violation_m": _positive,
+        "require_completed": _bool,
     },
 }
 assert all(
@@ -310,6 +341,7 @@ def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], 
             f"not for {'-'.join(scn.control.actuated)}; use method = 'none'"
         )
     _check_method(scn, source, given)
+    _check_checks(scn, source, given)
     if scn.system.b1 > scn.system.a1 or scn.system.b2 > scn.system.a2:
         src = _sources(source, given, "system.b1", "system.b2", "system.a1", "system.a2")
         raise ScenarioError(f"{src}: [system] b1 <= a1 and b2 <= a2 are required")
@@ -340,6 +372,27 @@ def _check_method(scn: Scenario, source: str, given: dict[tuple[str, str], str])
             raise ScenarioError(
                 f"{src}: [control] switch_sets has no set other than the nominal {act}"
             )
+
+
+def _check_checks(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """A per-joint torque limit must name motors of the run (for "switch": the union of the
+    nominal and candidate sets)."""
+    lim = scn.checks.max_abs_torque_Nm
+    if not isinstance(lim, tuple):
+        return
+    motors = set(scn.control.actuated)
+    if scn.control.method == "switch":
+        from controller.methods.switching import candidate_sets
+
+        motors = motors.union(*(S.joints for S in candidate_sets(scn)))
+    bad = [j for j, _ in lim if j not in motors]
+    if bad:
+        src = _sources(source, given, "checks.max_abs_torque_Nm", "control.actuated")
+        raise ScenarioError(
+            f"{src}: [checks] max_abs_torque_Nm names {', '.join(bad)}, which "
+            f"{'is' if len(bad) == 1 else 'are'} not actuated (motors: "
+            f"{' '.join(j for j in JOINTS if j in motors)})"
+        )
 
 
 _MOTION_KEYS = (
@@ -381,7 +434,11 @@ def scenario_to_dict(scn: Scenario) -> dict[str, dict[str, Any]]:
     """The resolved scenario as plain data (tuples as lists), in section order."""
 
     def plain(v: Any) -> Any:
-        return list(v) if isinstance(v, tuple) else v
+        if isinstance(v, (tuple, list)) and v and all(
+            isinstance(x, (tuple, list)) and len(x) == 2 and isinstance(x[0], str) for x in v
+        ):
+            return {str(k): x for k, x in v}  # a per-joint table
+        return list(v) if isinstance(v, (tuple, list)) else v
 
     return {s: {k: plain(v) for k, v in asdict(getattr(scn, s)).items()} for s in _SECTIONS}
 
@@ -406,6 +463,8 @@ def _toml_value(v: Any) -> str:
         return "true" if v else "false"
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
     return repr(v)
 
 

@@ -54,11 +54,12 @@ def test_compare_writes_the_table_with_the_exact_columns(cmp):
         reader = csv.reader(f)
         assert tuple(next(reader)) == COLUMNS == (
             "method", "completed", "energy_J", "max_abs_torque_Nm", "max_path_deviation_m",
-            "rms_path_deviation_m", "max_abs_F0_N",
+            "rms_path_deviation_m", "max_abs_F0_N", "checks_passed",
         )  # fmt: skip
         body = list(reader)
     assert [r[0] for r in body] == list(METHODS)
     assert [r[1] for r in body] == ["true", "false", "true", "true", "true"]
+    assert [r[7] for r in body] == ["true", "false", "true", "true", "true"]  # require_completed
     for m in METHODS:  # one complete run folder and recording per method
         assert json.loads((out / m / "summary.json").read_text())["method"] == m
         assert (out / m / "timeseries.csv").stat().st_size > 0

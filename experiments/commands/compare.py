@@ -59,9 +59,11 @@ COLUMNS = (
     "max_path_deviation_m",
     "rms_path_deviation_m",
     "max_abs_F0_N",
+    "checks_passed",
 )
 """Columns of compare.csv: energy ∫Σ|τω|dt (J), largest |τ| over all joints (N m), peak and
-RMS over the samples of |P - P*| (m), peak |F0| (N)."""
+RMS over the samples of |P - P*| (m), peak |F0| (N); checks_passed: the run passed the checks
+of its [checks] (controller/checks.py). Peaks are over every step and law call."""
 
 
 def method_scenarios(
@@ -105,9 +107,11 @@ def table_row(method: str, result: RunResult) -> dict[str, object]:
         "completed": bool(s["completed"]),
         "energy_J": float(s["energy_J"]),
         "max_abs_torque_Nm": max(peaks) if peaks else nan,
-        "max_path_deviation_m": float(dev.max()) if dev.size else nan,
+        "max_path_deviation_m": nan if s["max_path_deviation_m"] is None
+        else float(s["max_path_deviation_m"]),
         "rms_path_deviation_m": float(np.sqrt(np.mean(dev**2))) if dev.size else nan,
         "max_abs_F0_N": nan if s["max_abs_F0_N"] is None else float(s["max_abs_F0_N"]),
+        "checks_passed": bool(s["checks_passed"]),
     }
 
 

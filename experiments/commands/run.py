@@ -74,10 +74,16 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _status(result) -> int:
+    """1 if the run did not complete or failed a check of [checks] (one line each), else 0."""
+    from controller.checks import failure_lines
+
+    s = result.summary()
     if not result.completed:
         print(f"run not completed: {result.error}", file=sys.stderr)
-        return 1
-    return 0
+    lines = [x for x in failure_lines(s["checks"]) if "require_completed" not in x]
+    for line in lines:
+        print(line, file=sys.stderr)
+    return 0 if s["checks_passed"] and result.completed else 1
 
 
 def _num(v: float | None) -> float:

@@ -56,6 +56,7 @@ ROW_COLUMNS: tuple[str, ...] = (
     "max_abs_F0_N",
     "completed",
     "error",
+    "checks_passed",
 )
 """Columns of sweep.csv (energy_abs_net_power_J, ∫|Στω|dt in J, and the grid keys
 follow). width_s is the total length of the neighbourhood(s), s; window_s "t0-t1" in s;
@@ -80,6 +81,11 @@ class SweepOutcome:
     @property
     def all_completed(self) -> bool:
         return all(r["completed"] for r in self.rows)
+
+    @property
+    def all_passed(self) -> bool:
+        """Every run completed and passed the checks of its [checks]."""
+        return all(r["completed"] and r["checks_passed"] for r in self.rows)
 
 
 def is_complete(spec: RunSpec, folder: Path, record: bool) -> bool:
@@ -112,7 +118,9 @@ def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None
         "max_abs_F0_N": s.get("max_abs_F0_N"),
         "completed": bool(s.get("completed", False)) and error is None,
         "error": error if error is not None else s.get("error"),
+        "checks_passed": bool(s.get("checks_passed", False)) and error is None,
         "energy_abs_net_power_J": s.get("energy_abs_net_power_J"),
+        "_checks": s.get("checks") or [],
     }
     for k, v in spec.params.items():
         if k not in ("F0_max_N", "window_s"):
@@ -300,7 +308,7 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 
     extra = ["energy_abs_net_power_J"]
     cols = list(ROW_COLUMNS) + extra + sorted(
-        {k for r in rows for k in r} - set(ROW_COLUMNS) - set(extra)
+        {k for r in rows for k in r if not k.startswith("_")} - set(ROW_COLUMNS) - set(extra)
     )
     write_rows_csv(path, rows, cols)
 
@@ -415,4 +423,10 @@ def cmd_sweep(args) -> int:
     )
     if res.figures:
         print(f"figures: {res.figures[0].parent}")
-    return 0 if res.all_completed else 1
+    from controller.checks import failure_lines
+
+    for r in res.rows:
+        for line in failure_lines(r["_checks"], prefix=f"{r['name']}: "):
+            if "require_completed" not in line:
+                print(line, file=sys.stderr)
+    return 0 if res.all_passed else 1

@@ -13,7 +13,9 @@ OUT    ?= out
 $(STAMP): pyproject.toml constraints.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade "pip>=24"
-	$(BIN)/python -m pip install -q -c constraints.txt -e ".[test]"
+	@# setuptools notes every editable install of a flat layout with a UserWarning; it is
+	@# informational (the project's folders are meant to be imported), so it is not shown
+	PYTHONWARNINGS=ignore::UserWarning $(BIN)/python -m pip install -q -c constraints.txt -e ".[test]"
 	@touch $@
 
 demo: $(STAMP)

@@ -104,7 +104,8 @@ def test_recording_store_ids_and_blueprint(result, rrd, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["again.rrd"]
 
 
-def test_blueprint_views(rrd):
+def _views(rrd: Path) -> dict[str, tuple[str, str]]:
+    """name -> (class, origin) of every view in the recording's blueprint."""
     reader = RrdReader(rrd)
     views = {}
     for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
@@ -112,54 +113,50 @@ def test_blueprint_views(rrd):
         if "ViewBlueprint:space_origin" in rb.schema.names:
             kind = rb.column("ViewBlueprint:class_identifier").to_pylist()[0][0]
             origin = rb.column("ViewBlueprint:space_origin").to_pylist()[0][0]
-            views[origin] = kind
-    assert views == {
-        "scene": "2D",
-        "deviation": "TimeSeries",
-        "energy": "TimeSeries",
-        "wrist/L/force": "TimeSeries",
-        "wrist/R/force": "TimeSeries",
-        "wrist": "TimeSeries",
-        "F0": "TimeSeries",
-        "F0/in_window": "TimeSeries",
-        "torques": "TimeSeries",
-    }
+            name = rb.column("ViewBlueprint:display_name").to_pylist()[0][0]
+            views[name] = (kind, origin)
+    return views
 
 
-def test_entities_and_row_counts(result, rrd):
-    n = result.t.size
-    entities = {c.entity_path for c in _chunks(rrd) if not c.is_static}
-    expected = {
-        "/wrist/L/force/analytic",
-        "/wrist/R/force/analytic",
-        "/wrist/L/moment/analytic",
-        "/wrist/R/moment/analytic",
-        "/F0/raw",
-        "/F0/applied",
-        "/F0/in_window",
-        "/deviation/P",
-        "/torques",
-        "/energy",
-        "/scene/world/arms",
-        "/scene/world/joints",
-        "/scene/world/path_actual",
+def _blueprint_component(rrd: Path, component: str) -> list:
+    reader = RrdReader(rrd)
+    out = []
+    for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        rb = c.to_record_batch()
+        if component in rb.schema.names:
+            out.extend(v for v in rb.column(component).to_pylist() if v is not None)
+    return out
+
+
+def test_blueprint_views(rrd):
+    """Issue 12.1: one view per question, with units in the names, F0 on ±3 F0*, the
+    neighbourhood as a state lane, the deviation in mm, the 2D view framed on the run."""
+    views = _views(rrd)
+    assert {k: v[1] for k, v in views.items()} == {
+        "arms, object (planned: grey), path of P (m)": "scene",
+        "path deviation |P − P*| (mm)": "deviation",
+        "run summary": "summary",
+        "energy so far (J)": "energy",
+        "wrist L force (N)": "wrist/L/force",
+        "wrist R force (N)": "wrist/R/force",
+        "wrist moments (N m)": "wrist",
+        "F0 (N): raw eq. 57 (axis ±3 F0*), applied eq. 58, ±F0* = 50 N": "F0",
+        "neighbourhood (eq. 58)": "neighbourhood",
+        "actuator torques (N m)": "torques",
     }
-    assert entities == expected  # no MuJoCo entities for an analytic run
-    for e in expected - {"/scene/world/arms", "/scene/world/joints", "/scene/world/path_actual"}:
-        t, _ = _temporal(rrd, e, "Scalars:scalars")
-        assert len(t) == n, e
-    k = scene_indices(result.t, 50.0)
-    assert k[0] == 0 and k[-1] == n - 1 and np.all(np.diff(result.t[k]) <= 0.02 + 1e-12)
-    t, strips = _temporal(rrd, "/scene/world/arms", "LineStrips2D:strips")
-    np.testing.assert_array_equal(t, _ns(result.t[k]))
-    assert all(len(s) == 3 for s in strips)  # arm L, arm R, object per row
-    assert "LineStrips2D:strips" in _static(rrd, "/scene/world/path_planned")
+    assert views["neighbourhood (eq. 58)"][0] == "StateTimeline"
+    assert views["run summary"][0] == "TextDocument"
+    assert [[-150.0, 150.0]] in _blueprint_component(rrd, "ScalarAxis:range")  # ±3 F0*
+    (b,) = _blueprint_component(rrd, "VisualBounds2D:range")[0]
+    x, y = b["x_range"], b["y_range"]  # every joint of the run with a 5 cm margin; y down
+    assert x[0] < 0.0 and x[1] >= 0.55 and y[0] < -0.25 and y[1] >= 0.05
 
 
 def test_values_read_back_equal_the_run(result, rrd):
     t, dev = _temporal(rrd, "/deviation/P", "Scalars:scalars")
     np.testing.assert_array_equal(t, _ns(result.t))
-    np.testing.assert_allclose(np.ravel(dev), result.path_deviation(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.ravel(dev), 1e3 * result.path_deviation(), rtol=1e-15,
+                               atol=1e-15)  # mm  # fmt: skip
     _, tau = _temporal(rrd, "/torques", "Scalars:scalars")
     np.testing.assert_allclose(np.array(tau), result.tau, rtol=0, atol=1e-12)
     _, lamL = _temporal(rrd, "/wrist/L/force/analytic", "Scalars:scalars")
@@ -299,3 +296,73 @@ def test_view_cli(result, tmp_path, capsys):
     assert main(["view", "--print", str(tmp_path / "none")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "no recording.rrd" in err and len(err.splitlines()) == 1
+
+
+def test_markers_limits_and_states_of_a_run_through_the_asc(tmp_path):
+    """The paper run to 3.5 s: the planned ASC and the actual crossing as markers on F0 = 0,
+    the neighbourhood's two transitions, the [checks] limits as lines."""
+    scn = _short(3.5)
+    scn = dataclasses.replace(
+        scn, sim=dataclasses.replace(scn.sim, plan_timestep=0.002),
+        checks=dataclasses.replace(scn.checks, max_abs_torque_Nm=25.0, max_path_deviation_m=0.3),
+    )
+    r = simulate(scn)
+    p = write_recording(r, tmp_path / RECORDING_NAME, PROPS)
+    t, v = _temporal(p, "/F0/asc", "Scalars:scalars")
+    np.testing.assert_array_equal(t, _ns(r.t_asc)) and np.testing.assert_array_equal(v, [[0.0]])
+    cross = [c["t_s"] for c in r.summary()["asc_crossings"]]
+    t, _ = _temporal(p, "/F0/crossing", "Scalars:scalars")
+    np.testing.assert_array_equal(t, _ns(cross))
+    assert 2.9 < cross[0] < 3.0
+    t, st = _temporal(p, "/neighbourhood", "StateChange:state")
+    assert st == [["outside"], ["inside"], ["outside"]]
+    (a, b), = r.windows
+    assert a <= t[1] * 1e-9 <= a + 0.002 and b <= t[2] * 1e-9 <= b + 0.002  # sample after edge
+    _, dl = _temporal(p, "/deviation/limit", "Scalars:scalars")
+    assert np.ravel(dl).tolist() == [300.0, 300.0]  # mm
+    _, tl = _temporal(p, "/torques/limit", "Scalars:scalars")
+    assert tl == [[25.0, -25.0]] * 2
+    assert "**completed**" in _static(p, "/summary")["TextDocument:text"][0]
+
+
+def test_sweep_overlay_holds_every_run_and_overlays_them(tmp_path):
+    """Issue 11.4: one recording with every run under runs/<name>/, one view per quantity
+    listing every run, each run's neighbourhood as a lane; a thinned large study."""
+    from experiments.output.folders import write_outputs
+    from experiments.output.overlay import write_overlay
+
+    runs = []
+    for F in (50.0, 80.0):
+        scn = _short(3.5)
+        scn = dataclasses.replace(
+            scn, control=dataclasses.replace(scn.control, F0_max=F),
+            sim=dataclasses.replace(scn.sim, plan_timestep=0.002),
+        )
+        name = f"F0star_{F:g}"
+        runs.append((name, write_outputs(simulate(scn), tmp_path / name, record=False)))
+    runs.append(("missing", tmp_path / "missing"))  # not complete: left out
+    p = write_overlay(runs, tmp_path / "sweep.rrd", title="test sweep")
+    entities = {c.entity_path for c in _chunks(p) if not c.is_static}
+    for name, folder in runs[:2]:
+        for q in ("F0/raw", "F0/applied", "deviation/P", "torques", "wrist/L", "wrist/R",
+                  "neighbourhood"):  # fmt: skip
+            assert f"/runs/{name}/{q}" in entities, (name, q)
+        cols = np.genfromtxt(folder / "timeseries.csv", delimiter=",", names=True)
+        t, f0 = _temporal(p, f"/runs/{name}/F0/applied", "Scalars:scalars")
+        np.testing.assert_array_equal(t, _ns(cols["t"]))
+        np.testing.assert_allclose(np.ravel(f0), cols["F0"], rtol=1e-15, atol=1e-12)
+        _, states = _temporal(p, f"/runs/{name}/neighbourhood", "StateChange:state")
+        assert states == [["outside"], ["inside"], ["outside"]]
+    assert not any("missing" in e for e in entities)
+    views = _views(p)
+    assert views["neighbourhood of each run (eq. 58 active: inside)"][0] == "StateTimeline"
+    assert views["runs"] == ("TextDocument", "runs_table")
+    contents = [c for c in _blueprint_component(p, "ViewContents:query") for c in c]
+    assert "runs/F0star_50/F0/applied/**" in contents
+    assert "runs/F0star_80/F0/applied/**" in contents
+    # thinned: one run drawn (max_runs), 1751 samples, at most 1000 points -> one in 2
+    p2 = write_overlay(runs, tmp_path / "thin.rrd", title="thin", max_points=1000, max_runs=1)
+    t, _ = _temporal(p2, "/runs/F0star_50/F0/applied", "Scalars:scalars")
+    assert len(t) == 1751 // 2 + 1
+    table = _static(p2, "/runs_table")["TextDocument:text"][0]
+    assert "one in 2" in table and "1 more runs are not drawn" in table

@@ -16,7 +16,8 @@ method overrides only ``control.method`` (and, for "redundant", ``control.actuat
 Writes ``DIR/<method>/`` (a run folder of :func:`experiments.output.folders.write_run`, plus
 ``recording.rrd`` from :func:`experiments.output.record.write_recording`),
 ``DIR/compare.csv`` with the columns of :data:`COLUMNS` (also printed), ``DIR/compare.json``
-(the rows with each run's error and per-joint peaks) and ``DIR/compare.png``. Exit status 0
+(the rows with each run's error and per-joint peaks), ``DIR/compare.png`` and ``DIR/compare.rrd``
+(every method overlaid, experiments/output/overlay.py). Exit status 0
 when the table is written, whatever the runs' completion (a failed "none" is a result), 2 for
 bad input.
 """
@@ -148,6 +149,11 @@ def compare(
         details.append({**rows[-1], "actuated": s["actuated"], "error": s["error"],
                         "max_abs_torque_Nm_per_joint": s["max_abs_torque_Nm"]})  # fmt: skip
     _write_csv(out / "compare.csv", rows)
+    if record:
+        from experiments.output.overlay import write_overlay
+
+        write_overlay([(m, out / m) for m in scenarios], out / "compare.rrd", title="compare",
+                      F0_ref=base.control.F0_max)  # fmt: skip
     write_json(out / "compare.json", {"rows": details, "skipped": skipped})
     write_figure(results, out / "compare.png")
     return rows, results, skipped

@@ -2,7 +2,8 @@
 
 Each run is written to ``DIR/.NAME.tmp-PID`` and renamed to ``DIR/NAME`` only when all its
 files (summary.json, timeseries.csv, scenario.toml, provenance.json, recording.rrd) are
-complete, so an interrupted sweep never leaves a folder that looks like a result. Started
+complete, so an interrupted sweep never leaves a folder that looks like a result; at the end
+``DIR/sweep.csv`` and ``DIR/sweep.rrd`` (every run overlaid) are written. Started
 again with the same command, a sweep skips every run whose folder is complete and whose
 scenario.toml is the run's resolved scenario, and redoes the rest (``force=True`` redoes all).
 
@@ -63,6 +64,8 @@ follow). width_s is the total length of the neighbourhood(s), s; window_s "t0-t1
 max_abs_torque_Nm over all actuated joints."""
 
 RECORDING = "recording.rrd"
+OVERLAY = "sweep.rrd"
+"""The overlay of every run (experiments/output/overlay.py), opened first by view."""
 LOCK = ".sweep.lock"
 
 
@@ -288,6 +291,13 @@ def run_sweep(
             bar.close()
         final_rows = [r for r in rows if r is not None]
         _write_csv(out / "sweep.csv", final_rows)
+        if record:
+            from experiments.output.overlay import write_overlay
+
+            write_overlay(
+                [(s.name, out / s.name) for s in sweep.runs], out / OVERLAY,
+                title=f"sweep {sweep.source}", F0_ref=sweep.base.control.F0_max,
+            )  # fmt: skip
         figs = _figures(sweep, out, final_rows) if figures else []
     finally:
         lock.close()

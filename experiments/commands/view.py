@@ -3,7 +3,8 @@
     asc-testbed view PATH [PATH ...] [--print]
 
 A PATH is a ``.rrd`` file, a run folder (its ``recording.rrd``) or a study folder (every
-``.rrd`` below it; a sweep's overlay ``sweep.rrd`` first, so the viewer opens on it).
+``.rrd`` below it; the overlay ``sweep.rrd`` or ``compare.rrd`` first, so the viewer opens on
+it).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from experiments.output.record import RECORDING_NAME
 
 __all__ = ["find_recordings", "view_command", "view", "add_view_parser", "cmd_view"]
 
-FIRST = ("sweep.rrd",)
-"""Recordings opened first in a folder (the overlay of a sweep)."""
+FIRST = ("sweep.rrd", "compare.rrd")
+"""Recordings opened first in a folder (the overlays of a sweep and of a comparison)."""
 
 
 def find_recordings(paths: Sequence[Path]) -> list[Path]:

@@ -1,30 +1,39 @@
-"""rerun recordings of one run (one ``.rrd`` per run) and the ``view`` command.
+r"""rerun recordings of one run (one ``.rrd`` per run).
 
 Each run gets its own :class:`rerun.RecordingStream` (never the global recording) with a
 common application id, a recording id derived from the run's parameters (uuid5, so a rerun of
 the same scenario gets the same id), the swept parameters as recording properties, and a
-default blueprint. Every entity is sent as buffered columns, one ``send_columns`` call per
-entity (F0 raw: two, see below), on the duration timeline ``time``:
+default blueprint in which each view answers one question (docs/recordings.md, with
+screenshots of the real viewer). Every entity is sent as buffered columns, one
+``send_columns`` call per entity, on the duration timeline ``time``:
 
-=============================  ============================================================
-entity                         content
-=============================  ============================================================
-``wrist/{L,R}/force/analytic``  λx, λy of each wrist from the analytic law, N
-``wrist/{L,R}/force/mujoco``    the same from MuJoCo's wrist sensors (MuJoCo runs only), N
-``wrist/{L,R}/moment/...``      λm, analytic and MuJoCo, N m
-``F0/raw``                      F0 of eq. 57, N. Non-finite samples (±inf at an ASC) are
-                                not sent as values: each is a ``Clear`` at its time, which
-                                rerun's plots draw as a hole in the line.
-``F0/applied``                  F0 acting (eq. 58 inside the neighbourhood), N
-``F0/in_window``                neighbourhood flag, 1 inside, 0 outside
-``deviation/P``                 path deviation \\|P − P*\\|, m
-``torques``                     actuator torques, one series per actuated joint, N m
-``energy``                      energy so far ∫Σ\\|τω\\|dt (as ``controller.energy``), J
-``scene/world/arms``            both arms and the object (B-P-D) as 2D line strips, m
-``scene/world/joints``          joint axes, wrists and P as points, m
-``scene/world/path_actual``     the path of P travelled so far, m
-``scene/world/path_planned``    the planned path of P (static), m
-=============================  ============================================================
+=================================  ========================================================
+entity                             content
+=================================  ========================================================
+``wrist/{L,R}/force/analytic``     λx, λy of each wrist from the analytic law, N
+``wrist/{L,R}/force/mujoco``       the same from MuJoCo's wrist sensors (MuJoCo runs only), N
+``wrist/{L,R}/moment/...``         λm, analytic and MuJoCo, N m
+``F0/raw``                         F0 of eq. 57, N. Non-finite samples (±inf at an ASC) are
+                                   not sent as values: each is a ``Clear`` at its time, which
+                                   rerun's plots draw as a hole in the line.
+``F0/applied``                     F0 acting (eq. 58 inside the neighbourhood), N
+``F0/limit``                       +F0*, −F0* (methods that bound F0), N
+``F0/asc``, ``F0/crossing``        markers at the planned ASC and at the chain's actual
+                                   crossings (from the per-step monitor), on F0 = 0
+``neighbourhood``                  state lane: "inside" while eq. 58 (or the method's
+                                   guard) is active, "outside" otherwise
+``deviation/P``                    path deviation \|P − P*\|, mm; ``deviation/limit`` the
+                                   [checks] limit if one is set
+``torques``                        actuator torques, one series per motor, N m;
+                                   ``torques/limit`` the [checks] limit(s)
+``energy``                         energy so far ∫Σ\|τω\|dt (as ``controller.energy``), J
+``summary``                        the run's summary and checks as a text document
+``scene/world/arms``               both arms and the object (B-P-D) as 2D line strips, m
+``scene/world/joints``             joint axes, wrists and P as points, m
+``scene/world/object_planned``     the object at its planned pose (grey), m
+``scene/world/path_actual``        the path of P travelled so far, m
+``scene/world/path_planned``       the planned path of P (static), m
+=================================  ========================================================
 
 The 2D drawing is down-sampled to ``scene_rate_hz`` (50 Hz). The data are logged in world
 coordinates (y up); ``scene/world`` carries a static transform that flips y, because rerun's
@@ -36,7 +45,7 @@ from __future__ import annotations
 import json
 import os
 import uuid
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +57,7 @@ from controller.scenario import scenario_to_toml
 
 __all__ = [
     "RECORDING_NAME",
+    "time_column",
     "APPLICATION_ID",
     "write_recording",
     "recording_id",
@@ -149,16 +159,65 @@ def write_recording(
 # --- series -----------------------------------------------------------------------------
 
 
+C_RAW, C_APPLIED, C_LIMIT, C_ASC, C_CROSS = (
+    (31, 119, 180), (214, 39, 40), (150, 150, 150), (255, 191, 0), (148, 103, 189)
+)
+"""Series colours: F0 raw (eq. 57), applied (eq. 58), limits, planned ASC, actual crossings."""
+
+
+def time_column(t):
+    """rerun's duration timeline "time" at the times t (s), rounded to the nearest ns
+    (rerun truncates float seconds: 2.05 s would become 2.049999999 s)."""
+    import rerun as rr
+
+    ns = np.round(np.asarray(t, dtype=float) * 1e9).astype("timedelta64[ns]")
+    return rr.TimeColumn("time", duration=ns)
+
+
+def f0_reference(result: RunResult) -> tuple[float, bool]:
+    """(F_ref in N, bounded): the bound F0* of the run's method if it bounds F0 (method
+    "paper": control.F0_max; "consistent": its guard), else the 99th percentile of |F0|
+    over the samples (the axis of the F0 view is ±3 F_ref either way)."""
+    method = result.scenario.control.method
+    if method == "paper":
+        return float(result.scenario.control.F0_max), True
+    guard = result.extra_summary.get("guard_F0_N")
+    if method == "consistent" and guard:
+        return float(guard), True
+    f0 = np.abs(result.F0[np.isfinite(result.F0)])
+    return (float(np.percentile(f0, 99)) if f0.size else 1.0) or 1.0, False
+
+
+def neighbourhood_changes(t: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """(times, states): the first sample and every sample where the flag changes."""
+    inside = np.asarray(inside, dtype=bool)
+    if t.size == 0:
+        return np.zeros(0), []
+    k = np.r_[0, np.flatnonzero(inside[1:] != inside[:-1]) + 1]
+    return t[k], ["inside" if inside[i] else "outside" for i in k]
+
+
 def _send_series(rec, result: RunResult) -> None:
     import rerun as rr
 
     t = result.t
-    idx = [rr.TimeColumn("time", duration=t)]
+    idx = [time_column(t)]
+    t_span = [time_column(np.array([t[0], t[-1]]) if t.size else t)]
 
-    def scalars(entity: str, values: np.ndarray, names: Sequence[str], index=None) -> None:
+    def scalars(entity, values, names, index=None, colors=None, width=None) -> None:
         values = np.asarray(values, dtype=float)
         rec.send_columns(entity, indexes=index or idx, columns=rr.Scalars.columns(scalars=values))
-        rec.log(entity, rr.SeriesLines(names=list(names)), static=True)
+        rec.log(entity, rr.SeriesLines(names=list(names), colors=colors, widths=width),
+                static=True)  # fmt: skip
+
+    def markers(entity, times, name, color) -> None:
+        times = np.asarray(times, dtype=float)
+        if not times.size:
+            return
+        rec.send_columns(entity, indexes=[time_column(times)],
+                         columns=rr.Scalars.columns(scalars=np.zeros(times.size)))  # fmt: skip
+        rec.log(entity, rr.SeriesPoints(names=[name], colors=[color], markers=["diamond"],
+                                        marker_sizes=[6.0]), static=True)  # fmt: skip
 
     lam = {n: result.lam[:, i] for i, n in enumerate(LAMBDA_NAMES)}
     for src, cols in (("analytic", lam), ("mujoco", _mujoco_lambda(result))):
@@ -182,20 +241,85 @@ def _send_series(rec, result: RunResult) -> None:
         "F0/raw",
         raw[fin],
         ["F0 raw, eq. 57 (N)"],
-        index=[rr.TimeColumn("time", duration=t[fin])],
+        index=[time_column(t[fin])],
+        colors=[C_RAW],
     )
     if (~fin).any():  # holes in the plotted line where eq. 57 is not finite
         rec.send_columns(
             "F0/raw",
-            indexes=[rr.TimeColumn("time", duration=t[~fin])],
+            indexes=[time_column(t[~fin])],
             columns=rr.Clear.columns(is_recursive=np.zeros(int((~fin).sum()), dtype=bool)),
         )
-    scalars("F0/applied", result.F0, ["F0 applied, eq. 58 (N)"])
-    scalars("F0/in_window", result.in_window.astype(float), ["in neighbourhood (1/0)"])
-    scalars("deviation/P", result.path_deviation(), ["|P − P*| (m)"])
-    scalars("torques", result.tau, [f"τ {j} (N m)" for j in result.actuation.joints])
+    scalars("F0/applied", result.F0, ["F0 applied, eq. 58 (N)"], colors=[C_APPLIED], width=[2.0])
+    F_ref, bounded = f0_reference(result)
+    if bounded and t.size:
+        scalars("F0/limit", np.array([[F_ref, -F_ref]] * 2), [f"+F0* = {F_ref:g} N",
+                f"−F0* = {-F_ref:g} N"], index=t_span, colors=[C_LIMIT, C_LIMIT])  # fmt: skip
+    s = result.summary()
+    asc = ", ".join(f"{x:.3f}" for x in result.t_asc) or "none"
+    markers("F0/asc", result.t_asc, f"planned ASC (t = {asc} s)", C_ASC)
+    cross = [c["t_s"] for c in s.get("asc_crossings", [])]
+    txt = ", ".join(f"{x:.3f}" for x in cross) or "none"
+    markers("F0/crossing", cross, f"actual ASC crossing (t = {txt} s)", C_CROSS)
+    tn, states = neighbourhood_changes(t, result.in_window)
+    if states:
+        rec.send_columns("neighbourhood", indexes=[time_column(tn)],
+                         columns=rr.StateChange.columns(state=states))  # fmt: skip
+    scalars("deviation/P", 1e3 * result.path_deviation(), ["|P − P*| (mm)"], colors=[C_RAW])
+    chk = result.scenario.checks
+    if chk.max_path_deviation_m is not None and t.size:
+        lim = 1e3 * chk.max_path_deviation_m
+        scalars("deviation/limit", np.full(2, lim), [f"[checks] limit {lim:g} mm"],
+                index=t_span, colors=[C_LIMIT])  # fmt: skip
+    joints = result.actuation.joints
+    scalars("torques", result.tau, [f"τ {j} (N m)" for j in joints])
+    if chk.max_abs_torque_Nm is not None and t.size:
+        table = dict(chk.max_abs_torque_Nm) if isinstance(chk.max_abs_torque_Nm, tuple) else {
+            "all": float(chk.max_abs_torque_Nm)}  # fmt: skip
+        vals = [v for v in table.values() for v in (v, -v)]
+        names = [f"{sgn}limit {j} {v:g} N m" for j, v in table.items() for sgn in "+−"]
+        scalars("torques/limit", np.array([vals] * 2), names, index=t_span,
+                colors=[C_LIMIT] * len(vals))  # fmt: skip
     te, e = energy_so_far(result)
-    scalars("energy", e, ["energy ∫Σ|τω|dt (J)"], index=[rr.TimeColumn("time", duration=te)])
+    scalars("energy", e, ["energy ∫Σ|τω|dt (J)"], index=[time_column(te)])
+    rec.log("summary", rr.TextDocument(summary_markdown(s), media_type="text/markdown"),
+            static=True)  # fmt: skip
+
+
+def summary_markdown(s: dict) -> str:
+    """The run's summary as a short markdown document (the "run summary" view)."""
+
+    def num(v, fmt=".4g"):
+        return "–" if v is None else format(v, fmt)
+
+    tau = ", ".join(f"{j} {num(v, '.3f')}" for j, v in (s.get("max_abs_torque_Nm") or {}).items())
+    wins = "; ".join(f"{a:.4f}–{b:.4f}" for a, b in s.get("windows_s") or []) or "none"
+    cross = "; ".join(f"{c['t_s']:.4f} s ({'covered' if c['covered'] else 'NOT covered'})"
+                      for c in s.get("asc_crossings", [])) or "none"  # fmt: skip
+    dev = s.get("max_path_deviation_m")
+    lines = [
+        f"**{'completed' if s['completed'] else 'NOT completed'}**"
+        + (f": {s['error']}" if s.get("error") else ""),
+        "",
+        f"- method `{s['method']}`, motors {'-'.join(s['actuated'])}",
+        f"- planned ASC t = {', '.join(f'{x:.4f}' for x in s['t_asc_s']) or 'none'} s; "
+        f"neighbourhood {wins} s",
+        f"- actual crossings: {cross}",
+        f"- energy ∫Σ|τω|dt = {num(s['energy_J'], '.3f')} J",
+        f"- peak |τ| (N m, every law call): {tau}",
+        f"- peak |F0| = {num(s.get('max_abs_F0_N'), '.3f')} N; peak |P − P*| = "
+        f"{num(None if dev is None else 1e3 * dev, '.2f')} mm",
+    ]
+    if s.get("max_weld_violation_m") is not None and "simulator" in s:
+        lines.append(f"- weld violation ≤ {s['max_weld_violation_m']:.2g} m")
+    checks = [c for c in s.get("checks", []) if c["name"] != "require_completed"]
+    if checks:
+        lines += ["", "| check | limit | value | passed |", "|---|---|---|---|"]
+        for c in checks:
+            name = c["name"] + (f" {c['joint']}" if "joint" in c else "")
+            lines.append(f"| {name} | {c['limit']:g} {c['unit']} | {num(c['value'])} | "
+                         f"{c['passed']} |")  # fmt: skip
+    return "\n".join(lines) + "\n"
 
 
 def _mujoco_lambda(result: RunResult) -> dict[str, np.ndarray] | None:
@@ -246,7 +370,7 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
         strips.append(np.stack([jp["L1"][i], jp["L2"][i], jp["L3"][i]]))
         strips.append(np.stack([jp["R1"][i], jp["R2"][i], jp["R3"][i]]))
         strips.append(np.stack([jp["L3"][i], jp["P"][i], jp["R3"][i]]))
-    idx = [rr.TimeColumn("time", duration=result.t[k])]
+    idx = [time_column(result.t[k])]
     rec.send_columns(
         "scene/world/arms",
         indexes=idx,
@@ -280,23 +404,61 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
         rr.LineStrips2D.from_fields(colors=[(44, 160, 44)], radii=0.002),
         static=True,
     )
+    # the object at its planned pose: B* - P* - D* (grey, behind the actual one)
+    pose = result.planned()[0][k]
+    e = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=-1)
+    ghost = [np.stack([pose[i, :2] - sys_.b3 * e[i], pose[i, :2] + sys_.b3 * e[i]])
+             for i in range(n)]  # fmt: skip
+    rec.send_columns(
+        "scene/world/object_planned",
+        indexes=idx,
+        columns=rr.LineStrips2D.columns(strips=ghost),
+    )
+    rec.log(
+        "scene/world/object_planned",
+        rr.LineStrips2D.from_fields(colors=[(170, 170, 170)], radii=0.003,
+                                    labels=["object, planned"]),  # fmt: skip
+        static=True,
+    )
 
 
 # --- blueprint, properties ----------------------------------------------------------------
 
 
+def scene_bounds(result: RunResult, margin: float = 0.05) -> tuple[list[float], list[float]]:
+    """(x_range, y_range) of the 2D view, m: every joint, wrist and P over the run and the
+    planned path, with a margin; y in the view's downward axis (the scene flips y)."""
+    jp = joint_positions(result.scenario.system, result.q) if result.t.size else {}
+    pts = [v.reshape(-1, 2) for v in jp.values()] + [result.planned()[0][:, :2]]
+    xy = np.concatenate(pts) if pts else np.zeros((1, 2))
+    xy = xy[np.all(np.isfinite(xy), axis=1)]
+    if xy.size == 0:
+        xy = np.zeros((1, 2))
+    (x0, y0), (x1, y1) = xy.min(axis=0) - margin, xy.max(axis=0) + margin
+    return [float(x0), float(x1)], [float(-y1), float(-y0)]
+
+
 def _blueprint(result: RunResult):
     import rerun.blueprint as rrb
 
-    def ts(origin: str, name: str, contents: str = "$origin/**"):
-        return rrb.TimeSeriesView(origin=origin, contents=contents, name=name)
+    def ts(origin: str, name: str, contents="$origin/**", axis_y=None):
+        return rrb.TimeSeriesView(origin=origin, contents=contents, name=name, axis_y=axis_y,
+                                  plot_legend=rrb.PlotLegend("LeftTop"))  # fmt: skip
 
+    F_ref, bounded = f0_reference(result)
+    f0_name = (f"F0 (N): raw eq. 57 (axis ±3 F0*), applied eq. 58, ±F0* = {F_ref:g} N"
+               if bounded else "F0 = λR along link 2R (N)")  # fmt: skip
+    x_range, y_range = scene_bounds(result)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial2DView(origin="scene", name="arms, object, path of P (m)"),
+                rrb.Spatial2DView(
+                    origin="scene", name="arms, object (planned: grey), path of P (m)",
+                    visual_bounds=rrb.VisualBounds2D(x_range=x_range, y_range=y_range),
+                ),
                 rrb.Tabs(
-                    ts("deviation", "path deviation |P − P*| (m)"),
+                    ts("deviation", "path deviation |P − P*| (mm)"),
+                    rrb.TextDocumentView(origin="summary", name="run summary"),
                     ts("energy", "energy so far (J)"),
                 ),
                 row_shares=[3, 2],
@@ -307,19 +469,16 @@ def _blueprint(result: RunResult):
                     ts("wrist/R/force", "wrist R force (N)"),
                     ts("wrist", "wrist moments (N m)", "$origin/*/moment/**"),
                 ),
-                rrb.Tabs(
-                    ts(
-                        "F0",
-                        "F0 raw (eq. 57) and applied (eq. 58) (N)",
-                        ["$origin/raw", "$origin/applied"],
-                    ),
-                    ts("F0/in_window", "neighbourhood flag"),
-                ),
+                ts("F0", f0_name, axis_y=rrb.ScalarAxis(range=(-3 * F_ref, 3 * F_ref))),
+                rrb.StateTimelineView(origin="neighbourhood", name="neighbourhood (eq. 58)"),
                 ts("torques", "actuator torques (N m)"),
+                row_shares=[3, 3, 1, 3],
             ),
             column_shares=[2, 3],
         ),
-        collapse_panels=False,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed"),
     )
 
 

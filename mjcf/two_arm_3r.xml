@@ -8,6 +8,17 @@
     <flag contact="disable"/>
   </option>
 
+  <asset>
+    <!-- Visual only: every geom is in group 2 with contype = conaffinity = 0 and carries no
+         mass (inertiafromgeom="false"); the inertia is in the <inertial> elements. -->
+    <material name="link" rgba="0.35 0.45 0.75 1" specular="0.3" shininess="0.4"/>
+    <material name="hand" rgba="0.85 0.6 0.2 1" specular="0.3" shininess="0.4"/>
+    <material name="object" rgba="0.2 0.55 0.3 1" specular="0.2" shininess="0.3"/>
+    <material name="joint" rgba="0.2 0.2 0.22 1" specular="0.5" shininess="0.6"/>
+    <material name="base" rgba="0.55 0.55 0.58 1"/>
+    <material name="mass" rgba="0.15 0.25 0.5 1"/>
+  </asset>
+
   <default>
     <default class="two_arm_3r">
       <joint type="hinge" axis="0 0 1" damping="0" armature="0" frictionloss="0"/>
@@ -15,13 +26,25 @@
       <site size="0.008" group="4" rgba="0.9 0.2 0.2 1"/>
       <geom contype="0" conaffinity="0" group="2"/>
       <default class="visual_link">
-        <geom type="capsule" size="0.01" rgba="0.35 0.45 0.75 1"/>
+        <geom type="capsule" size="0.01" material="link"/>
       </default>
       <default class="visual_hand">
-        <geom type="capsule" size="0.008" rgba="0.85 0.6 0.2 1"/>
+        <geom type="capsule" size="0.008" material="hand"/>
       </default>
       <default class="visual_object">
-        <geom type="box" rgba="0.3 0.7 0.4 0.6"/>
+        <geom type="box" material="object"/>
+      </default>
+      <default class="visual_joint">
+        <geom type="cylinder" size="0.016 0.018" material="joint"/>
+      </default>
+      <default class="visual_wrist">
+        <geom type="sphere" size="0.02" material="hand"/>
+      </default>
+      <default class="visual_mass">
+        <geom type="sphere" size="0.013" material="mass"/>
+      </default>
+      <default class="visual_base">
+        <geom type="cylinder" size="0.045 0.008" material="base"/>
       </default>
       <default class="object_slide">
         <joint type="slide"/>
@@ -30,38 +53,51 @@
   </default>
 
   <worldbody>
+    <!-- base plates behind the two shoulders (visual) -->
+    <geom name="L_base" class="visual_base" pos="0.0 0 -0.03"/>
     <body name="L_link1" pos="0.0 0 0" childclass="two_arm_3r">
       <joint name="L1"/>
       <inertial pos="0.125 0 0" mass="0.5" diaginertia="1e-12 1e-12 1e-12"/>
+      <geom class="visual_joint"/>
       <geom class="visual_link" fromto="0 0 0 0.25 0 0"/>
+      <geom class="visual_mass" pos="0.125 0 0"/>
       <body name="L_link2" pos="0.25 0 0">
         <joint name="L2"/>
         <site name="L_elbow"/>
         <inertial pos="0.1 0 0" mass="0.4" diaginertia="1e-12 1e-12 1e-12"/>
+        <geom class="visual_joint"/>
         <geom class="visual_link" fromto="0 0 0 0.2 0 0"/>
+        <geom class="visual_mass" pos="0.1 0 0"/>
         <body name="L_link3" pos="0.2 0 0">
           <joint name="L3"/>
           <site name="B"/>
           <site name="P_L" pos="0.2 0 0"/>
           <inertial pos="0.2 0 0" mass="0.19999999999999998" diaginertia="0.0026666666666666674 0.0026666666666666674 0.0026666666666666674"/>
+          <geom class="visual_wrist"/>
           <geom class="visual_hand" fromto="0 0 0 0.2 0 0"/>
         </body>
       </body>
     </body>
+    <geom name="R_base" class="visual_base" pos="0.5 0 -0.03"/>
     <body name="R_link1" pos="0.5 0 0" childclass="two_arm_3r">
       <joint name="R1"/>
       <inertial pos="0.125 0 0" mass="0.5" diaginertia="1e-12 1e-12 1e-12"/>
+      <geom class="visual_joint"/>
       <geom class="visual_link" fromto="0 0 0 0.25 0 0"/>
+      <geom class="visual_mass" pos="0.125 0 0"/>
       <body name="R_link2" pos="0.25 0 0">
         <joint name="R2"/>
         <site name="R_elbow"/>
         <inertial pos="0.1 0 0" mass="0.4" diaginertia="1e-12 1e-12 1e-12"/>
+        <geom class="visual_joint"/>
         <geom class="visual_link" fromto="0 0 0 0.2 0 0"/>
+        <geom class="visual_mass" pos="0.1 0 0"/>
         <body name="R_link3" pos="0.2 0 0">
           <joint name="R3"/>
           <site name="D"/>
           <site name="P_R" pos="0.2 0 0" quat="0 0 0 1"/>
           <inertial pos="0.2 0 0" mass="0.19999999999999998" diaginertia="0.0026666666666666674 0.0026666666666666674 0.0026666666666666674"/>
+          <geom class="visual_wrist"/>
           <geom class="visual_hand" fromto="0 0 0 0.2 0 0"/>
         </body>
       </body>

@@ -1,13 +1,21 @@
-"""Shared fixtures: seeded random reachable states of the closed chain."""
+"""Shared fixtures: seeded random reachable states of the closed chain.
+
+MUJOCO_GL is set to egl (unless set) before anything imports mujoco, which picks its
+offscreen OpenGL backend at import: the video tests render headless.
+"""
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
 
-from controller.errors import KinematicsError
-from controller.kinematics import object_to_joints
-from controller.params import SystemParams
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from controller.errors import KinematicsError  # noqa: E402
+from controller.kinematics import object_to_joints  # noqa: E402
+from controller.params import SystemParams  # noqa: E402
 
 
 def random_states(sys: SystemParams, n: int, seed: int = 0, elbows=None):

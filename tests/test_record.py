@@ -152,6 +152,43 @@ def test_blueprint_views(rrd):
     assert x[0] < 0.0 and x[1] >= 0.55 and y[0] < -0.25 and y[1] >= 0.05
 
 
+def test_entities_and_row_counts(result, rrd):
+    n = result.t.size
+    entities = {c.entity_path for c in _chunks(rrd) if not c.is_static}
+    expected = {
+        "/wrist/L/force/analytic",
+        "/wrist/R/force/analytic",
+        "/wrist/L/moment/analytic",
+        "/wrist/R/moment/analytic",
+        "/F0/raw",
+        "/F0/applied",
+        "/F0/limit",
+        "/neighbourhood",
+        "/deviation/P",
+        "/torques",
+        "/energy",
+        "/scene/world/arms",
+        "/scene/world/joints",
+        "/scene/world/path_actual",
+        "/scene/world/object_planned",
+    }  # 0.3 s: no ASC planned or crossed, so no markers; no [checks] limits
+    assert entities == expected  # no MuJoCo entities for an analytic run
+    for e in ("/wrist/L/force/analytic", "/F0/raw", "/F0/applied", "/deviation/P", "/torques"):
+        t, _ = _temporal(rrd, e, "Scalars:scalars")
+        assert len(t) == n, e
+    t, lim = _temporal(rrd, "/F0/limit", "Scalars:scalars")  # ±F0* over the run
+    np.testing.assert_array_equal(t, _ns(result.t[[0, -1]]))
+    assert lim == [[50.0, -50.0]] * 2
+    t, st = _temporal(rrd, "/neighbourhood", "StateChange:state")
+    assert st == [["outside"]] and list(t) == [0]
+    k = scene_indices(result.t, 50.0)
+    assert k[0] == 0 and k[-1] == n - 1 and np.all(np.diff(result.t[k]) <= 0.02 + 1e-12)
+    t, strips = _temporal(rrd, "/scene/world/arms", "LineStrips2D:strips")
+    np.testing.assert_array_equal(t, _ns(result.t[k]))
+    assert all(len(s) == 3 for s in strips)  # arm L, arm R, object per row
+    assert "LineStrips2D:strips" in _static(rrd, "/scene/world/path_planned")
+
+
 def test_values_read_back_equal_the_run(result, rrd):
     t, dev = _temporal(rrd, "/deviation/P", "Scalars:scalars")
     np.testing.assert_array_equal(t, _ns(result.t))

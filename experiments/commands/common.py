@@ -16,7 +16,7 @@ from controller.scenario import load_scenario
 
 __all__ = [
     "add_scenario_args", "scenario_from_args", "add_exec_args", "check_workers",
-    "add_record_args",
+    "add_record_args", "add_video_args", "prepare_video",
 ]
 
 
@@ -53,6 +53,26 @@ def add_exec_args(p: argparse.ArgumentParser) -> None:
 def add_record_args(p: argparse.ArgumentParser) -> None:
     """--no-record: skip the rerun recording that every run folder gets by default."""
     p.add_argument("--no-record", action="store_true", help="no rerun recording (recording.rrd)")
+
+
+def add_video_args(p: argparse.ArgumentParser) -> None:
+    """--video: MuJoCo's frames of each run as DIR/video.mp4 (off by default)."""
+    p.add_argument(
+        "--video", action="store_true",
+        help="also render each run to video.mp4 (offscreen OpenGL, MUJOCO_GL=egl by default)",
+    )
+
+
+def prepare_video(args: argparse.Namespace) -> bool:
+    """For --video: pick the OpenGL backend and check it renders, before any run starts
+    (TestbedError, one line, if not). Returns whether video was asked for."""
+    if not getattr(args, "video", False):
+        return False
+    from experiments.output.video import check_video_backend, prepare
+
+    prepare()
+    check_video_backend()
+    return True
 
 
 def check_workers(args: argparse.Namespace) -> None:

@@ -124,6 +124,7 @@ def compare(
     record: bool = True,
     progress: bool = False,
     t_end: float | None = None,
+    video: bool = False,
 ) -> tuple[list[dict[str, object]], dict[str, RunResult], dict[str, str]]:
     """Run every method in MuJoCo, write the folders, the table and the figure.
 
@@ -142,7 +143,7 @@ def compare(
             print(f"{m}: MuJoCo run ...", file=sys.stderr)
         result = run_mujoco(scn, t_end=t_end)
         props = {"method": m, "actuated": result.actuation.name}
-        write_outputs(result, out / m, record=record, properties=props, name=m)
+        write_outputs(result, out / m, record=record, properties=props, name=m, video=video)
         results[m] = result
         rows.append(table_row(m, result))
         s = result.summary()
@@ -198,6 +199,9 @@ def add_compare_parser(sub) -> None:
                    help="joints of method redundant, e.g. L1-L2-R1-R2 (default: nominal set "
                    "+ the best-conditioned extra joint)")  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="no rerun recordings")
+    from experiments.commands.common import add_video_args
+
+    add_video_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_compare)
 
@@ -219,8 +223,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from experiments.output.folders import check_out_dir
 
     out = check_out_dir(args.out)
+    from experiments.commands.common import prepare_video
+
+    video = prepare_video(args)
     rows, results, skipped = compare(
-        base, out, methods, red, record=not args.no_record, progress=not args.quiet
+        base, out, methods, red, record=not args.no_record, progress=not args.quiet,
+        video=video,
     )
     print(format_table(rows))
     for m, r in results.items():

@@ -1,13 +1,13 @@
 """``asc-testbed plan`` and ``asc-testbed run``: one run of a scenario into a run folder.
 
-    asc-testbed plan [SCENARIO.toml] [--set ...] --out DIR [--no-record]
-    asc-testbed run  [SCENARIO.toml] [--set ...] --out DIR [--no-record] [--quiet]
+    asc-testbed plan [SCENARIO.toml] [--set ...] --out DIR [--no-record] [--video]
+    asc-testbed run  [SCENARIO.toml] [--set ...] --out DIR [--no-record] [--video] [--quiet]
 
 ``plan`` integrates the law analytically (controller.planner, no MuJoCo); ``run`` simulates
 the closed chain in MuJoCo with the law in the control callback (experiments.sim.simulate).
 Both write the same run folder (experiments.output.folders.write_outputs): summary.json,
-timeseries.csv, scenario.toml, provenance.json and recording.rrd. Exit status 1 when the run
-does not complete.
+timeseries.csv, scenario.toml, provenance.json, recording.rrd and, with --video, video.mp4.
+Exit status 1 when the run does not complete or fails a check of its [checks].
 """
 
 from __future__ import annotations
@@ -16,7 +16,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from experiments.commands.common import add_record_args, add_scenario_args, scenario_from_args
+from experiments.commands.common import (
+    add_record_args,
+    add_scenario_args,
+    add_video_args,
+    prepare_video,
+    scenario_from_args,
+)
 
 __all__ = ["add_plan_parser", "add_run_parser", "cmd_plan", "cmd_run", "summary_line"]
 
@@ -27,6 +33,7 @@ def add_plan_parser(sub) -> None:
     add_scenario_args(p)
     p.add_argument("--out", required=True, help="output folder")
     add_record_args(p)
+    add_video_args(p)
     p.set_defaults(func=cmd_plan)
 
 
@@ -36,6 +43,7 @@ def add_run_parser(sub) -> None:
     add_scenario_args(p)
     p.add_argument("--out", required=True, help="output folder")
     add_record_args(p)
+    add_video_args(p)
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_run)
 
@@ -47,8 +55,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     scn = scenario_from_args(args)
     check_out_dir(args.out)
+    video = prepare_video(args)
     result = simulate(scn)
-    out = write_outputs(result, Path(args.out), record=not args.no_record)
+    out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     print(summary_line(result.summary(), out))
     return _status(result)
 
@@ -57,12 +66,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Closed-loop MuJoCo run: the same outputs as plan, from MuJoCo's state, plus MuJoCo's
     wrist forces and the weld violation."""
     from experiments.output.folders import check_out_dir, write_outputs
-    from experiments.sim.simulate import run_mujoco
 
     scn = scenario_from_args(args)
     check_out_dir(args.out)
+    video = prepare_video(args)  # before mujoco is imported: it picks its GL backend then
+    from experiments.sim.simulate import run_mujoco
+
     result = run_mujoco(scn, progress=not args.quiet)
-    out = write_outputs(result, Path(args.out), record=not args.no_record)
+    out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     s = result.summary()
     print(summary_line(s, out))
     print(

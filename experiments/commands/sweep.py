@@ -131,7 +131,9 @@ def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None
     return row
 
 
-def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any]:
+def run_one(
+    spec: RunSpec, sweep_dir: str, record: bool = True, video: bool = False
+) -> dict[str, Any]:
     """Run one sweep member in MuJoCo and write its folder atomically. Returns its row.
 
     Errors of the run itself (TestbedError: out of reach, singular solve ...) are results:
@@ -147,7 +149,7 @@ def run_one(spec: RunSpec, sweep_dir: str, record: bool = True) -> dict[str, Any
         shutil.rmtree(tmp, ignore_errors=True)
         result = run_mujoco(spec.scenario)
         props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
-        write_outputs(result, tmp, record=record, properties=props, name=spec.name)
+        write_outputs(result, tmp, record=record, properties=props, name=spec.name, video=video)
         if final.exists():
             shutil.rmtree(final)
         os.rename(tmp, final)
@@ -179,15 +181,15 @@ def _clean_stale(folder: Path) -> None:
             shutil.rmtree(p, ignore_errors=True)
 
 
-def _executor_serial(todo, folder, record, done: Callable[[int, dict], None]) -> None:
+def _executor_serial(todo, folder, record, done: Callable[[int, dict], None], video) -> None:
     for i, spec in todo:
-        done(i, run_one(spec, str(folder), record))
+        done(i, run_one(spec, str(folder), record, video))
 
 
-def _executor_pool(todo, folder, record, done, workers: int) -> None:
+def _executor_pool(todo, folder, record, done, workers: int, video) -> None:
     ctx = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = {ex.submit(run_one, spec, str(folder), record): i for i, spec in todo}
+        futs = {ex.submit(run_one, spec, str(folder), record, video): i for i, spec in todo}
         try:
             for fut in cf.as_completed(futs):
                 done(futs[fut], fut.result())
@@ -208,7 +210,7 @@ def check_scheduler(address: str) -> None:
         )
 
 
-def _executor_dask(todo, folder, record, done, scheduler: str) -> None:
+def _executor_dask(todo, folder, record, done, scheduler: str, video) -> None:
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -222,7 +224,8 @@ def _executor_dask(todo, folder, record, done, scheduler: str) -> None:
     try:
         specs = [spec for _, spec in todo]
         futs = client.map(
-            run_one, specs, [str(folder)] * len(specs), [record] * len(specs), pure=False
+            run_one, specs, [str(folder)] * len(specs), [record] * len(specs),
+            [video] * len(specs), pure=False,
         )
         index = {f.key: i for f, (i, _) in zip(futs, todo, strict=True)}
         for fut in as_completed(futs):
@@ -240,6 +243,7 @@ def run_sweep(
     record: bool = True,
     figures: bool = True,
     progress: bool = True,
+    video: bool = False,
 ) -> SweepOutcome:
     """Run every member of the sweep that is not complete in out; write out/sweep.csv.
 
@@ -252,6 +256,7 @@ def run_sweep(
         record: write a rerun recording per run.
         figures: write the sweep's figures into out/figures.
         progress: a progress bar over runs on stderr.
+        video: render each run to video.mp4 (experiments/output/video.py).
     """
     if scheduler is not None:
         check_scheduler(scheduler)
@@ -282,11 +287,11 @@ def run_sweep(
             if not todo:
                 pass
             elif scheduler:
-                _executor_dask(todo, out, record, done, scheduler)
+                _executor_dask(todo, out, record, done, scheduler, video)
             elif n <= 1 or len(todo) == 1:
-                _executor_serial(todo, out, record, done)
+                _executor_serial(todo, out, record, done, video)
             else:
-                _executor_pool(todo, out, record, done, min(n, len(todo)))
+                _executor_pool(todo, out, record, done, min(n, len(todo)), video)
         finally:
             bar.close()
         final_rows = [r for r in rows if r is not None]
@@ -382,7 +387,7 @@ def _figures(sweep: SweepSpec, out: Path, rows: list[dict]) -> list[Path]:
 
 def add_sweep_parser(sub) -> None:
     """Register ``sweep``."""
-    from experiments.commands.common import add_exec_args, add_record_args
+    from experiments.commands.common import add_exec_args, add_record_args, add_video_args
 
     sw = sub.add_parser(
         "sweep",
@@ -399,13 +404,14 @@ def add_sweep_parser(sub) -> None:
     add_exec_args(sw)
     sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     add_record_args(sw)
+    add_video_args(sw)
     sw.add_argument("--no-figures", action="store_true", help="no PNG figures")
     sw.set_defaults(func=cmd_sweep)
 
 
 def cmd_sweep(args) -> int:
     """One MuJoCo run per neighbourhood width; sweep.csv, the printed table, figures."""
-    from experiments.commands.common import check_workers
+    from experiments.commands.common import check_workers, prepare_video
     from experiments.commands.sweep_spec import load_sweep
     from experiments.output.folders import check_out_dir
 
@@ -414,6 +420,7 @@ def cmd_sweep(args) -> int:
         check_scheduler(args.scheduler)
     spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
     check_out_dir(args.out)
+    video = prepare_video(args)
     res = run_sweep(
         spec,
         Path(args.out),
@@ -423,6 +430,7 @@ def cmd_sweep(args) -> int:
         record=not args.no_record,
         figures=not args.no_figures,
         progress=not args.quiet,
+        video=video,
     )
     print(format_table(res.rows))
     skipped = len(res.rows) - len(res.ran)

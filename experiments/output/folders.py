@@ -205,9 +205,11 @@ def write_outputs(
     record: bool = True,
     properties: dict[str, object] | None = None,
     name: str | None = None,
+    video: bool = False,
 ) -> Path:
     """Everything a run folder holds: the rerun recording (``recording.rrd``, unless
-    record is False) and then :func:`write_run` (summary.json last). Returns the folder.
+    record is False), the video (``video.mp4``, if video is True) and then :func:`write_run`
+    (summary.json last). Returns the folder.
 
     Args:
         properties: the recording's ``parameters`` property (e.g. the swept values; default
@@ -224,4 +226,8 @@ def write_outputs(
             "method": result.scenario.control.method, "actuated": result.actuation.name,
         }  # fmt: skip
         write_recording(result, out / RECORDING_NAME, props, recording_name=name)
+    if video:
+        from experiments.output.video import VIDEO_NAME, write_video
+
+        write_video(result, out / VIDEO_NAME)
     return write_run(result, out)

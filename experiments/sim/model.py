@@ -38,6 +38,8 @@ __all__ = [
     "to_xml",
     "build_spec",
     "build_model",
+    "build_scene",
+    "scene_xml",
     "home_state",
     "set_state",
     "weld_violation",
@@ -95,20 +97,26 @@ def _arm(side: str, base_x: float, sc: Scenario) -> str:
     tiny = _v([POINT_MASS_INERTIA] * 3)
     i3 = _v([s.inertia3 / 3] * 3)
     return f"""
+    <geom name="{side}_base" class="visual_base" pos="{_f(base_x)} 0 -0.03"/>
     <body name="{side}_link1" pos="{_f(base_x)} 0 0" childclass="two_arm_3r">
       <joint name="{side}1"/>
       <inertial pos="{_f(s.b1)} 0 0" mass="{_f(s.m1)}" diaginertia="{tiny}"/>
+      <geom class="visual_joint"/>
       <geom class="visual_link" fromto="0 0 0 {_f(s.a1)} 0 0"/>
+      <geom class="visual_mass" pos="{_f(s.b1)} 0 0"/>
       <body name="{side}_link2" pos="{_f(s.a1)} 0 0">
         <joint name="{side}2"/>
         <site name="{side}_elbow"/>
         <inertial pos="{_f(s.b2)} 0 0" mass="{_f(s.m2)}" diaginertia="{tiny}"/>
+        <geom class="visual_joint"/>
         <geom class="visual_link" fromto="0 0 0 {_f(s.a2)} 0 0"/>
+        <geom class="visual_mass" pos="{_f(s.b2)} 0 0"/>
         <body name="{side}_link3" pos="{_f(s.a2)} 0 0">
           <joint name="{side}3"/>
           <site name="{wrist}"/>
           <site name="P_{side}" pos="{_f(s.b3)} 0 0"{hand_quat}/>
           <inertial pos="{_f(s.b3)} 0 0" mass="{_f(s.m3 / 3)}" diaginertia="{i3}"/>
+          <geom class="visual_wrist"/>
           <geom class="visual_hand" fromto="0 0 0 {_f(s.b3)} 0 0"/>
         </body>
       </body>
@@ -155,6 +163,17 @@ def to_xml(scenario: Scenario | None = None) -> str:
     <flag contact="disable"/>
   </option>
 
+  <asset>
+    <!-- Visual only: every geom is in group 2 with contype = conaffinity = 0 and carries no
+         mass (inertiafromgeom="false"); the inertia is in the <inertial> elements. -->
+    <material name="link" rgba="0.35 0.45 0.75 1" specular="0.3" shininess="0.4"/>
+    <material name="hand" rgba="0.85 0.6 0.2 1" specular="0.3" shininess="0.4"/>
+    <material name="object" rgba="0.2 0.55 0.3 1" specular="0.2" shininess="0.3"/>
+    <material name="joint" rgba="0.2 0.2 0.22 1" specular="0.5" shininess="0.6"/>
+    <material name="base" rgba="0.55 0.55 0.58 1"/>
+    <material name="mass" rgba="0.15 0.25 0.5 1"/>
+  </asset>
+
   <default>
     <default class="two_arm_3r">
       <joint type="hinge" axis="0 0 1" damping="0" armature="0" frictionloss="0"/>
@@ -162,13 +181,25 @@ def to_xml(scenario: Scenario | None = None) -> str:
       <site size="0.008" group="4" rgba="0.9 0.2 0.2 1"/>
       <geom contype="0" conaffinity="0" group="2"/>
       <default class="visual_link">
-        <geom type="capsule" size="0.01" rgba="0.35 0.45 0.75 1"/>
+        <geom type="capsule" size="0.01" material="link"/>
       </default>
       <default class="visual_hand">
-        <geom type="capsule" size="0.008" rgba="0.85 0.6 0.2 1"/>
+        <geom type="capsule" size="0.008" material="hand"/>
       </default>
       <default class="visual_object">
-        <geom type="box" rgba="0.3 0.7 0.4 0.6"/>
+        <geom type="box" material="object"/>
+      </default>
+      <default class="visual_joint">
+        <geom type="cylinder" size="0.016 0.018" material="joint"/>
+      </default>
+      <default class="visual_wrist">
+        <geom type="sphere" size="0.02" material="hand"/>
+      </default>
+      <default class="visual_mass">
+        <geom type="sphere" size="0.013" material="mass"/>
+      </default>
+      <default class="visual_base">
+        <geom type="cylinder" size="0.045 0.008" material="base"/>
       </default>
       <default class="object_slide">
         <joint type="slide"/>
@@ -176,7 +207,8 @@ def to_xml(scenario: Scenario | None = None) -> str:
     </default>
   </default>
 
-  <worldbody>{_arm("L", 0.0, sc)}{_arm("R", s.a0, sc)}
+  <worldbody>
+    <!-- base plates behind the two shoulders (visual) -->{_arm("L", 0.0, sc)}{_arm("R", s.a0, sc)}
     <body name="object" childclass="two_arm_3r">
       <joint name="obj_x" class="object_slide" axis="1 0 0"/>
       <joint name="obj_y" class="object_slide" axis="0 1 0"/>
@@ -215,6 +247,96 @@ def to_xml(scenario: Scenario | None = None) -> str:
   </keyframe>
 </mujoco>
 """
+
+
+SCENE_SIZE = (1280, 720)
+"""Largest offscreen image of the scene (width, height), px: <visual><global offwidth>."""
+
+
+def scene_bounds(scenario: Scenario, margin: float = 0.08) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1), m: every joint and both bases along the planned motion, plus a
+    margin: what the scene's fixed camera frames."""
+    from controller.kinematics import joint_positions
+    from controller.trajectory import PlannedMotion
+
+    plan = PlannedMotion(scenario.system, scenario.trajectory)
+    q = plan.joints(plan.times(min(0.05, scenario.trajectory.duration)))[0]
+    pts = np.concatenate([v.reshape(-1, 2) for v in joint_positions(scenario.system, q).values()])
+    x0, y0 = pts.min(axis=0) - margin
+    x1, y1 = pts.max(axis=0) + margin
+    return float(x0), float(x1), float(y0), float(y1)
+
+
+def camera_pose(bounds: tuple[float, float, float, float], fovy: float = 40.0):
+    """(centre x, centre y, distance) of a camera looking along -z that frames bounds
+    (x0, x1, y0, y1) at the aspect of SCENE_SIZE, m."""
+    x0, x1, y0, y1 = bounds
+    half_h = max(0.5 * (y1 - y0), 0.5 * (x1 - x0) * SCENE_SIZE[1] / SCENE_SIZE[0])
+    return 0.5 * (x0 + x1), 0.5 * (y0 + y1), half_h / np.tan(np.radians(fovy / 2))
+
+
+def scene_xml(scenario: Scenario | None = None, model_file: str = "two_arm_3r.xml") -> str:
+    """The scene: the model (included from model_file) plus light, backdrop, floor, a fixed
+    camera "front" framing the planned motion at 16:9, and the ghost of the planned object
+    pose (mocap body "object_planned": no joints, no mass, no collision; its pose is set by
+    the video writer)."""
+    sc = Scenario() if scenario is None else scenario
+    x0, x1, y0, y1 = scene_bounds(sc)
+    fovy = 40.0
+    cx, cy, dist = camera_pose((x0, x1, y0, y1), fovy)
+    half_h = dist * np.tan(np.radians(fovy / 2))
+    b3 = sc.system.b3
+    floor_y = -(sc.system.a1 + sc.system.a2) - 0.05
+    w, h = SCENE_SIZE
+    return f"""<!-- Generated by experiments/sim/model.py (scene_xml); do not edit by hand.
+     The paper model with visuals only: light, a fixed camera framing the planned motion, a
+     backdrop and a floor that nothing touches (contacts are disabled in the model and these
+     geoms have contype = conaffinity = 0), and the ghost of the planned object pose. -->
+<mujoco model="two_arm_3r scene">
+  <include file="{model_file}"/>
+
+  <statistic center="{_f(cx)} {_f(cy)} 0" extent="{_f(2 * half_h)}"/>
+
+  <visual>
+    <headlight diffuse="0.45 0.45 0.45" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+    <global azimuth="-90" elevation="0" offwidth="{w}" offheight="{h}"/>
+  </visual>
+
+  <asset>
+    <texture type="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512"
+             height="3072"/>
+    <texture type="2d" name="grid" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4"
+             rgb2="0.1 0.2 0.3" markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="grid" texture="grid" texuniform="true" texrepeat="5 5"/>
+    <material name="ghost" rgba="0.55 0.55 0.6 0.35"/>
+  </asset>
+
+  <worldbody>
+    <light pos="{_f(cx)} {_f(cy + 0.3)} 1.5" dir="0 -0.2 -1" directional="true"
+           diffuse="0.45 0.45 0.45" castshadow="false"/>
+    <!-- Floor below every reachable pose (a1 + a2 below the bases): a plane whose normal is
+         +y (gravity is -y). -->
+    <geom name="floor" type="plane" size="2 0.4 0.05" pos="{_f(cx)} {_f(floor_y)} 0"
+          zaxis="0 1 0" material="grid" contype="0" conaffinity="0" group="2"/>
+    <!-- Backdrop behind the plane of motion. -->
+    <geom name="backdrop" type="plane" size="2 2 0.05" pos="{_f(cx)} {_f(cy)} -0.1"
+          rgba="0.92 0.92 0.92 1" contype="0" conaffinity="0" group="2"/>
+    <camera name="front" pos="{_f(cx)} {_f(cy)} {_f(dist)}" xyaxes="1 0 0 0 1 0" fovy="{fovy}"
+            mode="fixed"/>
+    <!-- The object at its planned pose (x_p*, y_p*, θb*), drawn as a ghost. -->
+    <body name="object_planned" mocap="true">
+      <geom name="object_planned" type="box" size="{_f(b3)} 0.015 0.015" material="ghost"
+            contype="0" conaffinity="0" group="2"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def build_scene(scenario: Scenario | None = None) -> mujoco.MjModel:
+    """The compiled scene of a scenario's model (for rendering; never for simulation)."""
+    xml = to_xml(scenario)
+    return mujoco.MjModel.from_xml_string(scene_xml(scenario), {"two_arm_3r.xml": xml.encode()})
 
 
 def build_spec(scenario: Scenario | None = None) -> mujoco.MjSpec:
@@ -277,8 +399,10 @@ def weld_violation(
 
 
 def write_paper_model(path: Path = PAPER_MODEL_PATH) -> Path:
-    """Regenerate the checked-in paper model from the default Scenario."""
+    """Regenerate the checked-in paper model and its scene (beside it) from the default
+    Scenario."""
     path.write_text(to_xml(Scenario()))
+    (path.parent / SCENE_PATH.name).write_text(scene_xml(Scenario(), model_file=path.name))
     return path
 
 

@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import math
 
-from controller.compiled.fast import AVAILABLE, _jit
+from controller.compiled.fast import AVAILABLE, CHECK_OK, _jit, state_check
 
 __all__ = [
-    "P_SIZE", "S_SIZE", "MAX_CROSSINGS", "monitor_step", "monitor_rows", "monitor_reset",
-    "passive_sine", "covered",
+    "P_SIZE", "S_SIZE", "MAX_CROSSINGS", "CHECK_ASC", "monitor_step", "monitor_rows",
+    "monitor_reset", "step_verdict", "passive_sine", "covered",
 ]
 
 # parameter layout
@@ -145,6 +145,22 @@ def monitor_step(t, qpos, qadr, p, win, st, ext_active):
     return hit
 
 
+CHECK_ASC = 4
+"""Code of :func:`step_verdict`: the step completed an ASC crossing no neighbourhood covered."""
+
+
+def step_verdict(t, qpos, qvel, warn, qadr, limit, p, win, st, ext_active):
+    """The health check (controller.compiled.fast.state_check: finite state, no MuJoCo
+    warning, |P| <= limit) and then the monitor, in one call per step: CHECK_OK, a CHECK_*
+    code of the health check, or CHECK_ASC for an uncovered crossing."""
+    code = state_check(qpos, qvel, warn, qadr[6], qadr[7], limit)
+    if code != CHECK_OK:
+        return code
+    if monitor_step(t, qpos, qadr, p, win, st, ext_active):
+        return CHECK_ASC
+    return CHECK_OK
+
+
 def monitor_rows(t, rows, qadr, p, win, st):
     """monitor_step over states rows[i] (a 2D array, q_j = rows[i, qadr[j]]) at times t[i];
     returns the first row that completed an uncovered crossing, or -1."""
@@ -163,11 +179,27 @@ def monitor_reset(st):
     st[S_MIN_ABS] = math.inf
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the monitor once per process, outside timings."""
+    import numpy as np
+
+    p = np.zeros(P_SIZE)
+    p[P_J1:P_J3 + 1] = -1.0
+    st = np.zeros(S_SIZE)
+    monitor_reset(st)
+    q = np.zeros(9)
+    adr = np.arange(9, dtype=np.int64)
+    win = np.zeros((0, 2))
+    step_verdict(0.0, q, q, np.zeros(16, np.int32)[1::2], adr, 2.0, p, win, st, False)
+    monitor_rows(np.zeros(1), np.zeros((1, 9)), adr, p, win, st)
+
+
 if AVAILABLE:
     _point = _jit(_point)
     passive_sine = _jit(passive_sine)
     covered = _jit(covered)
     _wrap = _jit(_wrap)
     monitor_step = _jit(monitor_step)
+    step_verdict = _jit(step_verdict)
     monitor_rows = _jit(monitor_rows)
     monitor_reset = _jit(monitor_reset)

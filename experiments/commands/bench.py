@@ -16,6 +16,10 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
     building the result, write_run (timeseries.csv ...) and the recording, as a fraction of
     the run's total wall time including them;
+(e) ``monitor_us_per_step``: the per-step monitor that decides the verdicts
+    (controller/verdict.py), µs per call from Python as run_mujoco makes it after every step,
+    and ``monitor_fraction_of_step``, that cost over a bare step; with ``--video``,
+    ``video_s_per_simulated_s``, the video writer's wall time per simulated second;
 (d) ``sweep_wall_s``: wall time of the default sweep (experiments.commands.sweep.run_sweep,
     its default workers, recordings and figures) in a temporary folder.
 
@@ -124,6 +128,42 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
     }
 
 
+def monitor_cost(scenario: Scenario, law: ASCLaw, n: int = 40000) -> float:
+    """µs per call of the per-step monitor (controller/verdict.py) from Python, as
+    run_mujoco calls it after every step, on the planned states of the run."""
+    from controller.verdict import Monitor
+
+    mon = Monitor(scenario.system, scenario.trajectory, law.monitored, law.windows)
+    t = np.linspace(0.0, scenario.trajectory.duration, n)
+    q = np.ascontiguousarray(law.plan.joints(t)[0])
+    qadr = np.arange(9, dtype=np.int64)
+    mon.step(0.0, q[0], qadr)  # compiled once
+    t0 = time.perf_counter()
+    for i in range(n):
+        mon.step(float(t[i]), q[i], qadr)
+    return 1e6 * (time.perf_counter() - t0) / n
+
+
+def video_cost(duration: float = 2.0) -> float | None:
+    """Wall seconds of experiments.output.video.write_video per simulated second (a MuJoCo
+    run of the paper scenario over its first `duration` s), or None without an offscreen
+    OpenGL backend."""
+    from controller.errors import TestbedError as _E
+    from experiments.output import video
+    from experiments.sim.simulate import run_mujoco
+
+    video.prepare()
+    try:
+        video.check_video_backend()
+    except _E:
+        return None
+    r = run_mujoco(_paper_scenario(duration))
+    with tempfile.TemporaryDirectory(prefix="asc-bench-video-") as tmp:
+        t0 = time.perf_counter()
+        video.write_video(r, Path(tmp) / "video.mp4")
+        return (time.perf_counter() - t0) / duration
+
+
 def sweep_wall(folder: Path) -> tuple[float | None, int | None, str]:
     """(d): wall time of the default sweep, s, its number of runs, and a note."""
     try:
@@ -200,6 +240,7 @@ def run_bench(
     sweep: bool = True,
     duration: float | None = None,
     python_law: bool = False,
+    video: bool = False,
 ) -> dict[str, object]:
     """All measurements; returns the JSON-ready report (see the module docstring)."""
     from controller.compiled import fast
@@ -235,6 +276,8 @@ def run_bench(
                     break
                 walls.append(w)
     a_med, b_med = statistics.median(bare), statistics.median(bed)
+    monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
+    video_s = video_cost() if video else None
     lf = [x["fraction"] for x in logs]
     report: dict[str, object] = {
         "bare_steps_per_s": a_med,
@@ -265,6 +308,9 @@ def run_bench(
         },
         "sweep_note": sweep_note,
         "kernel_first_call_s": first_call_s,
+        "monitor_us_per_step": monitor_us,
+        "monitor_fraction_of_step": monitor_us * 1e-6 * a_med,
+        "video_s_per_simulated_s": video_s,
         "windows_s": law.windows,
         "machine": machine(),
         "load_average": {"start": list(load0), "end": list(os.getloadavg())},
@@ -318,6 +364,13 @@ def format_report(r: dict) -> str:
     )
     sweep_runs = "" if r["n_runs"] is None else f", {r['n_runs']} runs"
     lines.append(f"sweep: {r['sweep_note']}{sweep_runs}")
+    lines.append(
+        f"per-step monitor (verdicts): {r['monitor_us_per_step']:.2f} µs per step from Python, "
+        f"{100 * r['monitor_fraction_of_step']:.1f} % of a bare step"
+    )
+    v = r["video_s_per_simulated_s"]
+    if v is not None:
+        lines.append(f"video (640 x 360, 30 fps): {v:.2f} s of wall per simulated second")
     la = r["load_average"]
     lines.append(
         f"kernel first call {r['kernel_first_call_s']:.2f} s; load average "
@@ -368,6 +421,11 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
         help="also time the closed loop with the Python law in the callback (fast=False)",
     )
     p.add_argument(
+        "--video",
+        action="store_true",
+        help="also time the video writer (s of wall per simulated second; needs offscreen GL)",
+    )
+    p.add_argument(
         "--scaling",
         action="store_true",
         help="instead: sweep wall time for 4, 8, 16 runs with 1 and 2 workers",
@@ -384,6 +442,10 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmark and print the table (or JSON)."""
+    if args.video:  # before mujoco is imported: it picks its OpenGL backend then
+        from experiments.output.video import prepare
+
+        prepare()
     if args.profile is not None:
         return _profile(args.duration, args.profile == "fast")
     if args.scaling:
@@ -397,7 +459,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 print(f"{r['n_runs']:5d} {r['workers']:8d} {r['wall_s']:8.1f} "
                       f"{r['per_run_s']:7.2f}")
         return 0
-    r = run_bench(args.repeat, args.sweep, args.duration, args.python_law)
+    r = run_bench(args.repeat, args.sweep, args.duration, args.python_law, args.video)
     if args.json:
         print(json.dumps(r, indent=2))
     else:

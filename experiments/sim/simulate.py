@@ -44,8 +44,9 @@ from controller.compiled.fast import (
     compile_seconds,
     control_kernel,
     output_from_row,
-    state_check,
 )
+from controller.compiled.monitor import CHECK_ASC, step_verdict
+from controller.compiled.monitor import warm_up as monitor_warm_up
 from controller.compiled.native import CTX_STATUS, callback_pointer
 from controller.errors import TestbedError
 from controller.law import ASCLaw, LawOutput
@@ -147,6 +148,7 @@ def run_mujoco(
     # the methods of controller/methods (subclasses) change the plan or the set: Python path
     fl = FastLaw(law) if fast and source is None and type(law) is ASCLaw else None
     compile_seconds()  # compile or load the kernels once per process, outside the timing
+    monitor_warm_up()
     use_fast = fl is not None and fl.supported
     # fast path: views into MjData (stable for its lifetime), no allocation per call
     qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
@@ -210,18 +212,18 @@ def run_mujoco(
             nctx.activate()
         mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
         mon.step(data.time, qpos, qadr_arr)  # the initial state
+        step = mujoco.mj_step
+        mp, mwin, mst = mon.params, mon.win, mon.state
         for k in range(n_steps + 1):
-            sample = k % every == 0 or k == n_steps
             last = k == n_steps
-            split = integrate is not None and not last
-            if split:
-                chk_pos(model, data)
-                chk_vel(model, data)
-            if split or sample:
-                sampling[0] = sample
-                fwd(model, data)  # the step's own forward: the sample's state and sensors
+            if k % every == 0 or last:  # a sample: taken after the step's own forward
+                split = integrate is not None and not last
+                if split:
+                    chk_pos(model, data)
+                    chk_vel(model, data)
+                sampling[0] = True
+                fwd(model, data)
                 sampling[0] = False
-            if sample:
                 ts = time.perf_counter()
                 if nctx is not None:
                     _native_outcome(nctx, fl, state)
@@ -237,19 +239,28 @@ def run_mujoco(
                 if progress and (k // every) % 500 == 0:
                     _progress(data.time, T, wall0)
                 sample_s += time.perf_counter() - ts
-            if last:
-                break
-            if split:
-                chk_acc(model, data)
-                integrate(model, data)
+                if last:
+                    break
+                if split:
+                    chk_acc(model, data)
+                    integrate(model, data)
+                else:
+                    step(model, data)
             else:
-                mujoco.mj_step(model, data)
+                step(model, data)
             if nctx is not None and nstatus[0]:
                 _native_outcome(nctx, fl, state)
-            error = _check(data, state, qpos, qvel, warn, qadr)
-            if error:
+            if state["error"] is not None:
+                error = _stopped(data, state)
                 break
-            if mon.step(data.time, qpos, qadr_arr) and law.asc_verdict:
+            code = step_verdict(data.time, qpos, qvel, warn, qadr_arr, WORKSPACE_LIMIT_M,
+                                mp, mwin, mst, False)  # fmt: skip
+            if code == CHECK_OK:
+                continue
+            if code != CHECK_ASC:
+                error = _health_error(code, data, state, warn)
+                break
+            if law.asc_verdict:
                 peak = float(np.max(stats[: len(act)])) if stats[7] else None
                 error = (
                     f"{uncovered_error(law, mon.uncovered_t, peak)} (MuJoCo run stopped at "
@@ -309,16 +320,15 @@ def _native_outcome(nctx, fl: FastLaw, state: dict) -> None:
     )
 
 
-def _check(data, state, qpos, qvel, warn, qadr) -> str | None:
-    """The reason to stop after a step, or None (runs every step: compiled state_check on
-    the views qpos, qvel and warn = data.warning.number)."""
-    if state["error"] is not None:
-        seen = state.get("warnings")
-        also = f"; MuJoCo warned first: {seen[0].strip()}" if seen else ""
-        return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s{also})"
-    code = state_check(qpos, qvel, warn, qadr[6], qadr[7], WORKSPACE_LIMIT_M)
-    if code == CHECK_OK:
-        return None
+def _stopped(data, state) -> str:
+    """The error text of a law error (state["error"]) with the time and MuJoCo's warning."""
+    seen = state.get("warnings")
+    also = f"; MuJoCo warned first: {seen[0].strip()}" if seen else ""
+    return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s{also})"
+
+
+def _health_error(code: int, data, state, warn) -> str | None:
+    """The error text of a failed health check (controller.compiled.fast.state_check code)."""
     if code == CHECK_NOT_FINITE:
         return f"MuJoCo state is not finite at t = {data.time:.4f} s"
     if code == CHECK_WARNING:

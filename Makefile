@@ -1,14 +1,15 @@
 # Two commands do everything on a fresh machine with Python 3.11 and pip:
 #   make demo   set up .venv, reproduce the paper scenario, print where the results are
 #   make test   set up .venv, run the whole test suite
-# (make sweep runs the default sweep into $(OUT)/sweep)
+# (make sweep runs the default sweep into $(OUT)/sweep; make screenshots writes the rerun
+#  viewer's screenshots into docs/figures, in a virtual display)
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo sweep test check clean
+.PHONY: demo sweep test check screenshots clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -27,6 +28,13 @@ sweep: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# the real rerun viewer in a virtual display (Debian: xvfb xauth mesa-vulkan-drivers); not in CI
+screenshots: $(STAMP)
+	@$(BIN)/python -c "import sys; from experiments.output.screenshots import INSTALL, missing_tools as m; \
+	  sys.exit(0) if not m() else sys.exit('missing: ' + ', '.join(m()) + '; install once: ' + INSTALL)"
+	xvfb-run -a -s "-screen 0 1600x1000x24" $(BIN)/python -m experiments.output.screenshots \
+	  --out docs/figures --work $(OUT)/screenshots
 
 check: $(STAMP)
 	$(BIN)/ruff check controller experiments tests

@@ -154,7 +154,7 @@ def compare(
         from experiments.output.overlay import write_overlay
 
         write_overlay([(m, out / m) for m in scenarios], out / "compare.rrd", title="compare",
-                      F0_ref=base.control.F0_max)  # fmt: skip
+                      F0_ref=base.control.F0_max, kind="compare")  # fmt: skip
     write_json(out / "compare.json", {"rows": details, "skipped": skipped})
     write_figure(results, out / "compare.png")
     return rows, results, skipped

@@ -58,6 +58,7 @@ def write_overlay(
     *,
     F0_ref: float = 50.0,
     recording_name: str | None = None,
+    kind: str = "sweep",
     max_runs: int = OVERLAY_MAX_RUNS,
     max_points: int = OVERLAY_MAX_POINTS,
 ) -> Path | None:
@@ -69,6 +70,9 @@ def write_overlay(
         path: the .rrd (written under a temporary name and renamed when complete).
         title: heading of the runs table (e.g. the sweep file).
         F0_ref: F0* of the study's base scenario: the F0 views span ±3 F0_ref.
+        kind: "sweep" or "compare": the recording's application id is
+            "asc-testbed-<kind>". The viewer keeps one blueprint per application id, so an
+            overlay must not share the per-run recordings' id (its views would be theirs).
     """
     import rerun as rr
 
@@ -81,7 +85,7 @@ def write_overlay(
     stride = max(1, int(np.ceil(len(done) * n_samples / max_points)))
     path = Path(path)
     rid = str(uuid.uuid5(_NAMESPACE, json.dumps([title, [n for n, _ in done]])))
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id=rid)
+    rec = rr.RecordingStream(f"{APPLICATION_ID}-{kind}", recording_id=rid)
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
     colours = run_colours(len(done))
     rows = []

@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo sweep test check screenshots clean
+.PHONY: demo sweep test check docs screenshots clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -35,6 +35,9 @@ screenshots: $(STAMP)
 	  sys.exit(0) if not m() else sys.exit('missing: ' + ', '.join(m()) + '; install once: ' + INSTALL)"
 	xvfb-run -a -s "-screen 0 1600x1000x24" $(BIN)/python -m experiments.output.screenshots \
 	  --out docs/figures --work $(OUT)/screenshots
+
+docs: $(STAMP)
+	$(BIN)/python -m experiments.output.reference
 
 check: $(STAMP)
 	$(BIN)/ruff check controller experiments tests

@@ -28,7 +28,10 @@ from controller.params import (
     TrajectoryParams,
 )
 
-__all__ = ["load_scenario", "parse_override", "scenario_to_dict", "scenario_to_toml", "METHODS"]
+__all__ = [
+    "load_scenario", "parse_override", "scenario_to_dict", "scenario_to_toml", "METHODS",
+    "SECTIONS", "key_rule",
+]
 
 METHODS = ("paper", "none", "redundant", "switch", "consistent")
 """Values of control.method (the last three: controller/methods.py)."""
@@ -48,6 +51,17 @@ _SECTIONS: dict[str, type] = {
 }
 
 
+def _rule(text: str) -> Callable:
+    """Attach the human-readable validation rule of a converter (docs/scenario.md)."""
+
+    def deco(fn: Callable) -> Callable:
+        fn.rule = text
+        return fn
+
+    return deco
+
+
+@_rule("a finite number")
 def _num(where: str, v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ScenarioError(f"{where} must be a number, got {v!r}")
@@ -56,6 +70,7 @@ def _num(where: str, v: Any) -> float:
     return float(v)
 
 
+@_rule("a number > 0")
 def _positive(where: str, v: Any) -> float:
     x = _num(where, v)
     if x <= 0.0:
@@ -63,6 +78,7 @@ def _positive(where: str, v: Any) -> float:
     return x
 
 
+@_rule("a number >= 0")
 def _nonneg(where: str, v: Any) -> float:
     x = _num(where, v)
     if x < 0.0:
@@ -76,19 +92,23 @@ def _vec(n: int, item: Callable[[str, Any], Any] = _num) -> Callable[[str, Any],
             raise ScenarioError(f"{where} must be a list of {n} numbers, got {v!r}")
         return tuple(item(f"{where}[{i}]", x) for i, x in enumerate(v))
 
+    conv.rule = f"a list of {n}, each {item.rule.removeprefix('a ')}"
     return conv
 
 
+@_rule("+1 or -1")
 def _elbow(where: str, v: Any) -> int:
     if isinstance(v, bool) or v not in (1, -1):
         raise ScenarioError(f"{where} must be +1 or -1, got {v!r}")
     return int(v)
 
 
+@_rule("a number > 0, or omitted (derived)")
 def _optional_positive(where: str, v: Any) -> float | None:
     return None if v is None else _positive(where, v)
 
 
+@_rule("3-6 distinct joints of L1 L2 L3 R1 R2 R3")
 def _actuated(where: str, v: Any) -> tuple[str, ...]:
     if not isinstance(v, (str, list, tuple)) or not all(isinstance(x, str) for x in v):
         raise ScenarioError(f"{where} must be a list of joint names, got {v!r}")
@@ -104,9 +124,11 @@ def _choice(options: tuple[str, ...]) -> Callable[[str, Any], str]:
             raise ScenarioError(f"{where} must be one of {', '.join(options)}, got {v!r}")
         return str(v)
 
+    conv.rule = "one of " + ", ".join(f'"{o}"' for o in options)
     return conv
 
 
+@_rule("\"threshold\", or [t0, t1] with 0 <= t0 < t1 <= duration")
 def _window(where: str, v: Any) -> str | tuple[float, float]:
     if v == "threshold":
         return "threshold"
@@ -115,6 +137,7 @@ def _window(where: str, v: Any) -> str | tuple[float, float]:
     raise ScenarioError(f'{where} must be "threshold" or [t0, t1] in s, got {v!r}')
 
 
+@_rule("3 numbers > 0; dmin, dmax in [0.0001, 0.9999]")
 def _solimp(where: str, v: Any) -> tuple[float, float, float]:
     out = _vec(3, _positive)(where, v)
     for i in (0, 1):  # MuJoCo clamps dmin, dmax silently to [0.0001, 0.9999]
@@ -123,6 +146,7 @@ def _solimp(where: str, v: Any) -> tuple[float, float, float]:
     return out
 
 
+@_rule("\"all\", or a list of 3-joint sets")
 def _set_list(where: str, v: Any) -> str | tuple[str, ...]:
     """ "all" or a list of non-redundant actuation sets ("L1-L2-R3" or lists of joints)."""
     if v == "all":
@@ -146,6 +170,7 @@ def _set_list(where: str, v: Any) -> str | tuple[str, ...]:
     return tuple(out)
 
 
+@_rule("[c_off, c_on] with 0 < c_off < c_on < 1")
 def _thresholds(where: str, v: Any) -> tuple[float, float]:
     off, on = _vec(2, _positive)(where, v)
     if not off < on < 1.0:
@@ -153,6 +178,7 @@ def _thresholds(where: str, v: Any) -> tuple[float, float]:
     return off, on
 
 
+@_rule("a number > 0, or a table {joint = number > 0}")
 def _torque_limit(where: str, v: Any) -> float | tuple[tuple[str, float], ...]:
     """A positive number, or a table joint -> positive number (kept in the order L1..R3)."""
     if isinstance(v, dict):
@@ -168,12 +194,14 @@ def _torque_limit(where: str, v: Any) -> float | tuple[tuple[str, float], ...]:
     return _positive(where, v)
 
 
+@_rule("true or false")
 def _bool(where: str, v: Any) -> bool:
     if not isinstance(v, bool):
         raise ScenarioError(f"{where} must be true or false, got {v!r}")
     return v
 
 
+@_rule("an integer > 0")
 def _int_positive(where: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
         raise ScenarioError(f"{where} must be a positive integer, got {v!r}")
@@ -225,6 +253,18 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
 assert all(
     set(_CONVERTERS[s]) == {f.name for f in fields(c)} for s, c in _SECTIONS.items()
 ), "every dataclass field needs a converter"
+assert all(hasattr(c, "rule") for conv in _CONVERTERS.values() for c in conv.values()), (
+    "every converter needs a rule (docs/scenario.md)"
+)
+
+
+def key_rule(section: str, key: str) -> str:
+    """The validation rule of one scenario key, in words (docs/scenario.md)."""
+    return _CONVERTERS[section][key].rule
+
+
+SECTIONS = tuple(_SECTIONS)
+"""The scenario file's sections, in order."""
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:

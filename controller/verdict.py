@@ -155,10 +155,11 @@ def update_call_peaks(stats: np.ndarray, tau, F0: float) -> None:
 def uncovered_error(law, t_cross: float, peak_tau: float | None) -> str:
     """The error text of a run whose state crossed the monitored set's ASC at t_cross with no
     neighbourhood active (law: the run's law, for its set, windows and method)."""
-    wins = ", ".join(f"[{a:.4f}, {b:.4f}]" for a, b in law.windows) or "none"
+    wins = ", ".join(f"[{a:.4f}, {b:.4f}]" for a, b in law.windows)
+    where = f"outside the neighbourhood ({wins} s" if wins else "with no neighbourhood ("
     peak = "-" if peak_tau is None else f"{peak_tau:.4g}"
     return (
-        f"the chain crossed the ASC of {law.monitored.name} at t = {t_cross:.4f} s outside the "
-        f"neighbourhood ({wins} s; method {law.ctrl.method!r}): the torques there are "
-        f"unbounded (peak |tau| so far {peak} N m)"
+        f"the chain crossed the ASC of {law.monitored.name} at t = {t_cross:.4f} s {where}"
+        f"{'; ' if wins else ''}method {law.ctrl.method!r}): the torques there are unbounded "
+        f"(peak |tau| so far {peak} N m)"
     )

@@ -1,4 +1,4 @@
-"""The batch runner (experiments/batch.py) against run_mujoco, the callback runner: the same
+"""The batch runner (experiments/sim/batch.py) against run_mujoco, the callback runner: the same
 discretisation, so the same samples bit for bit; failures redone by run_mujoco.
 
 Short runs (0.4 s of motion; one 2.9 s run for the failure path): about 10 s of CPU.

@@ -150,3 +150,17 @@ def test_run_folder_scenario_reloads_to_the_run_scenario(tmp_path, capsys):
     expected = load_scenario(NON_DEFAULT_TOML, str(src), ["control.kd=12"])
     assert expected != Scenario()
     assert load_scenario((out / "scenario.toml").read_text(), "scenario.toml") == expected
+
+
+def test_the_two_import_names_belong_to_this_distribution_only():
+    """docs/design.md: controller and experiments stay top-level names; no other installed
+    distribution may provide them in this environment."""
+    from importlib.metadata import packages_distributions
+
+    import controller
+    import experiments
+
+    pd = packages_distributions()
+    for mod in (controller, experiments):
+        assert set(pd.get(mod.__name__, [])) == {"asc-testbed"}, pd.get(mod.__name__)
+        assert Path(mod.__file__).resolve().parent.parent == Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""The compiled kernel (controller/fast.py) against the vectorised reference of the law.
+"""The compiled kernel (controller/compiled/fast.py) against the vectorised reference of the law.
 
 Reference: ASCLaw.evaluate_reference (numpy modules: PlannedMotion, right_arm_to_chain,
 h0_coefficients, f0_raw/f0_bounded, paper_route_torques with M q̈ + h and Φ_qᵀ λ), which shares

@@ -1,4 +1,4 @@
-"""Figures (experiments/figures.py): the PNGs are written with the expected size, and what
+"""Figures (experiments/output/figures.py): the PNGs are written with the expected size, and what
 they draw is the run folders' data (and eq. 57 on the planned motion for fig. 4)."""
 
 from __future__ import annotations

@@ -295,3 +295,37 @@ def test_weld_study_smoke(case):
     assert not res["diverged"]
     assert res["pos"] < 1e-6 and res["rot"] < 1e-6, res
     assert res["us"] > 0
+
+
+def test_visual_geoms_do_not_change_the_simulation():
+    """mjcf/README.md: the visuals (group 2, no contact, no mass) leave the dynamics alone:
+    the model with every geom removed gives bit-identical states over 0.5 s of the paper run."""
+    from controller.law import ASCLaw
+
+    scn = Scenario()
+    law = ASCLaw(scn)
+    full = build_spec(scn)
+    bare = build_spec(scn)
+    for g in list(bare.geoms):
+        bare.delete(g)
+    states = []
+    for spec in (full, bare):
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        q0, dq0, _ = law.plan.joints(np.asarray(0.0))
+        set_state(m, d, q0, dq0)
+        act = [m.actuator(j).id for j in law.S.joints]
+
+        def cb(mm, dd, act=act):
+            dd.ctrl[act] = law.evaluate(dd.time, dd.qpos[3:6], dd.qvel[3:6]).tau
+
+        mujoco.set_mjcb_control(cb)
+        try:
+            for _ in range(2000):
+                mujoco.mj_step(m, d)
+        finally:
+            mujoco.set_mjcb_control(None)
+        states.append((m.ngeom, d.qpos.copy(), d.qvel.copy()))
+    assert states[0][0] == 19 and states[1][0] == 0  # 2 bases + 2 x 8 on the arms + object
+    np.testing.assert_array_equal(states[0][1], states[1][1])
+    np.testing.assert_array_equal(states[0][2], states[1][2])

@@ -1,6 +1,6 @@
 """MuJoCo as the judge of the analytic law: closed-loop runs of the paper scenario.
 
-Settings are the measured weld/integrator choice of experiments/model.py (MEASURED_SIM).
+Settings are the measured weld/integrator choice of experiments/sim/model.py (MEASURED_SIM).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""rerun recordings (experiments/record.py): round trip through the .rrd, properties,
+"""rerun recordings (experiments/output/record.py): round trip through the .rrd, properties,
 blueprint, no global recording, atomic write, and the view command."""
 
 from __future__ import annotations

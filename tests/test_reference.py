@@ -33,3 +33,20 @@ def test_check_fails_on_a_stale_file(tmp_path, monkeypatch, capsys):
     (tmp_path / "scenario.md").write_text("old\n")
     assert reference.main(["--check"]) == 1
     assert "stale: scenario.md, cli.md" in capsys.readouterr().err
+
+
+def test_every_relative_link_in_the_docs_resolves():
+    """README.md and docs/*.md link files that exist (anchors are not checked)."""
+    import re
+
+    root = DOCS.parent
+    pages = [root / "README.md", root / "mjcf" / "README.md", *sorted(DOCS.glob("*.md"))]
+    bad = []
+    for page in pages:
+        for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
+            if "://" in target or target.startswith("#"):
+                continue
+            path = (page.parent / target.split("#")[0]).resolve()
+            if not path.exists():
+                bad.append(f"{page.relative_to(root)} -> {target}")
+    assert not bad, bad

@@ -31,13 +31,13 @@ test: $(STAMP)
 
 # the real rerun viewer in a virtual display (Debian: xvfb xauth mesa-vulkan-drivers); not in CI
 screenshots: $(STAMP)
-	@$(BIN)/python -c "import sys; from experiments.output.screenshots import INSTALL, missing_tools as m; \
+	@$(BIN)/python -c "import sys; from experiments.tools.screenshots import INSTALL, missing_tools as m; \
 	  sys.exit(0) if not m() else sys.exit('missing: ' + ', '.join(m()) + '; install once: ' + INSTALL)"
-	xvfb-run -a -s "-screen 0 1600x1000x24" $(BIN)/python -m experiments.output.screenshots \
+	xvfb-run -a -s "-screen 0 1600x1000x24" $(BIN)/python -m experiments.tools.screenshots \
 	  --out docs/figures --work $(OUT)/screenshots
 
 docs: $(STAMP)
-	$(BIN)/python -m experiments.output.reference
+	$(BIN)/python -m experiments.tools.reference
 
 check: $(STAMP)
 	$(BIN)/ruff check controller experiments tests

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 from controller.scenario import _SECTIONS
-from experiments.output.reference import DOCS, cli_reference, field_docs, main, scenario_reference
+from experiments.tools.reference import DOCS, cli_reference, field_docs, main, scenario_reference
 
 
 def test_references_are_current(capsys):

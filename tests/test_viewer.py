@@ -1,7 +1,7 @@
 """The real rerun viewer opens every kind of recording the testbed writes without an error.
 
 Runs the viewer in a virtual X display (xvfb-run, software Vulkan), driven through rerun's
-ViewerClient (experiments/output/screenshots.py); fails on an ERROR, or a WARN that is not
+ViewerClient (experiments/tools/screenshots.py); fails on an ERROR, or a WARN that is not
 about this machine, in the viewer's own log. Skipped, with the reason, where the virtual
 display or the renderer is not installed (CI machines have only Python and pip).
 """
@@ -17,7 +17,7 @@ import textwrap
 
 import pytest
 
-from experiments.output.screenshots import INSTALL, missing_tools
+from experiments.tools.screenshots import INSTALL, missing_tools
 
 MISSING = missing_tools()
 pytestmark = pytest.mark.skipif(
@@ -62,7 +62,7 @@ def test_every_recording_loads_in_the_viewer(recordings, tmp_path):
     script = textwrap.dedent(f"""
         import sys
         from pathlib import Path
-        from experiments.output.screenshots import Viewer, viewer_problems
+        from experiments.tools.screenshots import Viewer, viewer_problems
         files = {[str(p) for p in recordings.values()]!r}
         with Viewer() as v:
             for i, f in enumerate(files):

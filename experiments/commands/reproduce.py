@@ -25,7 +25,9 @@ from controller.planner import planned_asc_times
 from experiments.commands.sweep import format_table, run_sweep
 from experiments.commands.sweep_spec import PAPER_WINDOW, SweepSpec, build_sweep
 
-__all__ = ["PAPER", "reproduce", "paper_table", "add_reproduce_parser", "cmd_reproduce"]
+__all__ = [
+    "PAPER", "CALIBRATED", "reproduce", "paper_table", "add_reproduce_parser", "cmd_reproduce",
+]
 
 
 @dataclass(frozen=True)
@@ -54,12 +56,37 @@ _ENERGY_KEYS = {"abs_work": "energy_J", "abs_net_power": "energy_abs_net_power_J
 """Energy definitions of experiments/calibrate.py → summary keys."""
 
 
+CALIBRATED: dict | None = {
+    "overrides": ["system.b1=0.15625", "control.kp=100", "control.kd=20"],
+    "energy_definition": "abs_net_power",
+    "energy_function": "controller.energy.mechanical_energy_variation",
+    "narrow_window": "threshold",
+    "wide_window": [2.64, 3.44],
+    "measured_J": {
+        "planner_1ms": [15.683, 13.257],
+        "mujoco": [15.677, 13.258],
+        "paper": [15.579, 13.296],
+    },
+    "evidence": (
+        "Full search (117 candidates x 3 schemes x 17 definitions, 8 min): with energy = "
+        "∫|Σ τ_i ω_i| dt (the total variation of K + U), the explicit wider window "
+        "[2.64, 3.44] s at F0* = 50 N, kp = 100 1/s², kd = 20 1/s (critical damping), "
+        "b1 = 0.625 a1, b2 = a2/2 and the embedded start pose, the planner gives 15.681 J / "
+        "13.255 J (+0.7 % / -0.3 %), MuJoCo 15.677 J / 13.258 J. This definition shows the "
+        "paper's trend in all 60 completed explicit-window candidates (median ratio wide/narrow "
+        "0.872, paper 0.853); the actuator energy ∫Σ|τ_i ω_i| dt never comes within 10 % "
+        "(35.9-72.0 J) and the wider window costs more in 65 % of the candidates. The "
+        "definition was chosen after the fact among 13 in joules; b1 is fitted (b1 = a1/2 "
+        "gives -11.8 % / -10.9 %). The sag of P is 250 mm / 265 mm either way."
+    ),
+}
+"""The calibrated choice of experiments/studies/calibrate.py (docs/energy.md): ``overrides``
+for ``--set`` (the narrow run; the wide run adds ``control.window=[2.64,3.44]``), the energy
+definition (a column of calibration.csv and the function that computes it), how the two
+neighbourhoods are defined, the measured energies (narrow, wide) and the evidence."""
+
 def _calibrated() -> tuple[list[str], str] | None:
     """(overrides, energy definition) of the calibration, or None when it found none."""
-    try:
-        from experiments.studies.calibrate import CALIBRATED
-    except ImportError:
-        return None
     if not CALIBRATED:
         return None
     return list(CALIBRATED["overrides"]), str(CALIBRATED.get("energy_definition", "abs_power"))

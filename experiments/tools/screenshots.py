@@ -6,7 +6,7 @@ The viewer (``rerun --renderer vulkan --window-size WxH``) runs in a virtual X d
 time cursor (the blueprint cannot: rerun 0.41's TimePanel has no cursor position), save a
 screenshot, and read the viewer's own log.
 
-    python -m experiments.output.screenshots --out docs/figures [--work out/screenshots]
+    python -m experiments.tools.screenshots --out docs/figures [--work out/screenshots]
 
 writes ``viewer_run.png`` (the paper run), ``viewer_sweep.png`` (the default sweep's overlay)
 and ``viewer_compare.png`` (the compare overlay), each at the planned ASC; ``make screenshots``

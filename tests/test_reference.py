@@ -27,7 +27,7 @@ def test_every_key_and_command_is_documented():
 
 
 def test_check_fails_on_a_stale_file(tmp_path, monkeypatch, capsys):
-    from experiments.output import reference
+    from experiments.tools import reference
 
     monkeypatch.setattr(reference, "DOCS", tmp_path)
     (tmp_path / "scenario.md").write_text("old\n")

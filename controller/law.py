@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller.actuation import ActuationSet, solve_torques
+from controller.asc import asc_sine
 from controller.compiled import scalar
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
@@ -35,7 +36,9 @@ from controller.kinematics import right_arm_to_chain
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
 
-__all__ = ["PAPER_SET", "LawOutput", "ASCLaw", "threshold_windows", "wrap"]
+__all__ = [
+    "PAPER_SET", "LawOutput", "ASCLaw", "threshold_windows", "state_thresholds", "wrap",
+]
 
 PAPER_SET = ActuationSet(("L1", "L2", "R1"))
 """The actuation set of section 7 for which the method "paper" is derived."""
@@ -101,6 +104,12 @@ class ASCLaw:
         """F0* of eq. 58 in the neighbourhoods, N (subclasses may set another bound)."""
         w = np.asarray(self.ctrl.weights, dtype=float)
         self._winv = 1.0 / w
+        self.state_window = self.ctrl.window == "state" and self.guarded
+        """True for window "state": active while the ASC measure of the state is small."""
+        self.epsilon = self.epsilon_off = None
+        if self.state_window:
+            self.epsilon, self.epsilon_off = state_thresholds(scenario)
+        self._active = False
         if windows is None:
             windows = self._default_windows()
         self.windows = [(float(a), float(b)) for a, b in windows]
@@ -112,7 +121,7 @@ class ASCLaw:
         otherwise (switching) set it False."""
 
     def _default_windows(self) -> list[tuple[float, float]]:
-        if self.ctrl.method != "paper":
+        if self.ctrl.method != "paper" or self.ctrl.window == "state":
             return []
         if self.ctrl.window == "threshold":
             return threshold_windows(self.scenario)
@@ -120,8 +129,24 @@ class ASCLaw:
         return [(float(t0), float(t1))]
 
     def in_window(self, t: float) -> bool:
-        """True if t lies in one of the neighbourhoods (closed intervals)."""
+        """True if t lies in one of the time neighbourhoods (closed intervals)."""
         return any(a <= t <= b for a, b in self.windows)
+
+    def reset(self) -> None:
+        """The state at t = 0 (stateful laws: the state window's flag)."""
+        self._active = False
+
+    def _is_active(self, t: float, q) -> bool:
+        """Whether the method acts at (t, state q): a time window, or the hysteresis of the
+        state window on |s_S(q)| (controller.asc.asc_sine): on below epsilon, off above
+        epsilon_off."""
+        if not self.guarded:
+            return False
+        if not self.state_window:
+            return self.in_window(t)
+        m = abs(float(asc_sine(self.sys, self.S, np.asarray(q, dtype=float))))
+        self._active = m < (self.epsilon_off if self._active else self.epsilon)
+        return self._active
 
     def planned_joints(self, t: float):
         """(q*, q̇*, q̈*) of the plan at time t, as 9-lists."""
@@ -140,12 +165,12 @@ class ASCLaw:
             ]
         )
 
-    def _deviation(self, t: float, K, K0: float, z: float, alpha):
-        """(F0_raw, F0, active, α̂) for the command α at a state with eq. 49 terms K, K0, z."""
+    def _deviation(self, t: float, K, K0: float, z: float, alpha, q=None):
+        """(F0_raw, F0, active, α̂) for the command α at a state q with eq. 49 terms K, K0, z."""
         sys = self.sys
         H0 = float(K[0] * alpha[0] + K[1] * alpha[1] + K[2] * alpha[2] + K0)
         F0r = float(f0_raw(sys, H0, z))
-        active = self.guarded and self.in_window(t)
+        active = self._is_active(t, q)
         if not active:
             return F0r, F0r, False, np.zeros(3)
         F0 = self.bounded_F0(H0, z)
@@ -170,7 +195,7 @@ class ASCLaw:
         alpha = self.command(t, thR, dthR)
         q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha, self.sigma_L, t)
         K1, K2, K3, K0, z = scalar.h0_terms(sys, q, dq)
-        F0r, F0, active, alpha_hat = self._deviation(t, (K1, K2, K3), K0, z, alpha)
+        F0r, F0, active, alpha_hat = self._deviation(t, (K1, K2, K3), K0, z, alpha, q)
         if active:
             q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t)
         if self.S == PAPER_SET:
@@ -195,7 +220,7 @@ class ASCLaw:
         alpha = ddqs[3:6] + k.kd * (dqs[3:6] - dthR) + k.kp * wrap(qs[3:6] - thR)
         q, dq, _ = right_arm_to_chain(sys, thR, dthR, np.zeros(3), self.sigma_L, t=t)
         K, K0, z = h0_coefficients(sys, q, dq)
-        F0r, F0, active, alpha_hat = self._deviation(t, K, float(K0), float(z), alpha)
+        F0r, F0, active, alpha_hat = self._deviation(t, K, float(K0), float(z), alpha, q)
         q, dq, ddq = right_arm_to_chain(sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t=t)
         if self.S == PAPER_SET:
             _check_bounded(t, F0, float(z), self.ctrl.method)
@@ -270,6 +295,30 @@ def paper_route_torques(
     gen = constraint_jacobian(sys, q).T @ lam
     tau = np.array([b[0] - gen[0], b[1] - gen[1], b[3] - gen[3]])
     return tau, lam
+
+
+def state_thresholds(scenario: Scenario) -> tuple[float, float]:
+    """(epsilon, epsilon_off) of window "state": control.epsilon, or by default the mean
+    |s_S| of the planned motion at the edges of the threshold windows of F0* (so that on the
+    plan the state window opens and closes where the threshold window does); 0.1 if the plan
+    has no threshold window. epsilon_off: control.epsilon_off, or 1.1 epsilon."""
+    c = scenario.control
+    eps = c.epsilon
+    if eps is None:
+        edges = [t for w in threshold_windows(scenario) for t in w]
+        if edges:
+            plan = PlannedMotion(scenario.system, scenario.trajectory)
+            q = plan.joints(np.array(edges))[0]
+            S = ActuationSet(tuple(c.actuated))
+            eps = float(np.mean(np.abs(asc_sine(scenario.system, S, q))))
+        else:
+            eps = DEFAULT_EPSILON
+    off = c.epsilon_off if c.epsilon_off is not None else min(0.999, 1.1 * eps)
+    return float(eps), float(max(off, eps))
+
+
+DEFAULT_EPSILON = 0.1
+"""epsilon of a state window when the plan has no threshold window to take it from."""
 
 
 def planned_F0(scenario: Scenario, t: npt.ArrayLike) -> np.ndarray:

@@ -15,6 +15,8 @@ __all__ = [
     "TrajectoryParams",
     "ControlParams",
     "SimParams",
+    "PlantParams",
+    "SensorParams",
     "ChecksParams",
     "Scenario",
     "PAPER_START",
@@ -108,8 +110,23 @@ class ControlParams:
     F0_max: float = 50.0
     """Saturation value F0* of |F0|, N (paper)."""
     window: str | tuple[float, float] = "threshold"
-    """"threshold": neighbourhood where |F0| (eq. 57) on the planned motion exceeds F0*;
-    or an explicit [t0, t1] in s."""
+    """"threshold": neighbourhood where |F0| (eq. 57) on the planned motion exceeds F0*; an
+    explicit [t0, t1] in s; or "state": active while the ASC measure of the measured state
+    (controller.asc.asc_sine, |sin θ3R| near the L1-L2-R1 ASC) is below epsilon, with
+    hysteresis (off again above epsilon_off)."""
+    epsilon: float | None = None
+    """Window "state": the measure below which the method switches on (dimensionless, in
+    (0, 1)); None: the mean measure of the planned motion at the edges of the threshold
+    window of F0* (not in the paper, which leaves ε open)."""
+    epsilon_off: float | None = None
+    """Window "state": the measure above which it switches off again; None: 1.1 epsilon."""
+    rate_hz: float = 0.0
+    """Control rate, Hz: 0 evaluates the law at every integrator stage (continuous); otherwise
+    the law runs at this rate on the sensors' reading and its torques are held between ticks
+    (zero-order hold). 1/rate must be a whole number of timesteps."""
+    delay_s: float = 0.0
+    """Transport delay of the torques, s: a torque computed at a tick is applied this much later
+    (a whole number of timesteps; needs rate_hz > 0)."""
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
     """Diagonal of Ŵ_R (eq. 52) for the deviations of θ̈1R, θ̈2R, θ̈3R (paper: identity)."""
     torque_weights: tuple[float, float, float, float, float, float] = (1.0,) * 6
@@ -130,6 +147,71 @@ class ControlParams:
     """Method "consistent": the planned peak path deviation |P - P*| of the correction around
     each ASC, m; it sets the correction's half-width (deviation ~ width², peak F0 ~ 1/width;
     not in the paper: 0.02 m = 5 % of the object length a3)."""
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """The simulated arms (MuJoCo runs): where the plant differs from the law's model.
+
+    The geometry and mass keys are those of [system], as absolute values; a key not given here
+    takes [system]'s value, and a derived default (I3 = m3 a3²/12 when I3 is given nowhere) is
+    derived from the plant's own values. The law keeps using [system].
+    """
+
+    a0: float | None = None
+    """Base distance, m (default: [system] a0)."""
+    a1: float | None = None
+    """Link 1 length, m (default: [system] a1)."""
+    a2: float | None = None
+    """Link 2 length, m (default: [system] a2)."""
+    b1: float | None = None
+    """Joint 1 to the mass of link 1, m (default: [system] b1)."""
+    b2: float | None = None
+    """Joint 2 to the mass of link 2, m (default: [system] b2)."""
+    b3: float | None = None
+    """Wrist to P, m (default: [system] b3)."""
+    m1: float | None = None
+    """Mass of link 1, kg (default: [system] m1)."""
+    m2: float | None = None
+    """Mass of link 2, kg (default: [system] m2)."""
+    m3: float | None = None
+    """Mass of the object plus the third links, kg (default: [system] m3)."""
+    g: float | None = None
+    """Gravitational acceleration, m/s² (default: [system] g)."""
+    I3: float | None = None
+    """Inertia of object + third links about P, kg m² (default: [system] I3 if given there,
+    else m3 a3²/12 of the plant's own m3 and b3)."""
+    damping: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    """Viscous joint damping per joint L1 L2 L3 R1 R2 R3, N m s/rad (MuJoCo joint damping)."""
+    frictionloss: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    """Dry joint friction per joint L1..R3, N m (MuJoCo frictionloss)."""
+    armature: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    """Rotor inertia reflected to each joint L1..R3, kg m² (MuJoCo armature)."""
+    torque_limit: float | tuple[tuple[str, float], ...] | None = None
+    """Motor saturation, N m: one number for every motor, a list with one number per joint of
+    control.actuated, or a table {L1 = 20.0}; None: unlimited. The law's command is clipped
+    and the applied torque is what the run reports."""
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """What the law may see of the plant (needs control.rate_hz > 0 unless exact)."""
+
+    encoder_counts: int = 0
+    """Encoder counts per revolution of each joint, 0 = exact angles (a measured angle is
+    the true one rounded to a multiple of 2π/counts)."""
+    position_noise_rad: float = 0.0
+    """Standard deviation of Gaussian noise on each measured angle, rad (before the encoder's
+    rounding)."""
+    velocity_noise_rad_s: float = 0.0
+    """Standard deviation of Gaussian noise on each measured rate, rad/s."""
+    velocity: str = "exact"
+    """"exact": the true rates (plus noise); "difference": the backward difference of the
+    measured angles at the control rate."""
+    velocity_filter_hz: float = 0.0
+    """Cut-off of a first-order low-pass on the measured rates, Hz; 0 = none."""
+    seed: int = 0
+    """Seed of the noise (numpy PCG64): the same draws in every executor."""
 
 
 @dataclass(frozen=True)
@@ -186,8 +268,31 @@ class Scenario:
     trajectory: TrajectoryParams = field(default_factory=TrajectoryParams)
     control: ControlParams = field(default_factory=ControlParams)
     sim: SimParams = field(default_factory=SimParams)
+    plant: PlantParams = field(default_factory=PlantParams)
+    sensors: SensorParams = field(default_factory=SensorParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
 
+    @property
+    def plant_system(self) -> SystemParams:
+        """The simulated arms' geometry and masses: [plant], completed from [system]."""
+        from dataclasses import fields as _fields
+
+        sys_ = self.system
+        values = {}
+        for f in _fields(SystemParams):
+            v = getattr(self.plant, f.name)
+            values[f.name] = getattr(sys_, f.name) if v is None else v
+        return SystemParams(**values)
+
+    @property
+    def ideal(self) -> bool:
+        """True if the plant is the model, control continuous and the sensors exact."""
+        return (
+            self.plant == PlantParams()
+            and self.control.rate_hz == 0.0
+            and self.control.delay_s == 0.0
+            and self.sensors == SensorParams()
+        )
     @property
     def n_steps(self) -> int:
         """Number of MuJoCo time steps of the motion."""

@@ -53,6 +53,7 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
         from controller.methods import make_law
 
         law = make_law(scenario)
+    law.reset()
     plan = law.plan
     dt = scenario.sim.plan_timestep
     t_grid = plan.times(dt)

@@ -22,7 +22,9 @@ from controller.params import (
     JOINTS,
     ChecksParams,
     ControlParams,
+    PlantParams,
     Scenario,
+    SensorParams,
     SimParams,
     SystemParams,
     TrajectoryParams,
@@ -47,6 +49,8 @@ _SECTIONS: dict[str, type] = {
     "trajectory": TrajectoryParams,
     "control": ControlParams,
     "sim": SimParams,
+    "plant": PlantParams,
+    "sensors": SensorParams,
     "checks": ChecksParams,
 }
 
@@ -128,13 +132,43 @@ def _choice(options: tuple[str, ...]) -> Callable[[str, Any], str]:
     return conv
 
 
-@_rule("\"threshold\", or [t0, t1] with 0 <= t0 < t1 <= duration")
+@_rule("\"threshold\", \"state\", or [t0, t1] with 0 <= t0 < t1 <= duration")
 def _window(where: str, v: Any) -> str | tuple[float, float]:
-    if v == "threshold":
-        return "threshold"
+    if v in ("threshold", "state"):
+        return str(v)
     if isinstance(v, (list, tuple)) and len(v) == 2:
         return _vec(2)(where, v)
-    raise ScenarioError(f'{where} must be "threshold" or [t0, t1] in s, got {v!r}')
+    raise ScenarioError(f'{where} must be "threshold", "state" or [t0, t1] in s, got {v!r}')
+
+
+@_rule("a number in (0, 1), or omitted (derived)")
+def _unit_open(where: str, v: Any) -> float | None:
+    if v is None:
+        return None
+    x = _num(where, v)
+    if not 0.0 < x < 1.0:
+        raise ScenarioError(f"{where} must be in (0, 1), got {v!r}")
+    return x
+
+
+@_rule("an integer >= 0")
+def _int_nonneg(where: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ScenarioError(f"{where} must be an integer >= 0, got {v!r}")
+    return v
+
+
+@_rule("a number > 0, one number > 0 per actuated joint, or a table {joint = number > 0}")
+def _motor_limit(where: str, v: Any):
+    """None, a positive number, or (joint, limit) pairs in the order L1..R3; a list is kept as
+    ("#i", limit) pairs and mapped onto control.actuated in the consistency check."""
+    if v is None:
+        return None
+    if isinstance(v, (list, tuple)):
+        if not v:
+            raise ScenarioError(f"{where} must not be an empty list")
+        return tuple((f"#{i}", _positive(f"{where}[{i}]", x)) for i, x in enumerate(v))
+    return _torque_limit(where, v)
 
 
 @_rule("3 numbers > 0; dmin, dmax in [0.0001, 0.9999]")
@@ -201,6 +235,16 @@ def _bool(where: str, v: Any) -> bool:
     return v
 
 
+@_rule("a number > 0, or omitted (from [system])")
+def _plant_positive(where: str, v: Any) -> float | None:
+    return None if v is None else _positive(where, v)
+
+
+@_rule("a number >= 0, or omitted (from [system])")
+def _optional_nonneg(where: str, v: Any) -> float | None:
+    return None if v is None else _nonneg(where, v)
+
+
 @_rule("an integer > 0")
 def _int_positive(where: str, v: Any) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v <= 0:
@@ -232,6 +276,10 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "switch_sets": _set_list,
         "switch_thresholds": _thresholds,
         "consistent_deviation": _positive,
+        "epsilon": _unit_open,
+        "epsilon_off": _unit_open,
+        "rate_hz": _nonneg,
+        "delay_s": _nonneg,
     },
     "sim": {
         "timestep": _positive,
@@ -241,6 +289,23 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "tolerance": _positive,
         "iterations": _int_positive,
         "plan_timestep": _positive,
+    },
+    "plant": {
+        **{k: _plant_positive for k in ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3")},
+        "g": _optional_nonneg,
+        "I3": _plant_positive,
+        "damping": _vec(6, _nonneg),
+        "frictionloss": _vec(6, _nonneg),
+        "armature": _vec(6, _nonneg),
+        "torque_limit": _motor_limit,
+    },
+    "sensors": {
+        "encoder_counts": _int_nonneg,
+        "position_noise_rad": _nonneg,
+        "velocity_noise_rad_s": _nonneg,
+        "velocity": _choice(("exact", "difference")),
+        "velocity_filter_hz": _nonneg,
+        "seed": _int_nonneg,
     },
     "checks": {
         "max_abs_torque_Nm": _torque_limit,
@@ -332,6 +397,9 @@ def load_scenario(
         parts[section] = cls(**values) if values else cls()
     scn = Scenario(**parts)
     _check_consistency(scn, source, given)
+    scn = _normalise_torque_limit(scn, source, given)
+    _check_realtime(scn, source, given)
+    _check_plant(scn, source, given)
     _check_workspace(scn, source, given)
     return scn
 
@@ -366,7 +434,19 @@ def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], 
                 f"{T / dt:.3g} steps, more than the limit of {MAX_STEPS}"
             )
     w = scn.control.window
-    if w != "threshold":
+    if w == "state" and scn.control.method != "paper":
+        src = _sources(source, given, "control.window", "control.method")
+        raise ScenarioError(
+            f"{src}: [control] window = 'state' is a neighbourhood of method 'paper', not of "
+            f"{scn.control.method!r}"
+        )
+    eps, eps_off = scn.control.epsilon, scn.control.epsilon_off
+    if eps is not None and eps_off is not None and not eps_off >= eps:
+        src = _sources(source, given, "control.epsilon", "control.epsilon_off")
+        raise ScenarioError(
+            f"{src}: [control] epsilon_off = {eps_off} must be >= epsilon = {eps} (hysteresis)"
+        )
+    if w not in ("threshold", "state"):
         t0, t1 = w
         if not (0.0 <= t0 < t1 <= T):
             src = _sources(source, given, "control.window", "trajectory.duration")
@@ -385,6 +465,100 @@ def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], 
     if scn.system.b1 > scn.system.a1 or scn.system.b2 > scn.system.a2:
         src = _sources(source, given, "system.b1", "system.b2", "system.a1", "system.a2")
         raise ScenarioError(f"{src}: [system] b1 <= a1 and b2 <= a2 are required")
+
+
+def _whole(x: float, dt: float) -> bool:
+    n = x / dt
+    return abs(n - round(n)) <= 1e-9 * max(1.0, abs(n))
+
+
+def _check_realtime(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """A controller rate the simulator can hold (a whole number of timesteps per tick), a
+    delay of whole timesteps, and a clock for everything that needs one."""
+    c, dt = scn.control, scn.sim.timestep
+    if c.rate_hz > 0.0:
+        src = _sources(source, given, "control.rate_hz", "sim.timestep")
+        if c.rate_hz * dt > 1.0 + 1e-12:
+            raise ScenarioError(
+                f"{src}: [control] rate_hz = {c.rate_hz:g} is above 1/timestep = "
+                f"{1.0 / dt:g} Hz"
+            )
+        if not _whole(1.0 / c.rate_hz, dt):
+            raise ScenarioError(
+                f"{src}: [control] rate_hz = {c.rate_hz:g}: a tick of {1.0 / c.rate_hz:.6g} s is "
+                f"{1.0 / (c.rate_hz * dt):.6g} timesteps of {dt:g} s, not a whole number"
+            )
+    if c.delay_s > 0.0:
+        src = _sources(source, given, "control.delay_s", "sim.timestep", "control.rate_hz")
+        if not _whole(c.delay_s, dt):
+            raise ScenarioError(
+                f"{src}: [control] delay_s = {c.delay_s:g} s is not a multiple of the timestep "
+                f"{dt:g} s"
+            )
+        if c.rate_hz == 0.0:
+            raise ScenarioError(
+                f"{src}: [control] delay_s = {c.delay_s:g} s needs a control rate "
+                "(control.rate_hz > 0): a continuous law has no tick to delay"
+            )
+    if scn.sensors != SensorParams() and c.rate_hz == 0.0:
+        keys = [f"sensors.{k}" for k in ("encoder_counts", "position_noise_rad",
+                "velocity_noise_rad_s", "velocity", "velocity_filter_hz", "seed")]  # fmt: skip
+        src = _sources(source, given, *keys, "control.rate_hz")
+        raise ScenarioError(
+            f"{src}: [sensors] need a control rate (control.rate_hz > 0): the sensors are "
+            "read at the controller's ticks"
+        )
+
+
+def _normalise_torque_limit(scn: Scenario, source: str, given) -> Scenario:
+    """plant.torque_limit as a number or (joint, limit) pairs of motors of the run."""
+    lim = scn.plant.torque_limit
+    if not isinstance(lim, tuple):
+        return scn
+    src = _sources(source, given, "plant.torque_limit", "control.actuated")
+    act = tuple(scn.control.actuated)
+    if lim and lim[0][0].startswith("#"):  # a list, one per actuated joint
+        if len(lim) != len(act):
+            raise ScenarioError(
+                f"{src}: [plant] torque_limit has {len(lim)} numbers for the {len(act)} "
+                f"actuated joints {'-'.join(act)}"
+            )
+        lim = tuple(zip(act, (v for _, v in lim), strict=True))
+    motors = set(act)
+    if scn.control.method == "switch":
+        from controller.methods.switching import candidate_sets
+
+        motors = motors.union(*(S.joints for S in candidate_sets(scn)))
+    bad = [j for j, _ in lim if j not in motors]
+    if bad:
+        raise ScenarioError(
+            f"{src}: [plant] torque_limit names {', '.join(bad)}, which has no motor (motors: "
+            f"{' '.join(j for j in JOINTS if j in motors)})"
+        )
+    return replace(scn, plant=replace(scn.plant, torque_limit=lim))
+
+
+def _check_plant(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """The plant's own geometry: b1 <= a1, b2 <= a2, and its start at the planned pose."""
+    p = scn.plant_system
+    if p.b1 > p.a1 or p.b2 > p.a2:
+        src = _sources(source, given, "plant.b1", "plant.b2", "plant.a1", "plant.a2",
+                       "system.b1", "system.b2", "system.a1", "system.a2")  # fmt: skip
+        raise ScenarioError(f"{src}: [plant] b1 <= a1 and b2 <= a2 are required")
+    if scn.plant == PlantParams():
+        return
+    tr = scn.trajectory
+    wm = wrist_motion(p, np.asarray(tr.start, float), np.asarray(tr.velocity, float),
+                      np.zeros(3))  # fmt: skip
+    for arm, sigma in zip("LR", tr.elbows, strict=True):
+        try:
+            arm_inverse(p, *wm[arm], sigma=sigma, arm=arm, t=np.asarray(0.0))
+        except KinematicsError as exc:
+            keys = [f"plant.{k}" for k in ("a0", "a1", "a2", "b3")] + list(_MOTION_KEYS)
+            raise ScenarioError(
+                f"{_sources(source, given, *keys)}: the plant cannot start at the planned "
+                f"pose: {exc}"
+            ) from None
 
 
 def _check_method(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:

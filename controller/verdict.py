@@ -30,12 +30,16 @@ from controller.compiled import monitor as cm
 from controller.params import JOINTS, SystemParams, TrajectoryParams
 
 __all__ = [
-    "Monitor", "Crossing", "CALL_SIZE", "call_peaks", "update_call_peaks", "uncovered_error",
+    "Monitor", "Crossing", "CALL_SIZE", "CMD", "SAT", "call_peaks", "update_call_peaks",
+    "clip_and_count", "uncovered_error",
 ]
 
-CALL_SIZE = 8
-"""Layout of the per-call peaks array: |τ| of up to six motors (in the run's motor order),
-then |F0| (index 6) and the number of calls (index 7)."""
+CALL_SIZE = 20
+"""Layout of the per-call peaks array: the applied (clipped) |τ| of up to six motors in the
+run's motor order (0-5), |F0| (6), the number of calls (7), the commanded |τ| before the
+motors' clip (8-13) and the number of calls whose command each motor clipped (14-19)."""
+CMD, SAT = 8, 14
+"""Offsets of the commanded peaks and of the saturation counts in the per-call array."""
 
 
 @dataclass(frozen=True)
@@ -128,20 +132,40 @@ class Monitor:
 
 
 def call_peaks(stats: np.ndarray, joints: tuple[str, ...]) -> dict[str, object]:
-    """Peaks over every law call from a per-call peaks array (layout CALL_SIZE)."""
+    """Peaks over every law call from a per-call peaks array (layout CALL_SIZE):
+    max_abs_torque_Nm (applied), max_abs_commanded_torque_Nm (before the motors' clip),
+    saturated_fraction (of the calls, i.e. of the run's time, at which each motor clipped),
+    max_abs_F0_N, law_calls."""
     n = int(stats[7])
     if n == 0:
-        return {"max_abs_torque_Nm": dict.fromkeys(joints), "max_abs_F0_N": None, "law_calls": 0}
+        none = dict.fromkeys(joints)
+        return {"max_abs_torque_Nm": none, "max_abs_commanded_torque_Nm": none,
+                "saturated_fraction": none, "max_abs_F0_N": None, "law_calls": 0}  # fmt: skip
     return {
         "max_abs_torque_Nm": {j: float(stats[i]) for i, j in enumerate(joints)},
+        "max_abs_commanded_torque_Nm": {j: float(stats[CMD + i]) for i, j in enumerate(joints)},
+        "saturated_fraction": {j: float(stats[SAT + i]) / n for i, j in enumerate(joints)},
         "max_abs_F0_N": float(stats[6]),
         "law_calls": n,
     }
 
 
+def clip_and_count(stats: np.ndarray, tau, limits: np.ndarray) -> np.ndarray:
+    """The applied torques: tau clipped to ±limits, with the commanded peaks and the
+    saturation counts added to stats (the Python twin of controller.realtime.clock.clip_count)."""
+    tau = np.array(tau, dtype=float)
+    a = np.abs(tau)
+    n = len(tau)
+    fin = np.isfinite(a)
+    stats[CMD:CMD + n] = np.where(fin & (a > stats[CMD:CMD + n]), a, stats[CMD:CMD + n])
+    over = a > limits[:n]
+    stats[SAT:SAT + n] += over
+    return np.where(over, np.sign(tau) * limits[:n], tau)
+
+
 def update_call_peaks(stats: np.ndarray, tau, F0: float) -> None:
-    """Add one law call to the per-call peaks (the Python twin of the kernels' update;
-    non-finite values, which end a run anyway, are not peaks)."""
+    """Add one law call's applied torques and F0 to the per-call peaks (the Python twin of the
+    kernels' update; non-finite values, which end a run anyway, are not peaks)."""
     for i, v in enumerate(tau):
         a = abs(float(v))
         if math.isfinite(a) and a > stats[i]:

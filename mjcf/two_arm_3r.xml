@@ -124,7 +124,8 @@
   </equality>
 
   <actuator>
-    <!-- Ideal torque motors on the actuated joints only: ctrl = joint torque in N m. -->
+    <!-- Torque motors on the actuated joints only: ctrl = joint torque in N m (clamped to
+         ctrlrange where [plant] torque_limit saturates them). -->
     <motor name="L1" joint="L1" class="two_arm_3r"/>
     <motor name="L2" joint="L2" class="two_arm_3r"/>
     <motor name="R1" joint="R1" class="two_arm_3r"/>

@@ -213,7 +213,7 @@ def test_native_callback_finds_the_time_and_is_inert_without_a_context():
     raw = np.frombuffer(ctypes.string_at(data._address + off, 8), dtype=np.float64)[0]
     assert raw == 0.123456789
     fl = fast.FastLaw(ASCLaw(scn))
-    assert native_context(fl, data, np.arange(9), np.zeros(8)) is not None
+    assert native_context(fl, data, np.arange(9), np.zeros(20), np.full(3, np.inf)) is not None
     # no active context: the installed pointer leaves ctrl alone
     data.ctrl[:] = 7.0
     mujoco.set_mjcb_control(native.callback_pointer())

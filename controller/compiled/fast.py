@@ -74,12 +74,16 @@ STATUS_DEGENERATE = 7
 _A0, _A1, _A2, _A3, _B1, _B2, _B3, _M1, _M2, _M3, _G, _I3 = range(12)
 _X0, _Y0, _TH0, _VX, _VY, _W, _SIGL, _SIGR = range(12, 20)
 _KP, _KD, _F0MAX, _WI1, _WI2, _WI3, _PAPER, _SING = range(20, 28)
-N_PARAMS = 28
+_WSTATE, _EPS, _EPSOFF = range(28, 31)
+"""Window "state" (1.0) and its thresholds epsilon, epsilon_off (controller.law)."""
+N_PARAMS = 31
 
 BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
 BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
-BUF_SIZE = 45
-"""Buffer layout: τ (3), λ (6), F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9)."""
+BUF_ACTIVE = 45
+BUF_SIZE = 46
+"""Buffer layout: τ (3), λ (6), F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9),
+and the state window's flag (kept from call to call)."""
 
 
 def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):
@@ -206,6 +210,25 @@ def _wrap(a):
     return math.atan2(math.sin(a), math.cos(a))
 
 
+def _paper_sine(p, buf):
+    """s_S of L1-L2-R1 (controller.asc.asc_sine) at the chain state in buf: the signed sine of
+    the largest angle of the triangle of the passive joints L3 (B), R2 (elbow R), R3 (D)."""
+    a0, a1, a2 = p[_A0], p[_A1], p[_A2]
+    q = BUF_Q
+    t1L, t12L, t1R = buf[q], buf[q] + buf[q + 1], buf[q + 3]
+    t12R = t1R + buf[q + 4]
+    bx = a1 * math.cos(t1L) + a2 * math.cos(t12L)
+    by = a1 * math.sin(t1L) + a2 * math.sin(t12L)
+    ex, ey = a0 + a1 * math.cos(t1R), a1 * math.sin(t1R)
+    dx, dy = ex + a2 * math.cos(t12R), ey + a2 * math.sin(t12R)
+    ux, uy, vx, vy = ex - bx, ey - by, dx - bx, dy - by
+    cross = ux * vy - uy * vx
+    d1, d2, d3 = math.hypot(ux, uy), math.hypot(vx, vy), math.hypot(dx - ex, dy - ey)
+    longest = max(d1, max(d2, d3))
+    den = d2 * d3 if longest == d1 else (d1 * d3 if longest == d2 else d1 * d2)
+    return cross / den if den > 0.0 else 0.0
+
+
 def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     """The whole law at (t, θR, θ̇R); fills buf, returns a status code (STATUS_*)."""
     if not (
@@ -264,7 +287,11 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     else:
         F0r = math.copysign(math.inf, H0)
     active = False
-    if p[_PAPER] != 0.0:
+    if p[_PAPER] != 0.0 and p[_WSTATE] != 0.0:  # hysteresis on |s_S| of the state
+        m = abs(_paper_sine(p, buf))
+        active = m < (p[_EPSOFF] if buf[BUF_ACTIVE] != 0.0 else p[_EPS])
+        buf[BUF_ACTIVE] = 1.0 if active else 0.0
+    elif p[_PAPER] != 0.0:
         for i in range(win.shape[0]):
             if win[i, 0] <= t and t <= win[i, 1]:
                 active = True
@@ -311,15 +338,28 @@ def call_peaks(buf, stats):
     stats[7] += 1.0
 
 
-def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf, stats):
-    """Hot-path entry: θR = qpos[idx[0:3]], θ̇R = qvel[idx[3:6]]; on STATUS_OK writes
-    ctrl[idx[6 + i]] = τ_i (T1L, T2L, T1R), the full output into buf, and the call into the
-    per-call peaks stats."""
+def clip_motors(buf, lim, stats):
+    """Clip τ in buf to ±lim (the motors), counting commanded peaks and saturations in stats
+    (controller.verdict layout: commanded peaks at 8, counts at 14)."""
+    for i in range(3):
+        a = abs(buf[BUF_TAU + i])
+        if a > stats[8 + i] and math.isfinite(a):
+            stats[8 + i] = a
+        if a > lim[i]:
+            buf[BUF_TAU + i] = lim[i] if buf[BUF_TAU + i] > 0.0 else -lim[i]
+            stats[14 + i] += 1.0
+
+
+def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf, stats, lim):
+    """Hot-path entry: θR = qpos[idx[0:3]], θ̇R = qvel[idx[3:6]]; on STATUS_OK clips τ to the
+    motors' ±lim, writes ctrl[idx[6 + i]] = τ_i (T1L, T2L, T1R), the full output (applied τ)
+    into buf, and the call into the per-call peaks stats."""
     st = _law(
         t, qpos[idx[0]], qpos[idx[1]], qpos[idx[2]], qvel[idx[3]], qvel[idx[4]], qvel[idx[5]],
         p, win, buf,
     )
     if st == STATUS_OK:
+        clip_motors(buf, lim, stats)
         ctrl[idx[6]] = buf[BUF_TAU]
         ctrl[idx[7]] = buf[BUF_TAU + 1]
         ctrl[idx[8]] = buf[BUF_TAU + 2]
@@ -373,9 +413,11 @@ if AVAILABLE:
     _arm_rows = _jit(_arm_rows)
     _paper_route = _jit(_paper_route)
     _wrap = _jit(_wrap)
+    _paper_sine = _jit(_paper_sine)
     _law = _jit(_law)
     law_kernel = _jit(law_kernel)
     call_peaks = _jit(call_peaks)
+    clip_motors = _jit(clip_motors)
     control_kernel = _jit(control_kernel)
     state_check = _jit(state_check)
 
@@ -395,7 +437,7 @@ def compile_seconds() -> float:
     t0 = time.perf_counter()
     control_kernel(
         0.0, np.zeros(9), np.zeros(9), p, win, np.zeros(9, np.int64), np.zeros(3), buf,
-        np.zeros(8),
+        np.zeros(20), np.full(3, np.inf),
     )
     law_kernel(0.0, np.zeros(3), np.zeros(3), p, win, buf)
     # warn is MuJoCo's strided int32 view data.warning.number: compile for that layout
@@ -462,6 +504,8 @@ class FastLaw:
         p[_WI1:_WI3 + 1] = law._winv
         p[_PAPER] = 1.0 if getattr(law, "guarded", k.method == "paper") else 0.0
         p[_SING] = SINGULAR_SIN_THETA2
+        if getattr(law, "state_window", False):
+            p[_WSTATE], p[_EPS], p[_EPSOFF] = 1.0, law.epsilon, law.epsilon_off
         self.params = p
         self.windows = np.array(law.windows, dtype=float).reshape(-1, 2)
         self.buf = np.zeros(BUF_SIZE)
@@ -492,6 +536,7 @@ class FastLaw:
 
     def fallback(self, status: int, t: float, thR, dthR):
         """The Python law's answer for a non-OK status (raises what evaluate raises)."""
+        self.law._active = bool(self.buf[BUF_ACTIVE] != 0.0)  # the kernel's state-window flag
         out = self.law.evaluate(t, thR, dthR)
         if status not in (STATUS_FALLBACK, STATUS_DEGENERATE):
             raise RuntimeError(

@@ -29,11 +29,11 @@ from controller.compiled import fast
 
 __all__ = ["available", "NativeContext", "callback_pointer"]
 
-SYMBOL = "asc_testbed_native_ctx_v2"
+SYMBOL = "asc_testbed_native_ctx_v3"
 """Name of the exported int64 that holds the address of the active context (0: none)."""
 
 (CTX_P, CTX_WIN, CTX_NWIN, CTX_IDX, CTX_BUF, CTX_TIME_OFF, CTX_CTRL, CTX_NU, CTX_QPOS,
- CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL, CTX_STATS) = range(15)
+ CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL, CTX_STATS, CTX_LIM) = range(16)
 CTX_SIZE = 16
 
 _SLOT = (ctypes.c_int64 * 1)()
@@ -104,10 +104,12 @@ if fast.AVAILABLE:
         d1, d2, d3 = qvel[idx[3]], qvel[idx[4]], qvel[idx[5]]
         st = fast._law(t, t1, t2, t3, d1, d2, d3, p, win, buf)
         if st == 0:
+            stats = carray(_f64(c[CTX_STATS]), (20,))
+            fast.clip_motors(buf, carray(_f64(c[CTX_LIM]), (3,)), stats)
             ctrl[idx[6]] = buf[0]
             ctrl[idx[7]] = buf[1]
             ctrl[idx[8]] = buf[2]
-            fast.call_peaks(buf, carray(_f64(c[CTX_STATS]), (8,)))
+            fast.call_peaks(buf, stats)
             return
         c[CTX_STATUS] = st
         fail = carray(_f64(c[CTX_FAIL]), (7,))
@@ -153,14 +155,19 @@ class NativeContext:
         idx: int64 (9,): qpos addresses of θR, qvel addresses of θ̇R, ctrl indices of the set.
         time_offset: byte offset of the time (float64) in the structure the callback's
             second argument points to.
-        stats: float64 (8,): the per-call peaks (controller.verdict.CALL_SIZE), updated by
+        stats: float64 (20,): the per-call peaks (controller.verdict.CALL_SIZE), updated by
             every call whose status is OK.
+        lim: float64 (3,): the motors' |τ| limits of T1L, T2L, T1R (inf: none); the callback
+            clips to them.
     """
 
-    def __init__(self, fl, qpos, qvel, ctrl, idx, time_offset: int, stats: np.ndarray):
-        if not (stats.dtype == np.float64 and stats.flags.c_contiguous and stats.size >= 8):
-            raise ValueError("stats must be a C-contiguous float64 array of 8")
+    def __init__(
+        self, fl, qpos, qvel, ctrl, idx, time_offset: int, stats: np.ndarray, lim: np.ndarray
+    ):
+        if not (stats.dtype == np.float64 and stats.flags.c_contiguous and stats.size >= 20):
+            raise ValueError("stats must be a C-contiguous float64 array of 20")
         arrays = {
+            "lim": np.ascontiguousarray(lim, dtype=np.float64)[:3].copy(),
             "p": np.ascontiguousarray(fl.params, dtype=np.float64),
             "win": np.ascontiguousarray(fl.windows, dtype=np.float64).reshape(-1, 2),
             "idx": np.ascontiguousarray(idx, dtype=np.int64),
@@ -184,6 +191,7 @@ class NativeContext:
         c[CTX_QVEL], c[CTX_NV] = qvel.ctypes.data, qvel.shape[0]
         c[CTX_FAIL] = self.fail.ctypes.data
         c[CTX_STATS] = stats.ctypes.data
+        c[CTX_LIM] = arrays["lim"].ctypes.data
         self.ctx = c
 
     def activate(self) -> None:

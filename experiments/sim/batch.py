@@ -118,6 +118,8 @@ def _cfunc():
 
     law = fast._law
     peaks = fast.call_peaks
+    clip = fast.clip_motors
+    no_limit = np.full(3, np.inf)  # the batch runs ideal motors (run_batch)
     w_time, w_qpos, w_qvel = (_LAYOUT[k] // 8 for k in ("time", "qpos", "qvel"))
     w_ctrl, w_ud = _LAYOUT["ctrl"] // 8, _LAYOUT["userdata"] // 8
     nwords = w_ud + 1
@@ -146,6 +148,8 @@ def _cfunc():
             qvel[int(ud[U_IDX + 3])], qvel[int(ud[U_IDX + 4])], qvel[int(ud[U_IDX + 5])],
             ud[0:N_PARAMS], win, ud[U_BUF:U_BUF + BUF_SIZE],
         )
+        if st == STATUS_OK:  # run_mujoco's order: clip (no limit here), write, count
+            clip(ud[U_BUF:U_BUF + BUF_SIZE], no_limit, ud[U_STATS:U_STATS + CALL_SIZE])
         for i in range(3):
             a = int(ud[U_IDX + 6 + i])
             ctrl[a] = ud[U_BUF + BUF_TAU + i] if st == STATUS_OK else 0.0
@@ -181,8 +185,9 @@ def run_batch(
 
     Returns:
         One RunResult per scenario, in order. Scenarios the kernel does not cover (method
-        other than "none"/"paper", actuation set other than L1-L2-R1), and runs whose kernel
-        reported a status or whose state failed the health check, come from run_mujoco.
+        other than "none"/"paper", actuation set other than L1-L2-R1, a plant, controller
+        clock or sensors other than the ideal), and runs whose kernel reported a status or
+        whose state failed the health check, come from run_mujoco.
 
     Raises:
         BatchUnavailable: no numba, or this MuJoCo's mjData layout is not the expected one.
@@ -192,7 +197,10 @@ def run_batch(
         return []
     laws = [make_law(s) for s in scenarios]
     fls = [FastLaw(w) if type(w) is ASCLaw else None for w in laws]
-    batched = [i for i, fl in enumerate(fls) if fl is not None and fl.supported]
+    batched = [
+        i for i, fl in enumerate(fls)
+        if fl is not None and fl.supported and scenarios[i].ideal  # no plant, clock, sensors
+    ]  # fmt: skip
     results: list[RunResult | None] = [None] * len(scenarios)
     tm: dict[str, float] = {"step_s": 0.0, "sample_s": 0.0, "result_s": 0.0}
     if batched:

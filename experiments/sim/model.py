@@ -87,9 +87,20 @@ def _v(xs: npt.ArrayLike) -> str:
     return " ".join(_f(x) for x in np.ravel(xs))
 
 
+def _joint(name: str, sc: Scenario) -> str:
+    """<joint> of one hinge with the plant's damping, frictionloss and armature (when set)."""
+    i = JOINTS.index(name)
+    attrs = "".join(
+        f' {key}="{_f(v)}"'
+        for key in ("damping", "frictionloss", "armature")
+        if (v := getattr(sc.plant, key)[i]) != 0.0
+    )
+    return f'<joint name="{name}"{attrs}/>'
+
+
 def _arm(side: str, base_x: float, sc: Scenario) -> str:
     """XML of one arm (bodies link1 -> link2 -> link3), indented for <worldbody>."""
-    s = sc.system
+    s = sc.plant_system
     wrist = "B" if side == "L" else "D"
     # link3R runs from D to P along its x axis, opposite to the object's x axis: P_R is turned
     # by π about z (quat w=0, z=1) so that its frame coincides with the object's frame at P.
@@ -99,20 +110,20 @@ def _arm(side: str, base_x: float, sc: Scenario) -> str:
     return f"""
     <geom name="{side}_base" class="visual_base" pos="{_f(base_x)} 0 -0.03"/>
     <body name="{side}_link1" pos="{_f(base_x)} 0 0" childclass="two_arm_3r">
-      <joint name="{side}1"/>
+      {_joint(side + "1", sc)}
       <inertial pos="{_f(s.b1)} 0 0" mass="{_f(s.m1)}" diaginertia="{tiny}"/>
       <geom class="visual_joint"/>
       <geom class="visual_link" fromto="0 0 0 {_f(s.a1)} 0 0"/>
       <geom class="visual_mass" pos="{_f(s.b1)} 0 0"/>
       <body name="{side}_link2" pos="{_f(s.a1)} 0 0">
-        <joint name="{side}2"/>
+        {_joint(side + "2", sc)}
         <site name="{side}_elbow"/>
         <inertial pos="{_f(s.b2)} 0 0" mass="{_f(s.m2)}" diaginertia="{tiny}"/>
         <geom class="visual_joint"/>
         <geom class="visual_link" fromto="0 0 0 {_f(s.a2)} 0 0"/>
         <geom class="visual_mass" pos="{_f(s.b2)} 0 0"/>
         <body name="{side}_link3" pos="{_f(s.a2)} 0 0">
-          <joint name="{side}3"/>
+          {_joint(side + "3", sc)}
           <site name="{wrist}"/>
           <site name="P_{side}" pos="{_f(s.b3)} 0 0"{hand_quat}/>
           <inertial pos="{_f(s.b3)} 0 0" mass="{_f(s.m3 / 3)}" diaginertia="{i3}"/>
@@ -130,7 +141,7 @@ def to_xml(scenario: Scenario | None = None) -> str:
         ScenarioError: unknown integrator or actuated joint, or a duplicate actuated joint.
     """
     sc = Scenario() if scenario is None else scenario
-    s, sim, actuated = sc.system, sc.sim, tuple(sc.control.actuated)
+    s, sim, actuated = sc.plant_system, sc.sim, tuple(sc.control.actuated)
     integrator = _INTEGRATORS.get(str(sim.integrator).lower())
     if integrator is None:
         raise ScenarioError(f"unknown integrator {sim.integrator!r}; one of {sorted(_INTEGRATORS)}")
@@ -140,8 +151,16 @@ def to_xml(scenario: Scenario | None = None) -> str:
     # Keyframe: the planned start pose and velocity, joints by closed-form inverse kinematics.
     tr = sc.trajectory
     q, qd, _ = object_to_joints(s, tr.start, tr.velocity, None, tr.elbows)
+    from controller.realtime.clock import motor_limits
+
+    limits = dict(zip(JOINTS, motor_limits(sc, JOINTS), strict=True))
     motors = "\n".join(
-        f'    <motor name="{j}" joint="{j}" class="two_arm_3r"/>' for j in JOINTS if j in actuated
+        f'    <motor name="{j}" joint="{j}" class="two_arm_3r"'
+        + (f' ctrllimited="true" ctrlrange="{_f(-limits[j])} {_f(limits[j])}"'
+           if np.isfinite(limits[j]) else "")  # fmt: skip
+        + "/>"
+        for j in JOINTS
+        if j in actuated
     )
     sensors = "\n".join(
         f'    <{kind} name="{site}_{kind}" site="{site}"/>'
@@ -231,7 +250,8 @@ def to_xml(scenario: Scenario | None = None) -> str:
   </equality>
 
   <actuator>
-    <!-- Ideal torque motors on the actuated joints only: ctrl = joint torque in N m. -->
+    <!-- Torque motors on the actuated joints only: ctrl = joint torque in N m (clamped to
+         ctrlrange where [plant] torque_limit saturates them). -->
 {motors}
   </actuator>
 
@@ -354,10 +374,11 @@ def _qpos_adr(model: mujoco.MjModel) -> np.ndarray:
 
 
 def home_state(scenario: Scenario | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q̇), each (9,), of the paper start pose: the "home" keyframe."""
+    """(q, q̇), each (9,), of the plant at the planned start pose: the "home" keyframe (the
+    plant's own consistent configuration, which differs from the model's if its lengths do)."""
     sc = Scenario() if scenario is None else scenario
     tr = sc.trajectory
-    q, qd, _ = object_to_joints(sc.system, tr.start, tr.velocity, None, tr.elbows)
+    q, qd, _ = object_to_joints(sc.plant_system, tr.start, tr.velocity, None, tr.elbows)
     return q, qd
 
 

@@ -75,7 +75,8 @@ def mjdata_time_offset(data: mujoco.MjData) -> int | None:
     return None
 
 
-def native_context(fl, data: mujoco.MjData, idx: np.ndarray, stats: np.ndarray):
+def native_context(fl, data: mujoco.MjData, idx: np.ndarray, stats: np.ndarray,
+                   lim: np.ndarray):
     """A :class:`controller.compiled.native.NativeContext` for this run, or None where the native
     callback is unavailable (no numba, unsupported law, offset not found)."""
     from controller.compiled import native
@@ -85,4 +86,4 @@ def native_context(fl, data: mujoco.MjData, idx: np.ndarray, stats: np.ndarray):
     off = mjdata_time_offset(data)
     if off is None:
         return None
-    return native.NativeContext(fl, data.qpos, data.qvel, data.ctrl, idx, off, stats)
+    return native.NativeContext(fl, data.qpos, data.qvel, data.ctrl, idx, off, stats, lim)

@@ -26,9 +26,10 @@ class SampleBuffer:
         n: maximum number of samples.
         qadr, vadr: qpos/qvel addresses of the nine coordinates (QPOS_NAMES order).
         law_width: width of a law-buffer row (controller.compiled.fast.BUF_SIZE).
+        act: actuator ids of the run's motors, whose applied controls are recorded.
     """
 
-    def __init__(self, model, data, n: int, qadr, vadr, law_width: int):
+    def __init__(self, model, data, n: int, qadr, vadr, law_width: int, act=()):
         self.data = data
         self.n = 0
         self.qadr = np.asarray(qadr, dtype=np.int64)
@@ -46,6 +47,9 @@ class SampleBuffer:
         self.xpos = np.empty((n, self.site_ids.size, 3))
         self.xmat = np.empty((n, self.site_ids.size, 9))
         self.law = np.empty((n, law_width))
+        self.act = np.asarray(act, dtype=np.int64)
+        self.ctrl = np.empty((n, self.act.size))
+        """The applied controls of the motors act at each sample, N m."""
 
     def record(self, law_row: np.ndarray | None = None) -> int:
         """Copy the current (forwarded) state; law_row: the kernel buffer, if any. Returns
@@ -59,6 +63,8 @@ class SampleBuffer:
         np.take(d.site_xmat, self.site_ids, axis=0, out=self.xmat[k])
         if law_row is not None:
             self.law[k] = law_row
+        if self.act.size:
+            np.take(d.ctrl, self.act, out=self.ctrl[k])
         self.n = k + 1
         return k
 

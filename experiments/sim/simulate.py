@@ -34,6 +34,7 @@ import mujoco
 import numpy as np
 
 from controller.compiled.fast import (
+    BUF_ACTIVE,
     BUF_SIZE,
     CHECK_NOT_FINITE,
     CHECK_OK,
@@ -53,15 +54,18 @@ from controller.law import ASCLaw, LawOutput
 from controller.methods import make_law
 from controller.params import Scenario
 from controller.planner import active_asc_times
+from controller.realtime.clock import Clock, motor_limits
+from controller.realtime.discrete import DiscreteController
 from controller.result import LAMBDA_NAMES, RunResult
 from controller.verdict import (
     CALL_SIZE,
     Monitor,
     call_peaks,
+    clip_and_count,
     uncovered_error,
     update_call_peaks,
 )
-from experiments.sim.model import QPOS_NAMES, build_model, set_state
+from experiments.sim.model import QPOS_NAMES, build_model, home_state, set_state
 from experiments.sim.native_control import native_context
 from experiments.sim.sampling import SampleBuffer
 
@@ -134,6 +138,7 @@ def run_mujoco(
         and crossings from every step.
     """
     law = make_law(scenario) if law is None else law
+    law.reset()
     evaluate = law.evaluate if source is None else source
     model = build_model(replace(scenario, control=replace(scenario.control, actuated=law.S.joints)))
     data = mujoco.MjData(model)
@@ -145,6 +150,7 @@ def run_mujoco(
     vadr = [int(model.joint(n).dofadr[0]) for n in QPOS_NAMES]
     qadr_arr = np.array(qadr, dtype=np.int64)
     act = [model.actuator(j).id for j in law.S.joints]
+    lim = motor_limits(scenario, law.S.joints)  # the motors' |τ| limits, inf: none
     # the methods of controller/methods (subclasses) change the plan or the set: Python path
     fl = FastLaw(law) if fast and source is None and type(law) is ASCLaw else None
     compile_seconds()  # compile or load the kernels once per process, outside the timing
@@ -155,14 +161,24 @@ def run_mujoco(
     idx = np.array([*qadr[3:6], *vadr[3:6], *act], dtype=np.int64)
     kernel = control_kernel
     params, wins, buf = (fl.params, fl.windows, fl.buf) if use_fast else (None, None, None)
-    stats = np.zeros(CALL_SIZE)  # peaks of |tau|, |F0| over every law call
+    stats = np.zeros(CALL_SIZE)  # peaks of |tau|, |F0| over every law call (or tick)
     sampling = [False]
     warn = data.warning.number
-    nctx = native_context(fl, data, idx, stats) if use_fast and native else None
-    mon = Monitor(scenario.system, scenario.trajectory, law.monitored, law.windows)
+    clock = Clock.of(scenario, dt)
+    discrete = None
+    if not clock.continuous:  # a controller on a clock: no callback, a zero-order hold
+        if source is not None:
+            raise ValueError("run_mujoco: source= needs a continuous controller (rate_hz = 0)")
+        discrete = DiscreteController(law, scenario, law.S.joints, n_steps, dt, stats,
+                                      fl if use_fast else None)  # fmt: skip
+    lim3 = np.ascontiguousarray(lim[:3]) if len(lim) >= 3 else np.full(3, np.inf)
+    nctx = (native_context(fl, data, idx, stats, lim3)
+            if use_fast and native and discrete is None else None)  # fmt: skip
+    mon = Monitor(scenario.plant_system, scenario.trajectory, law.monitored, law.windows)
+    state_window = bool(getattr(law, "state_window", False))
     integrate = _integrator(model)
 
-    q0, dq0, _ = law.plan.joints(np.asarray(0.0))
+    q0, dq0 = home_state(scenario)  # the plant's own configuration at the planned pose
     set_state(model, data, q0, dq0)
     data.time = 0.0
 
@@ -173,7 +189,7 @@ def run_mujoco(
             d.ctrl[:] = 0.0
             return
         if use_fast:
-            status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf, stats)
+            status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf, stats, lim3)
             if status == STATUS_OK:
                 if sampling[0]:  # the kernel's buffer holds the complete LawOutput
                     state["out"] = _IN_KERNEL_BUFFER
@@ -188,11 +204,20 @@ def run_mujoco(
             state["error"] = f"{exc}"
             d.ctrl[:] = 0.0
             return
-        d.ctrl[act] = out.tau
-        update_call_peaks(stats, out.tau, out.F0)
-        state["out"] = out
+        tau = clip_and_count(stats, out.tau, lim)
+        d.ctrl[act] = tau
+        update_call_peaks(stats, tau, out.F0)
+        state["out"] = out if np.array_equal(tau, out.tau) else replace(out, tau=tau)
 
-    samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_SIZE)
+    def active() -> bool:
+        """The state window's flag now (time windows are the monitor's own)."""
+        if not state_window:
+            return False
+        if discrete is not None:
+            return discrete.active
+        return bool(buf[BUF_ACTIVE] != 0.0) if use_fast else bool(law._active)
+
+    samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_SIZE, act)
     rec_out: list[LawOutput | None] = []  # None: the sample's row of samples.law
     error = None
     wall0 = time.perf_counter()
@@ -210,12 +235,22 @@ def run_mujoco(
     try:
         if nctx is not None:
             nctx.activate()
-        mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
+        if discrete is None:
+            mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
+        else:
+            mujoco.set_mjcb_control(None)
         mon.step(data.time, qpos, qadr_arr)  # the initial state
         step = mujoco.mj_step
         mp, mwin, mst = mon.params, mon.win, mon.state
         for k in range(n_steps + 1):
             last = k == n_steps
+            if discrete is not None:
+                try:
+                    discrete.step(k, data.time, qpos, qvel, idx, ctrl)
+                except TestbedError as exc:
+                    state["error"] = f"{exc}"
+                    error = _stopped(data, state)
+                    break
             if k % every == 0 or last:  # a sample: taken after the step's own forward
                 split = integrate is not None and not last
                 if split:
@@ -230,7 +265,14 @@ def run_mujoco(
                 if state["error"] is not None:
                     error = str(state["error"])
                     break
-                if state["out"] is _IN_KERNEL_BUFFER:
+                if discrete is not None:
+                    if discrete.fl is not None:
+                        samples.record(buf)
+                        rec_out.append(None)
+                    else:
+                        samples.record()
+                        rec_out.append(discrete.out)
+                elif state["out"] is _IN_KERNEL_BUFFER:
                     samples.record(buf)
                     rec_out.append(None)
                 else:
@@ -254,7 +296,7 @@ def run_mujoco(
                 error = _stopped(data, state)
                 break
             code = step_verdict(data.time, qpos, qvel, warn, qadr_arr, WORKSPACE_LIMIT_M,
-                                mp, mwin, mst, False)  # fmt: skip
+                                mp, mwin, mst, active())  # fmt: skip
             if code == CHECK_OK:
                 continue
             if code != CHECK_ASC:
@@ -283,6 +325,7 @@ def run_mujoco(
     result = _result(
         scenario, law, samples.t[:n], samples.q[:n], samples.dq[:n], rec_out,
         samples.wrist_lambda(), samples.weld_violation(), error, _peaks(stats, law, mon),
+        samples.ctrl[:n],
     )
     if timing is not None:
         timing.update(
@@ -357,7 +400,8 @@ def _progress(t: float, T: float, wall0: float, end: bool = False) -> None:
 
 
 def _result(
-    scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error, peaks
+    scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error, peaks,
+    rec_ctrl=None,
 ) -> RunResult:
     n = len(rec_t)
     nS = len(law.S.joints)
@@ -366,7 +410,10 @@ def _result(
     mj = np.array(rec_mj).reshape(n, 6)
     weld = np.array(rec_weld).reshape(n, 2)
     in_win = np.array([o.in_window for o in rec_out], dtype=bool)
-    tau = np.array([o.tau for o in rec_out]).reshape(n, nS)
+    # the applied torques: MuJoCo's controls at the sample (the law's clipped command, or the
+    # held and delayed command of a controller on a clock)
+    tau = (np.array([o.tau for o in rec_out]).reshape(n, nS) if rec_ctrl is None
+           else np.array(rec_ctrl, dtype=float).reshape(n, nS))  # fmt: skip
     t_asc = active_asc_times(scenario, law)
     extra = {f"mj_{name}": mj[:, i] for i, name in enumerate(LAMBDA_NAMES)}
     extra["weld_pos_m"] = weld[:, 0]

@@ -500,7 +500,7 @@ def _check_realtime(scn: Scenario, source: str, given: dict[tuple[str, str], str
                 f"{src}: [control] delay_s = {c.delay_s:g} s needs a control rate "
                 "(control.rate_hz > 0): a continuous law has no tick to delay"
             )
-    if scn.sensors != SensorParams() and c.rate_hz == 0.0:
+    if scn.sensors != SensorParams(seed=scn.sensors.seed) and c.rate_hz == 0.0:
         keys = [f"sensors.{k}" for k in ("encoder_counts", "position_noise_rad",
                 "velocity_noise_rad_s", "velocity", "velocity_filter_hz", "seed")]  # fmt: skip
         src = _sources(source, given, *keys, "control.rate_hz")

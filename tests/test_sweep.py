@@ -214,14 +214,14 @@ def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path):
 
     out = tmp_path / "o"
     out.mkdir()
-    with open(out / ".sweep.lock", "w") as held:
+    with open(out / ".study.lock", "w") as held:
         fcntl.flock(held, fcntl.LOCK_EX)
         f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
         r = subprocess.run(
             [sys.executable, "-m", "experiments.cli", "sweep", str(f), "--out", str(out),
              "--quiet"], capture_output=True, text=True, env={**os.environ},
         )
-    assert r.returncode == 2 and "another sweep is writing" in r.stderr
+    assert r.returncode == 2 and "another study is writing" in r.stderr
     assert not (out / "sweep.csv").exists()
 
 

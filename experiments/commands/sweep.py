@@ -7,14 +7,8 @@ complete, so an interrupted sweep never leaves a folder that looks like a result
 again with the same command, a sweep skips every run whose folder is complete and whose
 scenario.toml is the run's resolved scenario, and redoes the rest (``force=True`` redoes all).
 
-Executors (results are identical whichever ran them: every run is a deterministic function
-of its resolved scenario):
-
-- ``workers=1``: in this process, one run after the other;
-- ``workers=N`` (default: one per core): a process pool (spawned workers, one run at a time
-  per process, as ``mujoco.set_mjcb_control`` is process-global);
-- ``scheduler="tcp://host:port"``: the runs as tasks on an existing Dask ``distributed``
-  scheduler. The workers must see the same file system (they write the run folders).
+The runs, the executors (in-process, process pool, Dask) and resuming are the study engine's,
+experiments/commands/study.py: the files are identical whichever executor ran them.
 
 A run that fails (diverges, NaN, MuJoCo warning, an ASC met with method "none", arm out of
 reach) is written with ``completed = false`` and its reason and time; the sweep goes on.
@@ -22,27 +16,17 @@ reach) is written with ``completed = false`` and its reason and time; the sweep 
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import fcntl
-import multiprocessing
-import os
-import re
-import shutil
 import sys
-import time
-import traceback
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from controller.errors import TestbedError
-from controller.scenario import scenario_to_toml
+from experiments.commands.study import check_scheduler, execute, study_folder
 from experiments.commands.sweep_spec import RunSpec, SweepSpec
 
 __all__ = [
-    "run_sweep", "run_one", "SweepOutcome", "ROW_COLUMNS", "format_table", "is_complete",
-    "add_sweep_parser", "cmd_sweep",
+    "run_sweep", "SweepOutcome", "ROW_COLUMNS", "format_table", "add_sweep_parser", "cmd_sweep",
 ]
 
 ROW_COLUMNS: tuple[str, ...] = (
@@ -63,10 +47,8 @@ ROW_COLUMNS: tuple[str, ...] = (
 follow). width_s is the total length of the neighbourhood(s), s; window_s "t0-t1" in s;
 max_abs_torque_Nm over all actuated joints."""
 
-RECORDING = "recording.rrd"
 OVERLAY = "sweep.rrd"
 """The overlay of every run (experiments/output/overlay.py), opened first by view."""
-LOCK = ".sweep.lock"
 
 
 @dataclass
@@ -89,19 +71,6 @@ class SweepOutcome:
     def all_passed(self) -> bool:
         """Every run completed and passed the checks of its [checks]."""
         return all(r["completed"] and r["checks_passed"] for r in self.rows)
-
-
-def is_complete(spec: RunSpec, folder: Path, record: bool) -> bool:
-    """True if folder holds a finished run of exactly this scenario."""
-    folder = Path(folder)
-    try:
-        if not (folder / "summary.json").is_file():
-            return False
-        if (folder / "scenario.toml").read_text() != scenario_to_toml(spec.scenario):
-            return False
-    except OSError:
-        return False
-    return not record or (folder / RECORDING).is_file()
 
 
 def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None) -> dict:
@@ -131,109 +100,6 @@ def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None
     return row
 
 
-def run_one(
-    spec: RunSpec, sweep_dir: str, record: bool = True, video: bool = False
-) -> dict[str, Any]:
-    """Run one sweep member in MuJoCo and write its folder atomically. Returns its row.
-
-    Errors of the run itself (TestbedError: out of reach, singular solve ...) are results:
-    the folder is written with completed = false. An unexpected exception (a bug) is
-    reported in the row only, with no folder, so that the next sweep retries it.
-    """
-    from experiments.output.folders import read_summary, write_outputs
-    from experiments.sim.simulate import run_mujoco
-
-    final = Path(sweep_dir) / spec.name
-    tmp = Path(sweep_dir) / f".{spec.name}.tmp-{os.getpid()}"
-    try:
-        shutil.rmtree(tmp, ignore_errors=True)
-        result = run_mujoco(spec.scenario)
-        props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
-        write_outputs(result, tmp, record=record, properties=props, name=spec.name, video=video)
-        if final.exists():
-            shutil.rmtree(final)
-        os.rename(tmp, final)
-        return _row(spec, read_summary(final))
-    except TestbedError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        return _row(spec, None, error=str(exc))
-    except Exception as exc:  # noqa: BLE001 - a bug must not stop the other runs
-        shutil.rmtree(tmp, ignore_errors=True)
-        tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return _row(spec, None, error=f"internal error (not written, retried next time): {tb}")
-
-
-def _lock(folder: Path):
-    f = open(folder / LOCK, "w")  # noqa: SIM115 - held for the sweep's lifetime
-    try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        f.close()
-        raise TestbedError(f"{folder}: another sweep is writing into this folder") from None
-    f.write(f"{os.getpid()}\n")
-    f.flush()
-    return f
-
-
-def _clean_stale(folder: Path) -> None:
-    for p in folder.glob(".*.tmp-*"):
-        if p.is_dir():
-            shutil.rmtree(p, ignore_errors=True)
-
-
-def _executor_serial(todo, folder, record, done: Callable[[int, dict], None], video) -> None:
-    for i, spec in todo:
-        done(i, run_one(spec, str(folder), record, video))
-
-
-def _executor_pool(todo, folder, record, done, workers: int, video) -> None:
-    ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
-        futs = {ex.submit(run_one, spec, str(folder), record, video): i for i, spec in todo}
-        try:
-            for fut in cf.as_completed(futs):
-                done(futs[fut], fut.result())
-        except BaseException:
-            ex.shutdown(wait=False, cancel_futures=True)
-            raise
-
-
-_SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):\d{1,5}$")
-
-
-def check_scheduler(address: str) -> None:
-    """Raise TestbedError unless address looks like a Dask scheduler, tcp://host:port."""
-    if not _SCHEDULER.match(address):
-        raise TestbedError(
-            f"--scheduler {address!r}: expected a Dask scheduler address such as "
-            "tcp://127.0.0.1:8786"
-        )
-
-
-def _executor_dask(todo, folder, record, done, scheduler: str, video) -> None:
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise TestbedError(
-            "--scheduler needs dask distributed: pip install -c constraints.txt -e '.[dask]'"
-        ) from None
-    try:
-        client = Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
-    try:
-        specs = [spec for _, spec in todo]
-        futs = client.map(
-            run_one, specs, [str(folder)] * len(specs), [record] * len(specs),
-            [video] * len(specs), pure=False,
-        )
-        index = {f.key: i for f, (i, _) in zip(futs, todo, strict=True)}
-        for fut in as_completed(futs):
-            done(index[fut.key], fut.result())
-    finally:
-        client.close()
-
-
 def run_sweep(
     sweep: SweepSpec,
     out: Path,
@@ -258,44 +124,13 @@ def run_sweep(
         progress: a progress bar over runs on stderr.
         video: render each run to video.mp4 (experiments/output/video.py).
     """
-    if scheduler is not None:
-        check_scheduler(scheduler)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    lock = _lock(out)
-    t0 = time.perf_counter()
-    try:
-        _clean_stale(out)
-        from experiments.output.folders import read_summary
-
-        rows: list[dict | None] = [None] * len(sweep.runs)
-        todo = []
-        for i, spec in enumerate(sweep.runs):
-            if not force and is_complete(spec, out / spec.name, record):
-                rows[i] = _row(spec, read_summary(out / spec.name))
-            else:
-                todo.append((i, spec))
-        bar = _bar(len(sweep.runs), len(sweep.runs) - len(todo), progress)
-
-        def done(i: int, row: dict) -> None:
-            rows[i] = row
-            bar.update(1)
-            bar.set_postfix_str(f"{row['name']}: {'ok' if row['completed'] else 'FAILED'}")
-
-        n = workers if workers is not None else (os.cpu_count() or 1)
-        try:
-            if not todo:
-                pass
-            elif scheduler:
-                _executor_dask(todo, out, record, done, scheduler, video)
-            elif n <= 1 or len(todo) == 1:
-                _executor_serial(todo, out, record, done, video)
-            else:
-                _executor_pool(todo, out, record, done, min(n, len(todo)), video)
-        finally:
-            bar.close()
-        final_rows = [r for r in rows if r is not None]
-        _write_csv(out / "sweep.csv", final_rows)
+    with study_folder(out):
+        ex = execute(sweep.runs, out, workers=workers, scheduler=scheduler, force=force,
+                     record=record, progress=progress, video=video, desc="sweep")  # fmt: skip
+        rows = [_row(spec, r["summary"], r["error"]) for spec, r in
+                zip(sweep.runs, ex.results, strict=True)]  # fmt: skip
+        _write_csv(out / "sweep.csv", rows)
         if record:
             from experiments.output.overlay import write_overlay
 
@@ -303,19 +138,8 @@ def run_sweep(
                 [(s.name, out / s.name) for s in sweep.runs], out / OVERLAY,
                 title=f"sweep {sweep.source}", F0_ref=sweep.base.control.F0_max,
             )  # fmt: skip
-        figs = _figures(sweep, out, final_rows) if figures else []
-    finally:
-        lock.close()
-    return SweepOutcome(out, final_rows, [s.name for _, s in todo], time.perf_counter() - t0, figs)
-
-
-def _bar(total: int, initial: int, enabled: bool):
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total, initial=initial, desc="sweep", unit="run", file=sys.stderr,
-        disable=None if enabled else True, dynamic_ncols=True,
-    )
+        figs = _figures(sweep, out, rows) if figures else []
+    return SweepOutcome(out, rows, ex.ran, ex.wall_s, figs)
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:

@@ -8,6 +8,7 @@
     asc-testbed view PATH [PATH ...] [--print]
     asc-testbed bench [--json] [--repeat N] [--scaling]
     asc-testbed compare [SCENARIO.toml] [--set ...] --out DIR
+    asc-testbed robustness [ROBUSTNESS.toml] [--set ...] --out DIR [--workers N]
 
 Bad input exits with status 2 and one line ``error: ...``; a run that does not complete
 writes its summary with completed = false and exits with status 1.
@@ -29,6 +30,7 @@ from experiments.commands.asc import add_asc_parser
 from experiments.commands.bench import add_bench_parser
 from experiments.commands.compare import add_compare_parser
 from experiments.commands.reproduce import add_reproduce_parser
+from experiments.commands.robustness import add_robustness_parser
 from experiments.commands.run import add_plan_parser, add_run_parser
 from experiments.commands.sweep import add_sweep_parser
 from experiments.commands.view import add_view_parser
@@ -37,7 +39,7 @@ __all__ = ["main", "build_parser"]
 
 COMMANDS = (
     add_plan_parser, add_run_parser, add_asc_parser, add_sweep_parser, add_reproduce_parser,
-    add_view_parser, add_bench_parser, add_compare_parser,
+    add_view_parser, add_bench_parser, add_compare_parser, add_robustness_parser,
 )
 """The subcommands, in the order of the help text."""
 

@@ -41,6 +41,7 @@ from controller.scenario import load_scenario, scenario_to_toml
 __all__ = [
     "METHODS",
     "COLUMNS",
+    "method_overrides",
     "method_scenarios",
     "table_row",
     "compare",
@@ -67,17 +68,16 @@ RMS over the samples of |P - P*| (m), peak |F0| (N); checks_passed: the run pass
 of its [checks] (controller/checks.py). Peaks are over every step and law call."""
 
 
-def method_scenarios(
+def method_overrides(
     base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None
-) -> tuple[dict[str, Scenario], dict[str, str]]:
-    """The scenario of each method (validated by load_scenario), and the methods left out
-    with the reason."""
+) -> tuple[dict[str, list[str]], dict[str, str]]:
+    """The --set overrides that turn base into each method's scenario, and the methods left
+    out with the reason."""
     nominal = ActuationSet(tuple(base.control.actuated))
     if nominal.redundant:
         raise ScenarioError(
             f"compare needs a non-redundant nominal set in control.actuated, got {nominal.name}"
         )
-    text = scenario_to_toml(base)
     out, skipped = {}, {}
     for m in methods:
         if m not in METHODS:
@@ -93,8 +93,18 @@ def method_scenarios(
             if not R.redundant:
                 raise ScenarioError(f"--redundant-set {R.name}: needs 4-6 joints")
             sets.append(f"control.actuated={list(R.joints)!r}".replace("'", '"'))
-        out[m] = load_scenario(text, f"compare ({m})", sets)
+        out[m] = sets
     return out, skipped
+
+
+def method_scenarios(
+    base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None
+) -> tuple[dict[str, Scenario], dict[str, str]]:
+    """The scenario of each method (validated by load_scenario), and the methods left out
+    with the reason."""
+    sets, skipped = method_overrides(base, methods, redundant_set)
+    text = scenario_to_toml(base)
+    return {m: load_scenario(text, f"compare ({m})", s) for m, s in sets.items()}, skipped
 
 
 def table_row(method: str, result: RunResult) -> dict[str, object]:

@@ -26,15 +26,21 @@ import warnings
 import numpy as np
 
 from controller.compiled import fast
+from controller.realtime.discrete import discrete_kernel as _discrete
 
 __all__ = ["available", "NativeContext", "callback_pointer"]
 
-SYMBOL = "asc_testbed_native_ctx_v3"
+SYMBOL = "asc_testbed_native_ctx_v4"
 """Name of the exported int64 that holds the address of the active context (0: none)."""
 
 (CTX_P, CTX_WIN, CTX_NWIN, CTX_IDX, CTX_BUF, CTX_TIME_OFF, CTX_CTRL, CTX_NU, CTX_QPOS,
  CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL, CTX_STATS, CTX_LIM) = range(16)
-CTX_SIZE = 16
+(CTX_MODE, CTX_SP, CTX_SST, CTX_NOISE, CTX_NROWS, CTX_RING, CTX_RSIZE, CTX_D, CTX_L,
+ CTX_CLK, CTX_MEAS) = range(16, 27)
+"""Mode 1 (a controller on a clock, controller/realtime/discrete.py): the sensor model's
+parameters, state and noise table, the command ring, ticks D and delay L in steps, the clock
+state (last call's time, last step processed, RK4 flag, timestep) and the reading."""
+CTX_SIZE = 32
 
 _SLOT = (ctypes.c_int64 * 1)()
 _callback = None
@@ -100,6 +106,38 @@ if fast.AVAILABLE:
         buf = carray(_f64(c[CTX_BUF]), (fast.BUF_SIZE,))
         qpos = carray(_f64(c[CTX_QPOS]), (c[CTX_NQ],))
         qvel = carray(_f64(c[CTX_QVEL]), (c[CTX_NV],))
+        if c[CTX_MODE] == 1:  # a controller on a clock: act at the start of each step only
+            clk = carray(_f64(c[CTX_CLK]), (4,))
+            h = clk[3]
+            kf = t / h
+            k = int(kf + 0.5)
+            on_grid = abs(kf - k) < 1e-6
+            if clk[1] < 0.0:
+                start = True  # the first call: the forward of step 0
+            elif clk[2] != 0.0:  # RK4: stage 4 (t + h) comes first, then the next step's
+                start = on_grid and t == clk[0]  # forward at the same time
+            else:
+                start = on_grid
+            clk[0] = t
+            if not start or k <= clk[1]:
+                return  # an integrator stage, or a step already processed: hold ctrl
+            clk[1] = k
+            meas = carray(_f64(c[CTX_MEAS]), (6,))
+            st = _discrete(
+                k, t, qpos, qvel, idx, p, win, buf, carray(_f64(c[CTX_SP]), (5,)),
+                carray(_f64(c[CTX_SST]), (7,)), carray(_f64(c[CTX_NOISE]), (c[CTX_NROWS], 6)),
+                carray(_f64(c[CTX_LIM]), (3,)), carray(_f64(c[CTX_RING]), (c[CTX_RSIZE], 3)),
+                c[CTX_D], c[CTX_L], ctrl, carray(_f64(c[CTX_STATS]), (20,)), meas,
+            )
+            if st != 0:
+                c[CTX_STATUS] = st
+                fail = carray(_f64(c[CTX_FAIL]), (7,))
+                fail[0] = t
+                for i in range(6):
+                    fail[1 + i] = meas[i]
+                for i in range(ctrl.shape[0]):
+                    ctrl[i] = 0.0
+            return
         t1, t2, t3 = qpos[idx[0]], qpos[idx[1]], qpos[idx[2]]
         d1, d2, d3 = qvel[idx[3]], qvel[idx[4]], qvel[idx[5]]
         st = fast._law(t, t1, t2, t3, d1, d2, d3, p, win, buf)
@@ -159,10 +197,16 @@ class NativeContext:
             every call whose status is OK.
         lim: float64 (3,): the motors' |τ| limits of T1L, T2L, T1R (inf: none); the callback
             clips to them.
+        discrete: a controller on a clock (controller.realtime.discrete.DiscreteController):
+            the callback then acts only at the start of each step (the forward of the step,
+            found by its time on the step grid; with RK4 the call that repeats the time of
+            the previous call, stage 4), ticks the sensors and the law there, and holds the
+            command over the integrator's stages; timestep, rk4: the simulator's.
     """
 
     def __init__(
-        self, fl, qpos, qvel, ctrl, idx, time_offset: int, stats: np.ndarray, lim: np.ndarray
+        self, fl, qpos, qvel, ctrl, idx, time_offset: int, stats: np.ndarray, lim: np.ndarray,
+        discrete=None, timestep: float = 0.0, rk4: bool = True,
     ):
         if not (stats.dtype == np.float64 and stats.flags.c_contiguous and stats.size >= 20):
             raise ValueError("stats must be a C-contiguous float64 array of 20")
@@ -192,6 +236,20 @@ class NativeContext:
         c[CTX_FAIL] = self.fail.ctypes.data
         c[CTX_STATS] = stats.ctypes.data
         c[CTX_LIM] = arrays["lim"].ctypes.data
+        if discrete is not None:  # controller/realtime/discrete.py DiscreteController
+            clk = np.array([np.nan, -1.0, 1.0 if rk4 else 0.0, float(timestep)])
+            arrays.update(clk=clk, meas=discrete.meas, sp=discrete.sp, sst=discrete.sst,
+                          noise=discrete.noise, ring=discrete.ring)  # fmt: skip
+            for name in ("meas", "sp", "sst", "noise", "ring"):
+                a = arrays[name]
+                if not (a.dtype == np.float64 and a.flags.c_contiguous):
+                    raise ValueError(f"{name} must be a C-contiguous float64 array")
+            c[CTX_MODE] = 1
+            c[CTX_SP], c[CTX_SST] = discrete.sp.ctypes.data, discrete.sst.ctypes.data
+            c[CTX_NOISE], c[CTX_NROWS] = discrete.noise.ctypes.data, discrete.noise.shape[0]
+            c[CTX_RING], c[CTX_RSIZE] = discrete.ring.ctypes.data, discrete.ring.shape[0]
+            c[CTX_D], c[CTX_L] = discrete.clock.decimation, discrete.clock.delay_steps
+            c[CTX_CLK], c[CTX_MEAS] = clk.ctypes.data, discrete.meas.ctypes.data
         self.ctx = c
 
     def activate(self) -> None:

@@ -16,6 +16,8 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
     building the result, write_run (timeseries.csv ...) and the recording, as a fraction of
     the run's total wall time including them;
+``realtime_1khz_steps_per_s`` (and ``realtime_1khz_ratio``): the same run with the law at
+    1 kHz (control.rate_hz = 1000: one law call per 4 steps, held), the compiled path;
 (e) ``monitor_us_per_step``: the per-step monitor that decides the verdicts
     (controller/verdict.py), µs per call from Python as run_mujoco makes it after every step,
     and ``monitor_fraction_of_step``, that cost over a bare step; with ``--video``,
@@ -39,6 +41,7 @@ import statistics
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +54,6 @@ __all__ = ["run_bench", "add_bench_parser", "cmd_bench"]
 
 
 def _paper_scenario(duration: float | None) -> Scenario:
-    from dataclasses import replace
 
     scn = Scenario()
     if duration is not None:
@@ -276,6 +278,11 @@ def run_bench(
                     break
                 walls.append(w)
     a_med, b_med = statistics.median(bare), statistics.median(bed)
+    scn_1k = replace(scn, control=replace(scn.control, rate_hz=1000.0))
+    warm = _paper_scenario(0.05)
+    testbed_steps_per_s(replace(warm, control=replace(warm.control, rate_hz=1000.0)),
+                        ASCLaw(replace(warm, control=replace(warm.control, rate_hz=1000.0))))
+    khz = statistics.median(testbed_steps_per_s(scn_1k, ASCLaw(scn_1k)) for _ in range(repeat))
     monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
     lf = [x["fraction"] for x in logs]
@@ -298,6 +305,8 @@ def run_bench(
             "logging_overhead_fraction": _stats(lf),
             "sweep_wall_s": _stats(walls),
         },
+        "realtime_1khz_steps_per_s": khz,
+        "realtime_1khz_ratio": khz / a_med,
         "kernel_python_callback_steps_per_s": statistics.median(pycb),
         "kernel_python_callback_ratio": statistics.median(pycb) / a_med,
         "python_law_steps_per_s": statistics.median(slow) if slow else None,
@@ -344,6 +353,10 @@ def format_report(r: dict) -> str:
         row("(d) default sweep wall, s", "sweep_wall_s", ".2f"),
         f"ratio of the medians (b)/(a) = {r['ratio']:.3f} (target >= 0.5)",
     ]
+    lines.append(
+        f"controller at 1 kHz (zero-order hold, one compiled call per step): "
+        f"{r['realtime_1khz_steps_per_s']:,.0f} steps/s, ratio {r['realtime_1khz_ratio']:.3f}"
+    )
     lines.append(
         f"kernel from a Python callback (native=False): "
         f"{r['kernel_python_callback_steps_per_s']:,.0f} steps/s, ratio "

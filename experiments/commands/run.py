@@ -56,6 +56,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scn = scenario_from_args(args)
     check_out_dir(args.out)
     video = prepare_video(args)
+    if not scn.ideal:
+        print("note: plan integrates the law's own model ([system]), continuous and with the "
+              "exact state; [plant], control.rate_hz, control.delay_s and [sensors] apply to "
+              "MuJoCo runs (asc-testbed run)", file=sys.stderr)  # fmt: skip
     result = simulate(scn)
     out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     print(summary_line(result.summary(), out))

@@ -76,9 +76,11 @@ def mjdata_time_offset(data: mujoco.MjData) -> int | None:
 
 
 def native_context(fl, data: mujoco.MjData, idx: np.ndarray, stats: np.ndarray,
-                   lim: np.ndarray):
+                   lim: np.ndarray, discrete=None, model: mujoco.MjModel | None = None):
     """A :class:`controller.compiled.native.NativeContext` for this run, or None where the native
-    callback is unavailable (no numba, unsupported law, offset not found)."""
+    callback is unavailable (no numba, unsupported law, offset not found). discrete: a
+    controller on a clock (its native mode; needs the model for the timestep and
+    integrator)."""
     from controller.compiled import native
 
     if not (fl is not None and fl.supported and native.available()):
@@ -86,4 +88,8 @@ def native_context(fl, data: mujoco.MjData, idx: np.ndarray, stats: np.ndarray,
     off = mjdata_time_offset(data)
     if off is None:
         return None
+    if discrete is not None:
+        rk4 = mujoco.mjtIntegrator(model.opt.integrator) == mujoco.mjtIntegrator.mjINT_RK4
+        return native.NativeContext(fl, data.qpos, data.qvel, data.ctrl, idx, off, stats, lim,
+                                    discrete, float(model.opt.timestep), rk4)  # fmt: skip
     return native.NativeContext(fl, data.qpos, data.qvel, data.ctrl, idx, off, stats, lim)

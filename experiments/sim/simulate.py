@@ -172,8 +172,10 @@ def run_mujoco(
         discrete = DiscreteController(law, scenario, law.S.joints, n_steps, dt, stats,
                                       fl if use_fast else None)  # fmt: skip
     lim3 = np.ascontiguousarray(lim[:3]) if len(lim) >= 3 else np.full(3, np.inf)
-    nctx = (native_context(fl, data, idx, stats, lim3)
-            if use_fast and native and discrete is None else None)  # fmt: skip
+    nctx = None
+    if use_fast and native:  # the law, or the law on its clock, as a native C callback
+        nctx = native_context(fl, data, idx, stats, lim3, discrete, model)
+    native_clock = discrete is not None and nctx is not None
     mon = Monitor(scenario.plant_system, scenario.trajectory, law.monitored, law.windows)
     state_window = bool(getattr(law, "state_window", False))
     integrate = _integrator(model)
@@ -235,16 +237,18 @@ def run_mujoco(
     try:
         if nctx is not None:
             nctx.activate()
-        if discrete is None:
-            mujoco.set_mjcb_control(callback if nctx is None else callback_pointer())
-        else:
+        if nctx is not None:
+            mujoco.set_mjcb_control(callback_pointer())
+        elif discrete is None:
+            mujoco.set_mjcb_control(callback)
+        else:  # the clock in Python: ctrl set before each step, held over its stages
             mujoco.set_mjcb_control(None)
         mon.step(data.time, qpos, qadr_arr)  # the initial state
         step = mujoco.mj_step
         mp, mwin, mst = mon.params, mon.win, mon.state
         for k in range(n_steps + 1):
             last = k == n_steps
-            if discrete is not None:
+            if discrete is not None and not native_clock:
                 try:
                     discrete.step(k, data.time, qpos, qvel, idx, ctrl)
                 except TestbedError as exc:

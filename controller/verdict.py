@@ -160,7 +160,7 @@ def clip_and_count(stats: np.ndarray, tau, limits: np.ndarray) -> np.ndarray:
     stats[CMD:CMD + n] = np.where(fin & (a > stats[CMD:CMD + n]), a, stats[CMD:CMD + n])
     over = a > limits[:n]
     stats[SAT:SAT + n] += over
-    return np.where(over, np.sign(tau) * limits[:n], tau)
+    return np.clip(tau, -limits[:n], limits[:n])
 
 
 def update_call_peaks(stats: np.ndarray, tau, F0: float) -> None:

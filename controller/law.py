@@ -10,8 +10,13 @@ state of the chain by kinematics, and returns the actuator torques:
    minimum-norm deviation α̂ = Ŵ⁻¹ K E0 / (Kᵀ Ŵ⁻¹ K) (eq. 56, v_i = Π_{k≠i} w_k), where
    E0 = a2 a3 F0 sin θ3R - H0 (eq. 51), so that eq. 49 holds with the bounded F0.
 4. Torques: for L12-R1 by the paper's route (eqs. 47-48 for λR, 41-42 for λL, then 34-36),
-   which stays finite at sin θ3R = 0; for any other set by the general solve of
-   :func:`controller.actuation.solve_torques`.
+   which stays finite at sin θ3R = 0.
+
+For every other set of three joints, steps 2-4 are the same method written for the set's own
+internal force f (the force along the line of its passive joints, controller/internal_force.py:
+eq. 49' H = s f, eq. 58' for f_b, eq. 56' for α̂); for L12-R1 that is exactly the above. For a
+redundant set (method "none" only) the torques are the weighted minimum norm of
+:func:`controller.actuation.solve_torques`.
 
 Decision (not in the paper): the neighbourhood with window = "threshold" is the interval
 around each ASC of the planned motion where |F0| of eq. 57, evaluated on the planned motion
@@ -32,6 +37,12 @@ from controller.compiled import scalar
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
 from controller.f0 import f0_bounded, f0_raw, h0_coefficients
+from controller.internal_force import (
+    Consistency,
+    bounded_force,
+    force_direction,
+    planned_internal_force,
+)
 from controller.kinematics import right_arm_to_chain
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
@@ -59,10 +70,11 @@ class LawOutput:
     lam: np.ndarray
     """Wrist forces/moments [λ1L λ2L λ3L λ1R λ2R λ3R], N, N m."""
     F0_raw: float
-    """F0 of eq. 57 with the command α (±inf exactly at the ASC), N. For sets other than
-    L12-R1: the force of λR along link 2R from the general solve (same meaning)."""
+    """F0 of eq. 57 with the command α (±inf exactly at the ASC), N. For another 3-joint
+    set its internal force f of eq. 57' (controller/internal_force.py), for a redundant set
+    the force of λR along link 2R."""
     F0: float
-    """F0 acting on the chain (eq. 58 in the neighbourhood, eq. 57 outside), N."""
+    """F0 (or f) acting on the chain (eq. 58 in the neighbourhood, eq. 57 outside), N."""
     in_window: bool
     """True inside the ASC neighbourhood with method "paper"."""
     alpha: np.ndarray
@@ -93,10 +105,10 @@ class ASCLaw:
         self.S = ActuationSet(tuple(self.ctrl.actuated))
         self.plan = PlannedMotion(self.sys, scenario.trajectory)
         self.sigma_L = int(scenario.trajectory.elbows[0])
-        if self.ctrl.method == "paper" and self.S != PAPER_SET:
+        if self.ctrl.method == "paper" and self.S.redundant:
             raise ScenarioError(
-                f"control.method = 'paper' is derived for L1-L2-R1 only (section 7), "
-                f"not for {self.S.name}; use method = 'none' for other sets"
+                f"control.method = 'paper' bounds the internal force of a 3-joint set, not of "
+                f"the redundant {self.S.name}"
             )
         self.guarded = self.ctrl.method == "paper"
         """True if the neighbourhoods apply eq. 58 and eq. 56 (subclasses may set it)."""
@@ -193,6 +205,8 @@ class ASCLaw:
         dthR = [float(v) for v in dthR]
         _check_finite(t, thR, dthR)
         alpha = self.command(t, thR, dthR)
+        if self.S != PAPER_SET and not self.S.redundant:
+            return self._evaluate_set(t, thR, dthR, alpha)
         q, dq, ddq = scalar.chain_from_right(sys, thR, dthR, alpha, self.sigma_L, t)
         K1, K2, K3, K0, z = scalar.h0_terms(sys, q, dq)
         F0r, F0, active, alpha_hat = self._deviation(t, (K1, K2, K3), K0, z, alpha, q)
@@ -218,6 +232,8 @@ class ASCLaw:
         qs, dqs, ddqs = self.plan.joints(np.asarray(t, dtype=float))
         k = self.ctrl
         alpha = ddqs[3:6] + k.kd * (dqs[3:6] - dthR) + k.kp * wrap(qs[3:6] - thR)
+        if self.S != PAPER_SET and not self.S.redundant:
+            return self._reference_set(t, thR, dthR, alpha)
         q, dq, _ = right_arm_to_chain(sys, thR, dthR, np.zeros(3), self.sigma_L, t=t)
         K, K0, z = h0_coefficients(sys, q, dq)
         F0r, F0, active, alpha_hat = self._deviation(t, K, float(K0), float(z), alpha, q)
@@ -229,6 +245,83 @@ class ASCLaw:
             tau, lam = self._general(t, q, dq, ddq)
             F0r = F0 = _axial_force(q, lam)
         return LawOutput(tau, lam, F0r, F0, active, alpha, alpha_hat, q, dq, ddq)
+
+    def evaluate_general(self, t: float, thR, dthR) -> LawOutput:
+        """The general route of every 3-joint set (what evaluate does for all sets but
+        L12-R1), also for L12-R1, where it equals evaluate (tests/test_internal_force.py)."""
+        thR = [float(v) for v in thR]
+        dthR = [float(v) for v in dthR]
+        _check_finite(t, thR, dthR)
+        return self._evaluate_set(t, thR, dthR, self.command(t, thR, dthR))
+
+    def _evaluate_set(self, t: float, thR, dthR, alpha) -> LawOutput:
+        """evaluate for a 3-joint set other than L12-R1: its internal force f
+        (controller/internal_force.py), eqs. 49', 57', 58', 56'."""
+        sys, S = self.sys, self.S
+        q, dq, ddq = (np.array(x) for x in
+                      scalar.chain_from_right(sys, thR, dthR, alpha, self.sigma_L, t))  # fmt: skip
+        c = Consistency(sys, S, q)
+        M = mass_matrix(sys, q)
+        b = M @ ddq + bias(sys, q, dq)
+        H = c.H(b)
+        f_raw = H / c.s if c.s != 0.0 else (math.copysign(math.inf, H) if H else 0.0)
+        f, alpha_hat = f_raw, np.zeros(3)
+        active = self._is_active(t, q)
+        if active:
+            K = np.empty(3)
+            for i in range(3):  # ∂q̈/∂θ̈R_i: the chain's accelerations at zero velocity
+                e = np.zeros(3)
+                e[i] = 1.0
+                dd = scalar.chain_from_right(sys, thR, (0.0, 0.0, 0.0), e, self.sigma_L, t)[2]
+                K[i] = c.H(M @ np.array(dd))
+            f = self.bounded_force(H, c.s)
+            wk = self._winv * K
+            den = float(wk @ K)
+            if not den > 0.0:
+                raise ActuationError(f"eq. 56' is degenerate at t = {t:.4f} s: K = 0")
+            alpha_hat = wk * ((c.s * f - H) / den)  # eqs. 51', 56'
+            q, dq, ddq = (np.array(x) for x in scalar.chain_from_right(
+                sys, thR, dthR, alpha + alpha_hat, self.sigma_L, t))  # fmt: skip
+            b = M @ ddq + bias(sys, q, dq)
+        elif not math.isfinite(f_raw):
+            raise ActuationError(
+                f"ASC of {S.name} at t = {t:.4f} s: its internal force f of eq. 57' is "
+                f"unbounded and no neighbourhood covers t (method {self.ctrl.method!r})"
+            )
+        lam = c.lam(b, f)
+        tau = c.torques(b, lam)
+        if not np.all(np.isfinite(tau)):
+            raise ActuationError(f"torques of {S.name} are not finite at t = {t:.4f} s")
+        return LawOutput(tau, lam, f_raw, f, active, np.asarray(alpha), alpha_hat, q, dq, ddq)
+
+    def _reference_set(self, t: float, thR, dthR, alpha) -> LawOutput:
+        """evaluate_reference for a 3-joint set other than L12-R1, by another route: the 9x9
+        solve of controller.actuation for f(α) = g · λ, which is affine in α at a fixed state;
+        its slopes k_i = f(α + e_i) − f(α); eq. 58' as f_b = f / (1 + (f / 2F*)²); eq. 56' as
+        α̂ = Ŵ⁻¹ k (f_b − f) / (kᵀ Ŵ⁻¹ k) (the same deviation: K = s k, E = s (f_b − f)).
+        Singular exactly at an ASC (raises ActuationError there)."""
+        sys, S = self.sys, self.S
+
+        def solve(a):
+            q, dq, ddq = right_arm_to_chain(sys, thR, dthR, a, self.sigma_L, t=t)
+            tau, lam = solve_torques(sys, S, q, dq, ddq)
+            return tau, lam, float(force_direction(sys, S, q) @ lam), (q, dq, ddq)
+
+        tau, lam, f_raw, state = solve(alpha)
+        f, alpha_hat = f_raw, np.zeros(3)
+        active = self._is_active(t, state[0])
+        if active:
+            k = np.array([solve(alpha + np.eye(3)[i])[2] - f_raw for i in range(3)])
+            f = f_raw / (1.0 + (f_raw / (2.0 * self.F0_bound)) ** 2)
+            wk = self._winv * k
+            alpha_hat = wk * ((f - f_raw) / float(wk @ k))
+            tau, lam, _, state = solve(alpha + alpha_hat)
+        return LawOutput(tau, lam, f_raw, f, active, np.asarray(alpha), alpha_hat, *state)
+
+    def bounded_force(self, H: float, s: float) -> float:
+        """f acting in a neighbourhood of a set other than L12-R1, N: eq. 58' with F* =
+        F0_bound."""
+        return bounded_force(H, s, self.F0_bound)
 
     def bounded_F0(self, H0: float, z: float) -> float:
         """F0 acting in a neighbourhood, N: eq. 58 with F0* = F0_bound (subclasses: a guard)."""
@@ -331,7 +424,8 @@ def planned_F0(scenario: Scenario, t: npt.ArrayLike) -> np.ndarray:
 
 
 def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple[float, float]]:
-    """Neighbourhoods where |F0| (eq. 57) on the planned motion exceeds F0*, in s.
+    """Neighbourhoods where |F0| (eq. 57; for another 3-joint set its internal force f of
+    eq. 57', controller/internal_force.py) on the planned motion exceeds F0*, in s.
 
     Sampled on the simulation grid, each edge refined by bisection to 1e-9 s.
     """
@@ -339,10 +433,18 @@ def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple
     dt = scenario.sim.plan_timestep if dt is None else dt
     T = scenario.trajectory.duration
     t = np.arange(int(round(T / dt)) + 1) * dt
-    over = np.abs(planned_F0(scenario, t)) > F0_max
+    S = ActuationSet(tuple(scenario.control.actuated))
+    if S == PAPER_SET:
+        force = planned_F0
+    else:
+
+        def force(sc: Scenario, tt: np.ndarray) -> np.ndarray:
+            return planned_internal_force(sc, S, tt)
+
+    over = np.abs(force(scenario, t)) > F0_max
 
     def g(tt: float) -> bool:
-        return bool(abs(planned_F0(scenario, np.array([tt]))[0]) > F0_max)
+        return bool(abs(force(scenario, np.array([tt]))[0]) > F0_max)
 
     def edge(lo: float, hi: float, rising: bool) -> float:
         while hi - lo > 1e-9:

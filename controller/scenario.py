@@ -454,11 +454,11 @@ def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], 
                 f"{src}: [control] window = [{t0}, {t1}] must satisfy 0 <= t0 < t1 <= "
                 f"duration = {T} s"
             )
-    if scn.control.method == "paper" and scn.control.actuated != ("L1", "L2", "R1"):
+    if scn.control.method == "paper" and len(scn.control.actuated) != 3:
         src = _sources(source, given, "control.method", "control.actuated")
         raise ScenarioError(
-            f"{src}: [control] method = 'paper' is derived for L1-L2-R1 only (section 7), "
-            f"not for {'-'.join(scn.control.actuated)}; use method = 'none'"
+            f"{src}: [control] method = 'paper' bounds the internal force of a non-redundant "
+            f"set (3 joints), got {'-'.join(scn.control.actuated)}; use method = 'redundant'"
         )
     _check_method(scn, source, given)
     _check_checks(scn, source, given)

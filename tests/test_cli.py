@@ -127,8 +127,8 @@ def test_plan_with_method_none_through_the_asc_is_not_completed(tmp_path, capsys
         (["--set", "system.m3=inf"], "m3 must be finite"),
         (["--set", 'control.method="magic"'], "method must be one of"),
         (
-            ["--set", "control.method=paper", "--set", 'control.actuated=["L1","L2","R2"]'],
-            "derived for L1-L2-R1 only",
+            ["--set", "control.method=paper", "--set", 'control.actuated=["L1","L2","R1","R2"]'],
+            "bounds the internal force of a non-redundant set",
         ),
         (["--set", "noequals"], "expected section.key=value"),
     ],

@@ -17,7 +17,9 @@ import pytest
 
 from controller.compiled import fast
 from controller.errors import TestbedError
-from controller.law import ASCLaw
+from controller.actuation import NONREDUNDANT_SETS
+from controller.law import ASCLaw, threshold_windows
+from controller.scenario import load_scenario
 from controller.params import ControlParams, Scenario, SystemParams, TrajectoryParams
 from experiments.sim.model import MEASURED_SIM
 from experiments.sim.simulate import run_mujoco
@@ -107,6 +109,55 @@ def test_kernel_matches_the_vectorised_reference(name):
     assert (counts["inside"] > 20) == (law.ctrl.method == "paper")
 
 
+@pytest.mark.parametrize("S", [S.name for S in NONREDUNDANT_SETS])
+def test_kernel_covers_every_set(S):
+    """The general route (controller/internal_force.py) compiled: against the Python law
+    (numpy's LAPACK QR; 1e-10) and the 9x9 reference route (1e-7: near an ASC the 9x9 solve
+    loses digits the reduced one keeps); threshold windows, and the state window."""
+    act = '["' + '","'.join(S.split("-")) + '"]'
+    rng = np.random.default_rng(zlib.crc32(S.encode()))
+    counts = {"ok": 0, "inside": 0, "raised": 0}
+    for window in ("threshold", "state"):
+        scn = load_scenario("", S, [f"control.actuated={act}", f'control.window="{window}"'])
+        law = ASCLaw(scn)
+        fl = fast.FastLaw(law)
+        assert fl.supported
+        T = scn.trajectory.duration
+        ts = list(rng.uniform(0.0, T, 15))
+        for a, b in threshold_windows(scn):
+            ts += list(rng.uniform(a, b, 15))
+        for t in ts:
+            qs, dqs, _ = law.plan.joints(np.asarray(t))
+            thR, dthR = qs[3:6] + rng.normal(0.0, 0.01, 3), dqs[3:6] + rng.normal(0.0, 0.1, 3)
+            law.reset()
+            py, py_exc = _outcome(law.evaluate, t, thR, dthR)
+            law.reset()
+            fl.buf[fast.BUF_ACTIVE] = 0.0
+            got, got_exc = _outcome(fl.evaluate, t, thR, dthR)
+            if py_exc is not None:
+                counts["raised"] += 1
+                assert str(got_exc) == str(py_exc)
+                continue
+            law.reset()
+            ref, ref_exc = _outcome(law.evaluate_reference, t, thR, dthR)
+            assert got_exc is None and ref_exc is None, (got_exc, ref_exc)
+            counts["ok"] += 1
+            counts["inside"] += py.in_window
+            assert got.in_window == py.in_window == ref.in_window
+            for field in ("tau", "lam", "q", "dq", "ddq"):
+                _close(getattr(got, field), getattr(py, field))
+                a, b = getattr(got, field), getattr(ref, field)
+                assert np.abs(a - b).max() <= 1e-7 * np.abs(b).max(), field
+            lam_scale = np.abs(py.lam).max()
+            _close(got.F0, py.F0, scale=max(abs(py.F0), lam_scale))
+            assert abs(got.F0 - ref.F0) <= 1e-7 * max(abs(ref.F0), lam_scale)
+            ah_scale = max(np.abs(py.alpha_hat).max(), np.abs(py.alpha).max())
+            _close(got.alpha_hat, py.alpha_hat, scale=ah_scale)
+    assert counts["ok"] >= 25, counts
+    crosses = bool(threshold_windows(load_scenario("", S, [f"control.actuated={act}"])))
+    assert (counts["inside"] > 5) == crosses, counts
+
+
 def test_unsupported_laws_fall_back_to_the_python_law():
     law = ASCLaw(Scenario(control=ControlParams(actuated=("L1", "L2", "R1", "R2"), method="none")))
     fl = fast.FastLaw(law)
@@ -163,7 +214,8 @@ def _mj(**control):
 
 @pytest.mark.parametrize("native", [True, False], ids=["native_callback", "python_callback"])
 @pytest.mark.parametrize(
-    "control", [{}, {"window": (0.1, 0.2)}], ids=["paper", "window_0.1-0.2"]
+    "control", [{}, {"window": (0.1, 0.2)}, {"window": (0.1, 0.2), "actuated": ("L1", "R1", "R2")}],
+    ids=["paper", "window_0.1-0.2", "L1-R1-R2_window_0.1-0.2"],
 )
 def test_mujoco_run_is_the_same_with_the_kernel_and_the_python_law(control, native):
     scn = _mj(**control)
@@ -174,13 +226,18 @@ def test_mujoco_run_is_the_same_with_the_kernel_and_the_python_law(control, nati
     assert len(a.t) == len(b.t) == 301
     np.testing.assert_array_equal(a.in_window, b.in_window)
     assert a.in_window.any() == ("window" in control)
-    # measured: bitwise equal outside the window; inside ≤ 2e-15 relative, α̂ 1.8e-13 (E0 of
-    # eq. 51 cancels where F0 ≈ F0_raw)
-    for field, rtol in [(f, 1e-12) for f in ("q", "dq", "tau", "lam", "F0", "F0_raw")] + [
-        ("alpha_hat", 1e-11)
-    ]:
+    # measured (L1-L2-R1): bitwise equal outside the window; inside ≤ 2e-15 relative, α̂
+    # 1.8e-13 (E0 of eq. 51 cancels where F0 ≈ F0_raw). Another set: the kernel's QR and
+    # numpy's LAPACK QR round differently, and the difference grows over 1200 steps (measured
+    # 2.3e-12 for q̇, 2.7e-12 for α̂)
+    general = "actuated" in control
+    for field, rtol in [(f, 1e-10 if general else 1e-12)
+                        for f in ("q", "dq", "tau", "lam", "F0", "F0_raw")] + [
+        ("alpha_hat", 1e-9 if general else 1e-11)
+    ]:  # fmt: skip
         x, y = getattr(a, field), getattr(b, field)
-        assert np.abs(x - y).max() <= rtol * max(np.abs(y).max(), 1e-300), field
+        err = np.abs(x - y).max() / max(np.abs(y).max(), 1e-300)
+        assert err <= rtol, field
     np.testing.assert_allclose(a.extra["mj_lam_R_x"], b.extra["mj_lam_R_x"], rtol=0, atol=1e-9)
 
 

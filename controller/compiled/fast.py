@@ -76,7 +76,11 @@ _X0, _Y0, _TH0, _VX, _VY, _W, _SIGL, _SIGR = range(12, 20)
 _KP, _KD, _F0MAX, _WI1, _WI2, _WI3, _PAPER, _SING = range(20, 28)
 _WSTATE, _EPS, _EPSOFF = range(28, 31)
 """Window "state" (1.0) and its thresholds epsilon, epsilon_off (controller.law)."""
-N_PARAMS = 31
+_GEN, _J1, _J2, _J3, _AC1, _AC2, _AC3, _PTO, _PFROM = range(31, 40)
+"""The general route (1.0: a set other than L1-L2-R1), the passive joints (q indices 0..5,
+in the order L1..R3), the actuated ones (the order of ctrl), and the pair of passive joints
+whose line carries the internal force f (controller.internal_force.force_pair)."""
+N_PARAMS = 40
 
 BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
 BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
@@ -210,23 +214,239 @@ def _wrap(a):
     return math.atan2(math.sin(a), math.cos(a))
 
 
-def _paper_sine(p, buf):
-    """s_S of L1-L2-R1 (controller.asc.asc_sine) at the chain state in buf: the signed sine of
-    the largest angle of the triangle of the passive joints L3 (B), R2 (elbow R), R3 (D)."""
-    a0, a1, a2 = p[_A0], p[_A1], p[_A2]
-    q = BUF_Q
-    t1L, t12L, t1R = buf[q], buf[q] + buf[q + 1], buf[q + 3]
-    t12R = t1R + buf[q + 4]
-    bx = a1 * math.cos(t1L) + a2 * math.cos(t12L)
-    by = a1 * math.sin(t1L) + a2 * math.sin(t12L)
-    ex, ey = a0 + a1 * math.cos(t1R), a1 * math.sin(t1R)
-    dx, dy = ex + a2 * math.cos(t12R), ey + a2 * math.sin(t12R)
-    ux, uy, vx, vy = ex - bx, ey - by, dx - bx, dy - by
+def _jpos(p, buf, j):
+    """(x, y) of joint j (0..5 = L1..R3) of the chain state in buf, m."""
+    a1, a2 = p[_A1], p[_A2]
+    k = 0 if j < 3 else 3
+    bx = 0.0 if j < 3 else p[_A0]
+    if j == k:
+        return bx, 0.0
+    t1 = buf[BUF_Q + k]
+    x, y = bx + a1 * math.cos(t1), a1 * math.sin(t1)
+    if j == k + 1:
+        return x, y
+    t12 = t1 + buf[BUF_Q + k + 1]
+    return x + a2 * math.cos(t12), y + a2 * math.sin(t12)
+
+
+def _set_sine(p, buf):
+    """s_S (controller.asc.asc_sine) at the chain state in buf: the signed sine of the largest
+    angle of the triangle of the passive joints p[_J1..3] (for L1-L2-R1: B, elbow R, D)."""
+    x1, y1 = _jpos(p, buf, int(p[_J1]))
+    x2, y2 = _jpos(p, buf, int(p[_J2]))
+    x3, y3 = _jpos(p, buf, int(p[_J3]))
+    ux, uy, vx, vy = x2 - x1, y2 - y1, x3 - x1, y3 - y1
     cross = ux * vy - uy * vx
-    d1, d2, d3 = math.hypot(ux, uy), math.hypot(vx, vy), math.hypot(dx - ex, dy - ey)
+    d1, d2, d3 = math.hypot(ux, uy), math.hypot(vx, vy), math.hypot(x3 - x2, y3 - y2)
     longest = max(d1, max(d2, d3))
     den = d2 * d3 if longest == d1 else (d1 * d3 if longest == d2 else d1 * d2)
     return cross / den if den > 0.0 else 0.0
+
+
+def _m_rows(p, buf, out, gravity):
+    """out (9,) = M q̈ + h(q, q̇) of the chain state in buf (controller.dynamics), or M q̈
+    alone (gravity False, q̇ taken as 0)."""
+    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
+    a1, b1, b2, m1, m2 = p[_A1], p[_B1], p[_B2], p[_M1], p[_M2]
+    g = p[_G] if gravity else 0.0
+    for k in (0, 3):
+        th1, th2, e1, e2 = buf[q + k], buf[q + k + 1], buf[ddq + k], buf[ddq + k + 1]
+        c2 = math.cos(th2)
+        I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
+        I12 = m2 * b2 * (a1 * c2 + b2)
+        I2 = m2 * b2 * b2
+        out[k] = I1 * e1 + I12 * e2
+        out[k + 1] = I12 * e1 + I2 * e2
+        out[k + 2] = 0.0
+        if gravity:
+            d1, d2 = buf[dq + k], buf[dq + k + 1]
+            mab = m2 * a1 * b2 * math.sin(th2)
+            G12c = m2 * g * b2 * math.cos(th1 + th2)
+            out[k] += -mab * d2 * (2 * d1 + d2) + g * (m1 * b1 + m2 * a1) * math.cos(th1) + G12c
+            out[k + 1] += mab * d1 * d1 + G12c
+    out[6] = p[_M3] * buf[ddq + 6]
+    out[7] = p[_M3] * (buf[ddq + 7] + g)
+    out[8] = p[_I3] * buf[ddq + 8]
+
+
+def _jac_t(p, buf, JT):
+    """JT (9, 6) = Φ_qᵀ at the chain state in buf (controller.dynamics.constraint_jacobian)."""
+    a1, a2, b3 = p[_A1], p[_A2], p[_B3]
+    for i in range(9):
+        for c in range(6):
+            JT[i, c] = 0.0
+    tb = buf[BUF_Q + 8]
+    for i in range(2):
+        k, r, s = 3 * i, 3 * i, -1.0 if i == 0 else 1.0
+        t1 = buf[BUF_Q + k]
+        t12 = t1 + buf[BUF_Q + k + 1]
+        s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
+        JT[k, r] = -(a1 * s1 + a2 * s12)
+        JT[k + 1, r] = -a2 * s12
+        JT[k, r + 1] = a1 * c1 + a2 * c12
+        JT[k + 1, r + 1] = a2 * c12
+        JT[k, r + 2] = JT[k + 1, r + 2] = JT[k + 2, r + 2] = 1.0
+        JT[6, r] = -1.0
+        JT[7, r + 1] = -1.0
+        JT[8, r] = s * b3 * math.sin(tb)
+        JT[8, r + 1] = -s * b3 * math.cos(tb)
+        JT[8, r + 2] = -1.0
+
+
+def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
+    """Steps 3-5 for a set other than L1-L2-R1 (controller.internal_force; the same algorithm
+    as ASCLaw._evaluate_set, Householder QR written out): the chain state for α is in buf.
+    Fills buf, returns STATUS_*."""
+    sc = np.empty(9 + 54 + 36 + 30 + 30 + 5 + 6 + 6 + 6 + 6 + 27)
+    b, JT = sc[0:9], sc[9:63].reshape(9, 6)
+    G, C = sc[63:99].reshape(6, 6), sc[99:129].reshape(6, 5)
+    V, beta = sc[129:159].reshape(5, 6), sc[159:164]
+    vg, w, y, Gg, dK = sc[164:170], sc[170:176], sc[176:182], sc[182:188], sc[188:215]
+    P0, P1, P2 = int(p[_J1]), int(p[_J2]), int(p[_J3])
+    _m_rows(p, buf, b, True)
+    _jac_t(p, buf, JT)
+    for c in range(6):
+        G[0, c], G[1, c], G[2, c] = JT[P0, c], JT[P1, c], JT[P2, c]
+        G[3, c], G[4, c], G[5, c] = JT[6, c], JT[7, c], JT[8, c]
+    # g: f's direction u (from the pair's second joint to its first), at λR's force rows
+    xt, yt = _jpos(p, buf, int(p[_PTO]))
+    xf, yf = _jpos(p, buf, int(p[_PFROM]))
+    ux, uy = xt - xf, yt - yf
+    n = math.hypot(ux, uy)
+    if not n >= 1e-12:
+        return STATUS_FALLBACK
+    ux, uy = ux / n, uy / n
+    for r in range(6):
+        Gg[r] = G[r, 3] * ux + G[r, 4] * uy
+    # P_g: columns 2-6 of I - v vᵀ / (vᵀv / 2), v = g + e1 (g[0] = 0); C = G P_g
+    for r in range(6):
+        vg[r] = 0.0
+    vg[0], vg[3], vg[4] = 1.0, ux, uy
+    bg = 2.0 / (1.0 + ux * ux + uy * uy)
+    for r in range(6):
+        Gv = G[r, 0] + G[r, 3] * ux + G[r, 4] * uy
+        for c in range(5):
+            C[r, c] = G[r, c + 1] - Gv * bg * vg[c + 1]
+    # Householder QR of C (6 x 5): C becomes R above the diagonal, reflectors in V, beta
+    for j in range(5):
+        nx = 0.0
+        for r in range(j, 6):
+            nx += C[r, j] * C[r, j]
+        nx = math.sqrt(nx)
+        alpha = -nx if C[j, j] >= 0.0 else nx
+        vv = 0.0
+        for r in range(6):
+            V[j, r] = C[r, j] if r >= j else 0.0
+        V[j, j] -= alpha
+        for r in range(j, 6):
+            vv += V[j, r] * V[j, r]
+        beta[j] = 2.0 / vv if vv > 0.0 else 0.0
+        for c in range(j, 5):
+            d = 0.0
+            for r in range(j, 6):
+                d += V[j, r] * C[r, c]
+            d *= beta[j]
+            for r in range(j, 6):
+                C[r, c] -= d * V[j, r]
+    # w = Q e6 = H0 H1 ... H4 e6
+    for r in range(6):
+        w[r] = 0.0
+    w[5] = 1.0
+    for j in range(4, -1, -1):
+        d = 0.0
+        for r in range(j, 6):
+            d += V[j, r] * w[r]
+        d *= beta[j]
+        for r in range(j, 6):
+            w[r] -= d * V[j, r]
+    s = 0.0
+    for r in range(6):
+        s += w[r] * Gg[r]
+    H = w[0] * b[P0] + w[1] * b[P1] + w[2] * b[P2] + w[3] * b[6] + w[4] * b[7] + w[5] * b[8]
+    if s != 0.0:
+        fr = H / s
+    elif H == 0.0:
+        fr = 0.0
+    else:
+        fr = math.copysign(math.inf, H)
+    f = fr
+    h1 = h2 = h3 = 0.0
+    if active:
+        for i in range(3):  # K_i = wᵀ (M ∂q̈/∂θ̈R_i)_P, ∂q̈/∂θ̈R_i: the chain at zero velocity
+            if _chain(p, t1, t2, t3, 0.0, 0.0, 0.0, 1.0 if i == 0 else 0.0,
+                      1.0 if i == 1 else 0.0, 1.0 if i == 2 else 0.0, buf) != 0:  # fmt: skip
+                return STATUS_CHAIN_L2
+            _m_rows(p, buf, dK[9 * i:9 * i + 9], False)
+        K1 = K2 = K3 = 0.0
+        for r, row in enumerate((P0, P1, P2, 6, 7, 8)):
+            K1 += w[r] * dK[row]
+            K2 += w[r] * dK[9 + row]
+            K3 += w[r] * dK[18 + row]
+        z0 = H / (2.0 * p[_F0MAX])
+        den = s * s + z0 * z0
+        f = H * s / den if den > 0.0 else 0.0  # eq. 58'
+        E = s * f - H  # eq. 51'
+        w1, w2, w3 = p[_WI1] * K1, p[_WI2] * K2, p[_WI3] * K3
+        wK = w1 * K1 + w2 * K2 + w3 * K3
+        if not wK > 0.0:
+            return STATUS_DEGENERATE
+        r0 = E / wK  # eq. 56'
+        h1, h2, h3 = w1 * r0, w2 * r0, w3 * r0
+        if _chain(p, t1, t2, t3, d1, d2, d3, al1 + h1, al2 + h2, al3 + h3, buf) != 0:
+            return STATUS_CHAIN_L2
+        _m_rows(p, buf, b, True)
+    buf[BUF_F0R], buf[BUF_F0], buf[BUF_IN] = fr, f, 1.0 if active else 0.0
+    buf[BUF_ALPHA], buf[BUF_ALPHA + 1], buf[BUF_ALPHA + 2] = al1, al2, al3
+    buf[BUF_AHAT], buf[BUF_AHAT + 1], buf[BUF_AHAT + 2] = h1, h2, h3
+    if not math.isfinite(f):
+        return STATUS_FALLBACK
+    # μ: R μ = (Qᵀ (b_P - G g f))[:5]; λ = P_g (0, μ) + g f; τ = b_A - (Φ_qᵀ λ)_A
+    y[0], y[1], y[2] = b[P0] - Gg[0] * f, b[P1] - Gg[1] * f, b[P2] - Gg[2] * f
+    y[3], y[4], y[5] = b[6] - Gg[3] * f, b[7] - Gg[4] * f, b[8] - Gg[5] * f
+    for j in range(5):
+        d = 0.0
+        for r in range(j, 6):
+            d += V[j, r] * y[r]
+        d *= beta[j]
+        for r in range(j, 6):
+            y[r] -= d * V[j, r]
+    for j in range(4, -1, -1):  # back substitution into y[1..5] = μ (y[0] = 0 after)
+        acc = y[j]
+        for c in range(j + 1, 5):
+            acc -= C[j, c] * y[c + 1]
+        y[j + 1] = acc / C[j, j]
+    y[0] = 0.0
+    d = bg * (y[0] * vg[0] + y[3] * vg[3] + y[4] * vg[4])
+    for r in range(6):
+        y[r] -= d * vg[r]
+    y[3] += ux * f
+    y[4] += uy * f
+    for r in range(6):
+        buf[BUF_LAM + r] = y[r]
+    for i, row in enumerate((int(p[_AC1]), int(p[_AC2]), int(p[_AC3]))):
+        acc = b[row]
+        for c in range(6):
+            acc -= JT[row, c] * y[c]
+        if not math.isfinite(acc):
+            return STATUS_FALLBACK
+        buf[BUF_TAU + i] = acc
+    return STATUS_OK
+
+
+def _active(t, p, win, buf):
+    """Whether the method acts at t and the chain state in buf: a time window, or the
+    hysteresis of the state window on |s_S| (kept in buf[BUF_ACTIVE])."""
+    if p[_PAPER] == 0.0:
+        return False
+    if p[_WSTATE] != 0.0:
+        m = abs(_set_sine(p, buf))
+        active = m < (p[_EPSOFF] if buf[BUF_ACTIVE] != 0.0 else p[_EPS])
+        buf[BUF_ACTIVE] = 1.0 if active else 0.0
+        return active
+    for i in range(win.shape[0]):
+        if win[i, 0] <= t and t <= win[i, 1]:
+            return True
+    return False
 
 
 def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
@@ -263,6 +483,9 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     # 3. chain state and eq. 49 terms (h0_terms)
     if _chain(p, t1, t2, t3, d1, d2, d3, al1, al2, al3, buf) != 0:
         return STATUS_CHAIN_L
+    if p[_GEN] != 0.0:  # another set: its internal force (controller.internal_force)
+        return _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, _active(t, p, win, buf),
+                        p, buf)  # fmt: skip
     a3, m3, I3, m2, b2, g = p[_A3], p[_M3], p[_I3], p[_M2], p[_B2], p[_G]
     b3 = p[_B3]
     dd1, dd12 = d1, d1 + d2
@@ -286,16 +509,7 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
         F0r = 0.0
     else:
         F0r = math.copysign(math.inf, H0)
-    active = False
-    if p[_PAPER] != 0.0 and p[_WSTATE] != 0.0:  # hysteresis on |s_S| of the state
-        m = abs(_paper_sine(p, buf))
-        active = m < (p[_EPSOFF] if buf[BUF_ACTIVE] != 0.0 else p[_EPS])
-        buf[BUF_ACTIVE] = 1.0 if active else 0.0
-    elif p[_PAPER] != 0.0:
-        for i in range(win.shape[0]):
-            if win[i, 0] <= t and t <= win[i, 1]:
-                active = True
-                break
+    active = _active(t, p, win, buf)
     F0 = F0r
     h1 = h2 = h3 = 0.0
     if active:
@@ -413,7 +627,12 @@ if AVAILABLE:
     _arm_rows = _jit(_arm_rows)
     _paper_route = _jit(_paper_route)
     _wrap = _jit(_wrap)
-    _paper_sine = _jit(_paper_sine)
+    _jpos = _jit(_jpos)
+    _set_sine = _jit(_set_sine)
+    _m_rows = _jit(_m_rows)
+    _jac_t = _jit(_jac_t)
+    _general = _jit(_general)
+    _active = _jit(_active)
     _law = _jit(_law)
     law_kernel = _jit(law_kernel)
     call_peaks = _jit(call_peaks)
@@ -464,7 +683,8 @@ def output_from_row(b: np.ndarray):
     )
 
 
-_MIRRORED = ("evaluate", "command", "planned_joints", "in_window", "_deviation")
+_MIRRORED = ("evaluate", "command", "planned_joints", "in_window", "_deviation",
+             "_evaluate_set", "_is_active", "bounded_F0", "bounded_force")
 
 
 def _plain_law(law) -> bool:
@@ -488,8 +708,8 @@ class FastLaw:
 
         self.law = law
         sys, tr, k = law.sys, law.scenario.trajectory, law.ctrl
-        self.supported = bool(AVAILABLE and law.S == PAPER_SET and _plain_law(law))
-        """True if the kernel covers this law: set L1-L2-R1, numba importable, and none of
+        self.supported = bool(AVAILABLE and not law.S.redundant and _plain_law(law))
+        """True if the kernel covers this law: a 3-joint set, numba importable, and none of
         the methods the kernel mirrors is overridden by a subclass (e.g. controller/methods)."""
         p = np.zeros(N_PARAMS)
         p[_A0:_I3 + 1] = (
@@ -504,6 +724,14 @@ class FastLaw:
         p[_WI1:_WI3 + 1] = law._winv
         p[_PAPER] = 1.0 if getattr(law, "guarded", k.method == "paper") else 0.0
         p[_SING] = SINGULAR_SIN_THETA2
+        if not law.S.redundant:
+            from controller.internal_force import force_pair
+            from controller.params import JOINTS
+
+            p[_GEN] = 0.0 if law.S == PAPER_SET else 1.0
+            p[_J1:_J3 + 1] = [JOINTS.index(j) for j in law.S.unactuated]
+            p[_AC1:_AC3 + 1] = law.S.indices
+            p[_PTO:_PFROM + 1] = [JOINTS.index(j) for j in force_pair(law.S)]
         if getattr(law, "state_window", False):
             p[_WSTATE], p[_EPS], p[_EPSOFF] = 1.0, law.epsilon, law.epsilon_off
         self.params = p

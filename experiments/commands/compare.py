@@ -6,7 +6,8 @@
 The scenario gives the motion, the system and the nominal (non-redundant) actuation set; each
 method overrides only ``control.method`` (and, for "redundant", ``control.actuated``):
 
-* "paper", "consistent": derived for L1-L2-R1 (eq. 49); left out for another nominal set;
+* "consistent": derived for L1-L2-R1 (eq. 49); left out for another nominal set ("paper"
+  works for every 3-joint set, controller/internal_force.py);
 * "none": the plain PD law on the nominal set: expected to fail at its ASC;
 * "redundant": ``--redundant-set`` or, by default, the nominal set plus the passive joint that
   keeps it best conditioned over the planned motion
@@ -84,7 +85,7 @@ def method_overrides(
             raise ScenarioError(
                 f"--methods: unknown method {m!r}; methods are {', '.join(METHODS)}"
             )
-        if m in ("paper", "consistent") and nominal != PAPER_SET:
+        if m == "consistent" and nominal != PAPER_SET:
             skipped[m] = f"derived for {PAPER_SET.name} only (nominal set {nominal.name})"
             continue
         sets = [f"control.method={m}"]

@@ -23,7 +23,7 @@ from controller.params import SystemParams
 
 __all__ = [
     "asc_measure", "asc_sine", "collinearity", "smallest_singular_value", "crossing_times",
-    "all_crossings",
+    "all_crossings", "reachable", "workspace_sine",
 ]
 
 
@@ -136,4 +136,35 @@ def all_crossings(
         out[S.name] = crossing_times(
             t, m, refine=lambda tt, S=S: float(asc_measure(sys, S, q_of_t(np.array([tt])))[0])
         )
+    return out
+
+
+def reachable(sys: SystemParams, pose: npt.ArrayLike) -> np.ndarray:
+    """(...,) True where both arms reach the object pose (x_p, y_p, θb) and neither is singular
+    (|sin θ2j| ≥ SINGULAR_SIN_THETA2, controller.kinematics)."""
+    from controller.kinematics import SINGULAR_SIN_THETA2, wrist_motion
+
+    pose = np.asarray(pose, dtype=float)
+    zero = np.zeros_like(pose)
+    ok = np.ones(pose.shape[:-1], dtype=bool)
+    for w, _, _ in wrist_motion(sys, pose, zero, zero).values():
+        c2 = (w[..., 0] ** 2 + w[..., 1] ** 2 - sys.a1**2 - sys.a2**2) / (2.0 * sys.a1 * sys.a2)
+        s2sq = 1.0 - c2 * c2
+        ok &= s2sq >= SINGULAR_SIN_THETA2**2
+    return ok
+
+
+def workspace_sine(sys: SystemParams, S: ActuationSet, pose: npt.ArrayLike,
+                   elbows: tuple[int, int]) -> np.ndarray:  # fmt: skip
+    """s_S (:func:`asc_sine`) at object poses (..., 3) with the elbow signs (σL, σR); NaN where
+    the pose is not :func:`reachable`. Its zero set at fixed θb is the ASC locus of S in
+    (x_p, y_p)."""
+    from controller.kinematics import object_to_joints
+
+    pose = np.asarray(pose, dtype=float)
+    ok = reachable(sys, pose)
+    out = np.full(pose.shape[:-1], np.nan)
+    if np.any(ok):
+        q = object_to_joints(sys, pose[ok], elbows=elbows)[0]
+        out[ok] = asc_sine(sys, S, q)
     return out

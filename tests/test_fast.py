@@ -15,12 +15,12 @@ import zlib
 import numpy as np
 import pytest
 
+from controller.actuation import NONREDUNDANT_SETS
 from controller.compiled import fast
 from controller.errors import TestbedError
-from controller.actuation import NONREDUNDANT_SETS
 from controller.law import ASCLaw, threshold_windows
-from controller.scenario import load_scenario
 from controller.params import ControlParams, Scenario, SystemParams, TrajectoryParams
+from controller.scenario import load_scenario
 from experiments.sim.model import MEASURED_SIM
 from experiments.sim.simulate import run_mujoco
 

@@ -28,7 +28,6 @@ for bad input.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
@@ -196,7 +195,8 @@ def set_map(scenario: Scenario, S: ActuationSet, n: int = 301,
     t = plan.times(min(scenario.sim.plan_timestep, 0.01))
     path = plan.pose(t)[0]
     crossings = planned_asc_times(scenario, (S,))[S.name]
-    ths = [(th, f"θb = {th:.3f} rad") for th in thetas] if thetas else thetas_of(scenario, crossings)
+    ths = ([(th, f"θb = {th:.3f} rad") for th in thetas] if thetas
+           else thetas_of(scenario, crossings))  # fmt: skip
     variants = elbow_variants(S, tuple(tr.elbows))
     loci, worst, nv, nsame = [], 0.0, 0, 0
     for th, label in ths:
@@ -368,10 +368,11 @@ def cmd_map(args: argparse.Namespace) -> int:
         maps.append(m)
         c = m["checks"]
         far = max((x["distance_m"] for x in c["crossings"]), default=0.0)
-        print(f"{S.name:9s} loci at {len({lc['theta_b'] for lc in m['loci']})} θb, "
-              f"{len(c['crossings'])} crossing(s); max |s_S| on the locus {c['locus_max_abs_sine']:.1e} "
-              f"(≤ {LOCUS_TOL:g}); crossings ≤ {1e3 * far:.2f} mm from it "
-              f"(≤ {2e3 * c['grid_spacing_m']:.2f}): {'ok' if c['passed'] else 'FAILED'}")  # fmt: skip
+        n_th = len({lc["theta_b"] for lc in m["loci"]})
+        print(f"{S.name:9s} loci at {n_th} θb, {len(c['crossings'])} crossing(s); max |s_S| on "
+              f"the locus {c['locus_max_abs_sine']:.1e} (≤ {LOCUS_TOL:g}); crossings ≤ "
+              f"{1e3 * far:.2f} mm from it (≤ {2e3 * c['grid_spacing_m']:.2f}): "
+              f"{'ok' if c['passed'] else 'FAILED'}")  # fmt: skip
     if args.all:
         _save_grid(maps, scn, out / "maps.png")
     write_json(out / "map_checks.json",

@@ -279,3 +279,27 @@ def test_native_callback_finds_the_time_and_is_inert_without_a_context():
     finally:
         mujoco.set_mjcb_control(None)
     np.testing.assert_array_equal(data.ctrl, 7.0)
+
+
+def test_kernel_caches_are_stamped_with_every_controller_source(tmp_path):
+    """numba stamps a cached function with its own file only; the kernels' stamp also holds a
+    hash of every controller source (controller/compiled/cache.py), so an edit of fast.py
+    invalidates the native callback that compiles fast._law into itself."""
+    import shutil
+
+    from controller.compiled import cache, native
+
+    cb = native._build()
+    for disp in (cb, fast._law, fast.control_kernel):
+        loc = disp._cache._impl._locator
+        assert type(loc).__name__.startswith("Kernel"), type(loc)
+        stamp = loc.get_source_stamp()
+        assert stamp[1] == cache.KERNEL_HASH
+    root = tmp_path / "pkg"
+    shutil.copytree(cache.PACKAGE_ROOT / "controller", root / "controller",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    h0 = cache.source_hash(root)
+    assert h0 == cache.source_hash(cache.PACKAGE_ROOT)
+    f = root / "controller" / "compiled" / "fast.py"
+    f.write_text(f.read_text() + "\n# an edit\n")
+    assert cache.source_hash(root) != h0

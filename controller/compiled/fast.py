@@ -13,16 +13,20 @@ the call:
 5. torques (T1L, T2L, T1R) and λ by the paper's route (eqs. 34-48, scalar.paper_route), also
    for method "none" while F0 of eq. 57 is finite (as evaluate does).
 
+For every other 3-joint set steps 3-5 are the general route of controller/internal_force.py
+(:func:`_general`: the set's internal force f, by a 3x3 reduction of the 6x6 system; the
+Python law takes the 6x6 QR route, the two agree to 1e-12).
+
 What the kernel does not do, it reports by a status code instead of raising (no exceptions
 in compiled code): an arm that cannot reach or is singular, and F0 = ±inf exactly at an ASC
-with method "none" (evaluate then uses the general 9x9 solve). :class:`FastLaw` answers a
-non-zero status by calling the Python ``evaluate`` at the same state, which raises the same
-KinematicsError (same message) or returns the general-solve result. Decision: sets other
-than L1-L2-R1 are not compiled; :attr:`FastLaw.supported` is False for them and callers use
-``evaluate`` (the general solve dominates their cost anyway).
+with method "none". :class:`FastLaw` answers a non-zero status by calling the Python
+``evaluate`` at the same state, which raises the same KinematicsError or ActuationError (same
+message). Redundant sets and the methods of controller/methods are not compiled
+(:attr:`FastLaw.supported` is False; callers use ``evaluate``).
 
 No allocation per call: the kernel writes into preallocated arrays (the simulator's ctrl and
-a 45-float buffer, layout ``BUF_*``). Compiled with ``cache=True`` (compile cost once per
+a BUF_SIZE-float buffer: the BUF_OUT floats of the output, layout ``BUF_*``, then the general
+route's scratch). Compiled with ``cache=True`` (compile cost once per
 machine, in ``controller/__pycache__`` or numba's user cache); if no cache directory is
 writable the kernel is compiled without cache, and without numba :data:`AVAILABLE` is False.
 """
@@ -41,6 +45,7 @@ from controller.kinematics import SINGULAR_SIN_THETA2
 __all__ = [
     "AVAILABLE",
     "BUF_SIZE",
+    "BUF_OUT",
     "STATUS_OK",
     "STATUS_FALLBACK",
     "FastLaw",
@@ -85,9 +90,13 @@ N_PARAMS = 40
 BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
 BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
 BUF_ACTIVE = 45
-BUF_SIZE = 46
+BUF_OUT = 46
 """Buffer layout: τ (3), λ (6), F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9),
-and the state window's flag (kept from call to call)."""
+and the state window's flag (kept from call to call): the first BUF_OUT floats, what a
+sample keeps."""
+BUF_WORK = BUF_OUT
+BUF_SIZE = BUF_WORK + 117
+"""The whole buffer: the output, then the general route's scratch (117 floats)."""
 
 
 def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):
@@ -243,126 +252,81 @@ def _set_sine(p, buf):
     return cross / den if den > 0.0 else 0.0
 
 
-def _m_rows(p, buf, out, gravity):
-    """out (9,) = M q̈ + h(q, q̇) of the chain state in buf (controller.dynamics), or M q̈
-    alone (gravity False, q̇ taken as 0)."""
+def _rows_jac(p, buf, b, JT):
+    """b (9,) = M q̈ + h (controller.dynamics.mass_matrix, bias) and JT = Φ_qᵀ (54,: 9 x 6
+    row-major, JT[6 i + c]; controller.dynamics.constraint_jacobian) at the chain state in buf,
+    one set of sines and cosines for both; returns (sin θb, cos θb)."""
     q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
-    a1, b1, b2, m1, m2 = p[_A1], p[_B1], p[_B2], p[_M1], p[_M2]
-    g = p[_G] if gravity else 0.0
-    for k in (0, 3):
-        th1, th2, e1, e2 = buf[q + k], buf[q + k + 1], buf[ddq + k], buf[ddq + k + 1]
-        c2 = math.cos(th2)
+    a1, a2, b1, b2, b3, m1, m2, g = p[_A1], p[_A2], p[_B1], p[_B2], p[_B3], p[_M1], p[_M2], p[_G]
+    for i in range(54):
+        JT[i] = 0.0
+    tb = buf[q + 8]
+    sb, cb = math.sin(tb), math.cos(tb)
+    I2 = m2 * b2 * b2
+    for i in range(2):
+        k, sgn = 3 * i, -1.0 if i == 0 else 1.0
+        th1, th2 = buf[q + k], buf[q + k + 1]
+        s1, c1 = math.sin(th1), math.cos(th1)
+        s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+        s2, c2 = math.sin(th2), math.cos(th2)
+        e1, e2, d1, d2 = buf[ddq + k], buf[ddq + k + 1], buf[dq + k], buf[dq + k + 1]
         I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
         I12 = m2 * b2 * (a1 * c2 + b2)
-        I2 = m2 * b2 * b2
-        out[k] = I1 * e1 + I12 * e2
-        out[k + 1] = I12 * e1 + I2 * e2
-        out[k + 2] = 0.0
-        if gravity:
-            d1, d2 = buf[dq + k], buf[dq + k + 1]
-            mab = m2 * a1 * b2 * math.sin(th2)
-            G12c = m2 * g * b2 * math.cos(th1 + th2)
-            out[k] += -mab * d2 * (2 * d1 + d2) + g * (m1 * b1 + m2 * a1) * math.cos(th1) + G12c
-            out[k + 1] += mab * d1 * d1 + G12c
-    out[6] = p[_M3] * buf[ddq + 6]
-    out[7] = p[_M3] * (buf[ddq + 7] + g)
-    out[8] = p[_I3] * buf[ddq + 8]
-
-
-def _jac_t(p, buf, JT):
-    """JT (9, 6) = Φ_qᵀ at the chain state in buf (controller.dynamics.constraint_jacobian)."""
-    a1, a2, b3 = p[_A1], p[_A2], p[_B3]
-    for i in range(9):
-        for c in range(6):
-            JT[i, c] = 0.0
-    tb = buf[BUF_Q + 8]
-    for i in range(2):
-        k, r, s = 3 * i, 3 * i, -1.0 if i == 0 else 1.0
-        t1 = buf[BUF_Q + k]
-        t12 = t1 + buf[BUF_Q + k + 1]
-        s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
-        JT[k, r] = -(a1 * s1 + a2 * s12)
-        JT[k + 1, r] = -a2 * s12
-        JT[k, r + 1] = a1 * c1 + a2 * c12
-        JT[k + 1, r + 1] = a2 * c12
-        JT[k, r + 2] = JT[k + 1, r + 2] = JT[k + 2, r + 2] = 1.0
-        JT[6, r] = -1.0
-        JT[7, r + 1] = -1.0
-        JT[8, r] = s * b3 * math.sin(tb)
-        JT[8, r + 1] = -s * b3 * math.cos(tb)
-        JT[8, r + 2] = -1.0
+        mab = m2 * a1 * b2 * s2
+        G12c = m2 * g * b2 * c12
+        b[k] = I1 * e1 + I12 * e2 - mab * d2 * (2 * d1 + d2) + g * (m1 * b1 + m2 * a1) * c1 + G12c
+        b[k + 1] = I12 * e1 + I2 * e2 + mab * d1 * d1 + G12c
+        b[k + 2] = 0.0
+        JT[6 * k + k] = -(a1 * s1 + a2 * s12)
+        JT[6 * (k + 1) + k] = -a2 * s12
+        JT[6 * k + k + 1] = a1 * c1 + a2 * c12
+        JT[6 * (k + 1) + k + 1] = a2 * c12
+        JT[6 * k + k + 2] = JT[6 * (k + 1) + k + 2] = JT[6 * (k + 2) + k + 2] = 1.0
+        JT[36 + k] = -1.0
+        JT[42 + k + 1] = -1.0
+        JT[48 + k] = sgn * b3 * sb
+        JT[48 + k + 1] = -sgn * b3 * cb
+        JT[48 + k + 2] = -1.0
+    b[6] = p[_M3] * buf[ddq + 6]
+    b[7] = p[_M3] * (buf[ddq + 7] + g)
+    b[8] = p[_I3] * buf[ddq + 8]
+    return sb, cb
 
 
 def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
-    """Steps 3-5 for a set other than L1-L2-R1 (controller.internal_force; the same algorithm
-    as ASCLaw._evaluate_set, Householder QR written out): the chain state for α is in buf.
-    Fills buf, returns STATUS_*."""
-    sc = np.empty(9 + 54 + 36 + 30 + 30 + 5 + 6 + 6 + 6 + 6 + 27)
-    b, JT = sc[0:9], sc[9:63].reshape(9, 6)
-    G, C = sc[63:99].reshape(6, 6), sc[99:129].reshape(6, 5)
-    V, beta = sc[129:159].reshape(5, 6), sc[159:164]
-    vg, w, y, Gg, dK = sc[164:170], sc[170:176], sc[176:182], sc[182:188], sc[188:215]
+    """Steps 3-5 for a set other than L1-L2-R1 (controller.internal_force), by a 3x3 reduction
+    of the 6x6 system: the object's rows give λL = F λR + e, the passive joints' rows then
+    A λR = r (A 3 x 3, det A = 0 at the ASC). With c = (uₓ, u_y, 0) adj(A): f = H / s,
+    H = c · r, s = det A (the pair (H, s) of eq. 49' up to a common factor, which eq. 58'
+    does not see); K_i = c · r(M ∂q̈/∂θ̈R_i). λR for a given f solves [A; (uₓ, u_y, 0)] λR =
+    [r; f] in least squares (consistent; full rank at the ASC too). The Python law takes
+    the 6x6 route with a QR null vector; both agree to 1e-12 (tests/test_fast.py).
+    The chain state for α is in buf; fills buf, returns STATUS_*."""
+    w = BUF_WORK  # scratch: b = M q̈ + h, Φ_qᵀ, M ∂q̈/∂θ̈R, ∂q̈/∂θ̈R (no allocation per call)
+    b, JT, dK, dQ = buf[w:w + 9], buf[w + 9:w + 63], buf[w + 63:w + 90], buf[w + 90:w + 117]
     P0, P1, P2 = int(p[_J1]), int(p[_J2]), int(p[_J3])
-    _m_rows(p, buf, b, True)
-    _jac_t(p, buf, JT)
-    for c in range(6):
-        G[0, c], G[1, c], G[2, c] = JT[P0, c], JT[P1, c], JT[P2, c]
-        G[3, c], G[4, c], G[5, c] = JT[6, c], JT[7, c], JT[8, c]
-    # g: f's direction u (from the pair's second joint to its first), at λR's force rows
-    xt, yt = _jpos(p, buf, int(p[_PTO]))
-    xf, yf = _jpos(p, buf, int(p[_PFROM]))
+    sb, cb = _rows_jac(p, buf, b, JT)
+    b3 = p[_B3]
+    ks, kc = 2.0 * b3 * sb, -2.0 * b3 * cb
+    # A: a passive joint of arm L sees λL = F λR + e, F = [[-1,0,0],[0,-1,0],[ks,kc,-1]]
+    a00, a01, a02 = _arow(JT, P0, ks, kc)
+    a10, a11, a12 = _arow(JT, P1, ks, kc)
+    a20, a21, a22 = _arow(JT, P2, ks, kc)
+    # adj(A) and det A
+    j00, j01, j02 = a11 * a22 - a12 * a21, a02 * a21 - a01 * a22, a01 * a12 - a02 * a11
+    j10, j11, j12 = a12 * a20 - a10 * a22, a00 * a22 - a02 * a20, a02 * a10 - a00 * a12
+    j20, j21, j22 = a10 * a21 - a11 * a20, a01 * a20 - a00 * a21, a00 * a11 - a01 * a10
+    s = a00 * j00 + a01 * j10 + a02 * j20
+    xt, yt = _jpos_jt(p, JT, int(p[_PTO]))
+    xf, yf = _jpos_jt(p, JT, int(p[_PFROM]))
     ux, uy = xt - xf, yt - yf
     n = math.hypot(ux, uy)
     if not n >= 1e-12:
         return STATUS_FALLBACK
     ux, uy = ux / n, uy / n
-    for r in range(6):
-        Gg[r] = G[r, 3] * ux + G[r, 4] * uy
-    # P_g: columns 2-6 of I - v vᵀ / (vᵀv / 2), v = g + e1 (g[0] = 0); C = G P_g
-    for r in range(6):
-        vg[r] = 0.0
-    vg[0], vg[3], vg[4] = 1.0, ux, uy
-    bg = 2.0 / (1.0 + ux * ux + uy * uy)
-    for r in range(6):
-        Gv = G[r, 0] + G[r, 3] * ux + G[r, 4] * uy
-        for c in range(5):
-            C[r, c] = G[r, c + 1] - Gv * bg * vg[c + 1]
-    # Householder QR of C (6 x 5): C becomes R above the diagonal, reflectors in V, beta
-    for j in range(5):
-        nx = 0.0
-        for r in range(j, 6):
-            nx += C[r, j] * C[r, j]
-        nx = math.sqrt(nx)
-        alpha = -nx if C[j, j] >= 0.0 else nx
-        vv = 0.0
-        for r in range(6):
-            V[j, r] = C[r, j] if r >= j else 0.0
-        V[j, j] -= alpha
-        for r in range(j, 6):
-            vv += V[j, r] * V[j, r]
-        beta[j] = 2.0 / vv if vv > 0.0 else 0.0
-        for c in range(j, 5):
-            d = 0.0
-            for r in range(j, 6):
-                d += V[j, r] * C[r, c]
-            d *= beta[j]
-            for r in range(j, 6):
-                C[r, c] -= d * V[j, r]
-    # w = Q e6 = H0 H1 ... H4 e6
-    for r in range(6):
-        w[r] = 0.0
-    w[5] = 1.0
-    for j in range(4, -1, -1):
-        d = 0.0
-        for r in range(j, 6):
-            d += V[j, r] * w[r]
-        d *= beta[j]
-        for r in range(j, 6):
-            w[r] -= d * V[j, r]
-    s = 0.0
-    for r in range(6):
-        s += w[r] * Gg[r]
-    H = w[0] * b[P0] + w[1] * b[P1] + w[2] * b[P2] + w[3] * b[6] + w[4] * b[7] + w[5] * b[8]
+    c0, c1, c2 = ux * j00 + uy * j10, ux * j01 + uy * j11, ux * j02 + uy * j12
+    r0, r1, r2 = _r3(b, JT, P0, P1, P2, ks, kc)
+    H = c0 * r0 + c1 * r1 + c2 * r2
     if s != 0.0:
         fr = H / s
     elif H == 0.0:
@@ -372,16 +336,13 @@ def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
     f = fr
     h1 = h2 = h3 = 0.0
     if active:
-        for i in range(3):  # K_i = wᵀ (M ∂q̈/∂θ̈R_i)_P, ∂q̈/∂θ̈R_i: the chain at zero velocity
-            if _chain(p, t1, t2, t3, 0.0, 0.0, 0.0, 1.0 if i == 0 else 0.0,
-                      1.0 if i == 1 else 0.0, 1.0 if i == 2 else 0.0, buf) != 0:  # fmt: skip
-                return STATUS_CHAIN_L2
-            _m_rows(p, buf, dK[9 * i:9 * i + 9], False)
-        K1 = K2 = K3 = 0.0
-        for r, row in enumerate((P0, P1, P2, 6, 7, 8)):
-            K1 += w[r] * dK[row]
-            K2 += w[r] * dK[9 + row]
-            K3 += w[r] * dK[18 + row]
+        _m_dddq(p, buf, dK, dQ)  # K_i = c · r(M ∂q̈/∂θ̈R_i)
+        q0, q1, q2 = _r3(dK[0:9], JT, P0, P1, P2, ks, kc)
+        K1 = c0 * q0 + c1 * q1 + c2 * q2
+        q0, q1, q2 = _r3(dK[9:18], JT, P0, P1, P2, ks, kc)
+        K2 = c0 * q0 + c1 * q1 + c2 * q2
+        q0, q1, q2 = _r3(dK[18:27], JT, P0, P1, P2, ks, kc)
+        K3 = c0 * q0 + c1 * q1 + c2 * q2
         z0 = H / (2.0 * p[_F0MAX])
         den = s * s + z0 * z0
         f = H * s / den if den > 0.0 else 0.0  # eq. 58'
@@ -390,47 +351,141 @@ def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
         wK = w1 * K1 + w2 * K2 + w3 * K3
         if not wK > 0.0:
             return STATUS_DEGENERATE
-        r0 = E / wK  # eq. 56'
-        h1, h2, h3 = w1 * r0, w2 * r0, w3 * r0
-        if _chain(p, t1, t2, t3, d1, d2, d3, al1 + h1, al2 + h2, al3 + h3, buf) != 0:
-            return STATUS_CHAIN_L2
-        _m_rows(p, buf, b, True)
+        r = E / wK  # eq. 56'
+        h1, h2, h3 = w1 * r, w2 * r, w3 * r
+        # q̈ and b = M q̈ + h are affine in θ̈R at the fixed (q, q̇): add the deviation's share
+        for j in range(9):
+            buf[BUF_DDQ + j] += h1 * dQ[j] + h2 * dQ[9 + j] + h3 * dQ[18 + j]
+            b[j] += h1 * dK[j] + h2 * dK[9 + j] + h3 * dK[18 + j]
+        r0, r1, r2 = _r3(b, JT, P0, P1, P2, ks, kc)
     buf[BUF_F0R], buf[BUF_F0], buf[BUF_IN] = fr, f, 1.0 if active else 0.0
     buf[BUF_ALPHA], buf[BUF_ALPHA + 1], buf[BUF_ALPHA + 2] = al1, al2, al3
     buf[BUF_AHAT], buf[BUF_AHAT + 1], buf[BUF_AHAT + 2] = h1, h2, h3
     if not math.isfinite(f):
         return STATUS_FALLBACK
-    # μ: R μ = (Qᵀ (b_P - G g f))[:5]; λ = P_g (0, μ) + g f; τ = b_A - (Φ_qᵀ λ)_A
-    y[0], y[1], y[2] = b[P0] - Gg[0] * f, b[P1] - Gg[1] * f, b[P2] - Gg[2] * f
-    y[3], y[4], y[5] = b[6] - Gg[3] * f, b[7] - Gg[4] * f, b[8] - Gg[5] * f
-    for j in range(5):
-        d = 0.0
-        for r in range(j, 6):
-            d += V[j, r] * y[r]
-        d *= beta[j]
-        for r in range(j, 6):
-            y[r] -= d * V[j, r]
-    for j in range(4, -1, -1):  # back substitution into y[1..5] = μ (y[0] = 0 after)
-        acc = y[j]
-        for c in range(j + 1, 5):
-            acc -= C[j, c] * y[c + 1]
-        y[j + 1] = acc / C[j, j]
-    y[0] = 0.0
-    d = bg * (y[0] * vg[0] + y[3] * vg[3] + y[4] * vg[4])
-    for r in range(6):
-        y[r] -= d * vg[r]
-    y[3] += ux * f
-    y[4] += uy * f
-    for r in range(6):
-        buf[BUF_LAM + r] = y[r]
+    if active:  # λR of [A; u] λR = [r; f] by the normal equations (3 x 3, symmetric)
+        n00 = a00 * a00 + a10 * a10 + a20 * a20 + ux * ux
+        n01 = a00 * a01 + a10 * a11 + a20 * a21 + ux * uy
+        n02 = a00 * a02 + a10 * a12 + a20 * a22
+        n11 = a01 * a01 + a11 * a11 + a21 * a21 + uy * uy
+        n12 = a01 * a02 + a11 * a12 + a21 * a22
+        n22 = a02 * a02 + a12 * a12 + a22 * a22
+        g0 = a00 * r0 + a10 * r1 + a20 * r2 + ux * f
+        g1 = a01 * r0 + a11 * r1 + a21 * r2 + uy * f
+        g2 = a02 * r0 + a12 * r1 + a22 * r2
+        m00, m01, m02 = n11 * n22 - n12 * n12, n02 * n12 - n01 * n22, n01 * n12 - n02 * n11
+        m11, m12, m22 = n00 * n22 - n02 * n02, n02 * n01 - n00 * n12, n00 * n11 - n01 * n01
+        dn = n00 * m00 + n01 * m01 + n02 * m02
+        lx = (m00 * g0 + m01 * g1 + m02 * g2) / dn
+        ly = (m01 * g0 + m11 * g1 + m12 * g2) / dn
+        lm = (m02 * g0 + m12 * g1 + m22 * g2) / dn
+    else:  # the plain solve A λR = r (s ≠ 0 here: f is finite)
+        lx = (j00 * r0 + j01 * r1 + j02 * r2) / s
+        ly = (j10 * r0 + j11 * r1 + j12 * r2) / s
+        lm = (j20 * r0 + j21 * r1 + j22 * r2) / s
+    e0, e1 = -b[6], -b[7]
+    e2 = -b[8] + 0.5 * ks * b[6] + 0.5 * kc * b[7]
+    lam = BUF_LAM
+    buf[lam + 3], buf[lam + 4], buf[lam + 5] = lx, ly, lm
+    buf[lam + 0], buf[lam + 1] = -lx + e0, -ly + e1
+    buf[lam + 2] = ks * lx + kc * ly - lm + e2
     for i, row in enumerate((int(p[_AC1]), int(p[_AC2]), int(p[_AC3]))):
         acc = b[row]
         for c in range(6):
-            acc -= JT[row, c] * y[c]
+            acc -= JT[6 * row + c] * buf[lam + c]
         if not math.isfinite(acc):
             return STATUS_FALLBACK
         buf[BUF_TAU + i] = acc
     return STATUS_OK
+
+
+def _m_dddq(p, buf, out, dd):
+    """out[9 i : 9 i + 9] = M ∂q̈/∂θ̈R_i and dd[9 i : 9 i + 9] = ∂q̈/∂θ̈R_i (i = 0..2) at the
+    chain configuration in buf: q̈ is
+    affine in θ̈R, and its slope is the chain's velocity map (what _chain gives for q̇ = 0 and
+    θ̈R = e_i): θ̈R itself, P̈ and θ̈b from arm R's Jacobian, B̈ = P̈ + b3 θ̈b (sin θb, −cos θb),
+    arm L's joints from its 2x2 Jacobian, θ̈3L = θ̈b − θ̈1L − θ̈2L."""
+    a1, a2, b3, b1, b2, m1, m2 = p[_A1], p[_A2], p[_B3], p[_B1], p[_B2], p[_M1], p[_M2]
+    q = BUF_Q
+    t1, t12 = buf[q + 3], buf[q + 3] + buf[q + 4]
+    t123 = t12 + buf[q + 5]
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
+    s123, c123 = math.sin(t123), math.cos(t123)
+    tb = buf[q + 8]
+    sb, cb = math.sin(tb), math.cos(tb)
+    l1, l12 = buf[q], buf[q] + buf[q + 1]
+    ls1, lc1, ls12, lc12 = math.sin(l1), math.cos(l1), math.sin(l12), math.cos(l12)
+    det = a1 * a2 * math.sin(buf[q + 1])
+    j11, j12, j21, j22 = -a1 * ls1 - a2 * ls12, -a2 * ls12, a1 * lc1 + a2 * lc12, a2 * lc12
+    cL, cR = math.cos(buf[q + 1]), math.cos(buf[q + 4])
+    I1L = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * cL + b2 * b2)
+    I12L = m2 * b2 * (a1 * cL + b2)
+    I1R = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * cR + b2 * b2)
+    I12R = m2 * b2 * (a1 * cR + b2)
+    I2 = m2 * b2 * b2
+    for i in range(3):
+        e1, e2, e3 = (1.0 if i == 0 else 0.0), (1.0 if i == 1 else 0.0), (1.0 if i == 2 else 0.0)
+        e12, e123 = e1 + e2, e1 + e2 + e3
+        ax = -a1 * s1 * e1 - a2 * s12 * e12 - b3 * s123 * e123
+        ay = a1 * c1 * e1 + a2 * c12 * e12 + b3 * c123 * e123
+        bx, by = ax + b3 * e123 * sb, ay - b3 * e123 * cb
+        u1 = (j22 * bx - j12 * by) / det
+        u2 = (-j21 * bx + j11 * by) / det
+        o = 9 * i
+        dd[o + 0], dd[o + 1], dd[o + 2] = u1, u2, e123 - u1 - u2
+        dd[o + 3], dd[o + 4], dd[o + 5] = e1, e2, e3
+        dd[o + 6], dd[o + 7], dd[o + 8] = ax, ay, e123
+        out[o + 0] = I1L * u1 + I12L * u2
+        out[o + 1] = I12L * u1 + I2 * u2
+        out[o + 2] = 0.0
+        out[o + 3] = I1R * e1 + I12R * e2
+        out[o + 4] = I12R * e1 + I2 * e2
+        out[o + 5] = 0.0
+        out[o + 6] = p[_M3] * ax
+        out[o + 7] = p[_M3] * ay
+        out[o + 8] = p[_I3] * e123
+
+
+def _jpos_jt(p, JT, j):
+    """(x, y) of joint j (0..5 = L1..R3) read off Φ_qᵀ (its rows of joints 1 and 2 of each arm
+    hold the wrist relative to the base and to the elbow: no trigonometry), m."""
+    if j == 0:
+        return 0.0, 0.0
+    if j == 3:
+        return p[_A0], 0.0
+    k = 0 if j < 3 else 3
+    x0 = 0.0 if j < 3 else p[_A0]
+    wx, wy = x0 + JT[6 * k + k + 1], -JT[6 * k + k]
+    if j == k + 2:
+        return wx, wy
+    return wx - JT[6 * (k + 1) + k + 1], wy + JT[6 * (k + 1) + k]
+
+
+def _arow(JT, row, ks, kc):
+    """The row of A of the passive joint q[row] (0..5): arm R's joint sees λR directly, arm
+    L's through λL = F λR + e."""
+    if row >= 3:
+        return JT[6 * row + 3], JT[6 * row + 4], JT[6 * row + 5]
+    jx, jy, jm = JT[6 * row + 0], JT[6 * row + 1], JT[6 * row + 2]
+    return -jx + ks * jm, -jy + kc * jm, -jm
+
+
+def _r3(b, JT, P0, P1, P2, ks, kc):
+    """r of A λR = r for b = M q̈ + h (9,), linear in b: b_k for a joint of arm R, b_k − J_k · e
+    for one of arm L, e = (−b6, −b7, −b8 + b3 sin θb b6 − b3 cos θb b7) the part of λL that
+    does not depend on λR (ks = 2 b3 sin θb, kc = −2 b3 cos θb)."""
+    e0, e1 = -b[6], -b[7]
+    e2 = -b[8] + 0.5 * ks * b[6] + 0.5 * kc * b[7]
+    out0 = _rrow(b, JT, P0, e0, e1, e2)
+    out1 = _rrow(b, JT, P1, e0, e1, e2)
+    out2 = _rrow(b, JT, P2, e0, e1, e2)
+    return out0, out1, out2
+
+
+def _rrow(b, JT, row, e0, e1, e2):
+    if row >= 3:
+        return b[row]
+    return b[row] - (JT[6 * row + 0] * e0 + JT[6 * row + 1] * e1 + JT[6 * row + 2] * e2)
 
 
 def _active(t, p, win, buf):
@@ -457,16 +512,15 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     ):
         return STATUS_NOT_FINITE
     a1, a2 = p[_A1], p[_A2]
-    # 1. planned motion (object_ik with zero object acceleration), both arms as evaluate does
+    # 1. planned motion (object_ik with zero object acceleration): arm R's joints, and for arm
+    # L only the test that evaluate's IK makes (reach, not singular; its joints are unused)
     xp, yp, tb = p[_X0] + p[_VX] * t, p[_Y0] + p[_VY] * t, p[_TH0] + p[_W] * t
     vx, vy, wb = p[_VX], p[_VY], p[_W]
     c, s = math.cos(tb), math.sin(tb)
-    b3 = -p[_B3]
-    st = _arm_ik(
-        a1, a2, p[_SING], xp + b3 * c, yp + b3 * s, tb, vx - b3 * wb * s, vy + b3 * wb * c, wb,
-        -b3 * (wb * wb * c), b3 * (-wb * wb * s), 0.0, p[_SIGL],
-    )[0]
-    if st != 0:
+    wx, wy = xp - p[_B3] * c, yp - p[_B3] * s
+    c2 = (wx * wx + wy * wy - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
+    s2sq = 1.0 - c2 * c2
+    if not s2sq >= 0.0 or math.sqrt(s2sq) < p[_SING]:
         return STATUS_PLAN_L
     b3 = p[_B3]
     st, q1, q2, q3, v1, v2, v3, u1, u2, u3 = _arm_ik(
@@ -606,6 +660,9 @@ def state_check(qpos, qvel, warn, ix, iy, limit):
 try:  # numba is a dependency; without it the callers use the Python law
     import numba
 
+    from controller.compiled import cache as _cache
+
+    _cache.install()  # cached kernels notice changes of the code they call (cache.py)
     AVAILABLE = True
 except ImportError:  # pragma: no cover - exercised only in a broken install
     numba = None
@@ -629,8 +686,12 @@ if AVAILABLE:
     _wrap = _jit(_wrap)
     _jpos = _jit(_jpos)
     _set_sine = _jit(_set_sine)
-    _m_rows = _jit(_m_rows)
-    _jac_t = _jit(_jac_t)
+    _m_dddq = _jit(_m_dddq)
+    _rows_jac = _jit(_rows_jac)
+    _jpos_jt = _jit(_jpos_jt)
+    _arow = _jit(_arow)
+    _rrow = _jit(_rrow)
+    _r3 = _jit(_r3)
     _general = _jit(_general)
     _active = _jit(_active)
     _law = _jit(_law)
@@ -666,7 +727,8 @@ def compile_seconds() -> float:
 
 
 def output_from_row(b: np.ndarray):
-    """The LawOutput of one kernel buffer row (BUF_SIZE,); its arrays are views of b."""
+    """The LawOutput of one kernel buffer row (its first BUF_OUT floats); its arrays are views
+    of b."""
     from controller.law import LawOutput
 
     return LawOutput(

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import statistics
@@ -49,6 +50,7 @@ import numpy as np
 from controller.errors import TestbedError
 from controller.law import ASCLaw
 from controller.params import Scenario
+from controller.scenario import scenario_to_toml
 
 __all__ = ["run_bench", "add_bench_parser", "cmd_bench"]
 
@@ -144,6 +146,65 @@ def monitor_cost(scenario: Scenario, law: ASCLaw, n: int = 40000) -> float:
     for i in range(n):
         mon.step(float(t[i]), q[i], qadr)
     return 1e6 * (time.perf_counter() - t0) / n
+
+
+def set_speeds(repeat: int = 3, duration: float | None = None) -> dict[str, object]:
+    """Every 3-joint set with method "paper" on the paper motion: the compiled kernel's ns per
+    call on the plan's states (20,001 calls, best of 7 rounds interleaved over the sets) and
+    the closed-loop MuJoCo steps/s (native callback; median of ``repeat`` rounds, the sets
+    interleaved so that a slow stretch of the machine hits all alike). A run that stops early
+    (the set's ASC outside its window, an arm out of reach) counts the steps it made."""
+    import numba
+
+    from controller.actuation import NONREDUNDANT_SETS
+    from controller.compiled import fast
+    from controller.scenario import load_scenario
+
+    kernel = fast.control_kernel
+
+    @numba.njit(cache=False, nogil=True)
+    def calls(ts, Q, V, p, win, idx, ctrl, buf, stats, lim):
+        s = 0
+        for k in range(ts.shape[0]):
+            s += kernel(ts[k], Q[k], V[k], p, win, idx, ctrl, buf, stats, lim)
+        return s
+
+    base = _paper_scenario(duration)
+    text = scenario_to_toml(base)
+    cases = {}
+    for S in NONREDUNDANT_SETS:
+        act = "[" + ",".join(f'"{j}"' for j in S.joints) + "]"
+        scn = load_scenario(text, f"bench {S.name}", [f"control.actuated={act}"])
+        law = ASCLaw(scn)
+        fl = fast.FastLaw(law)
+        ts = np.linspace(0.0, scn.trajectory.duration, 20001)
+        q, dq, _ = law.plan.joints(ts)
+        args = (ts, np.ascontiguousarray(q), np.ascontiguousarray(dq), fl.params, fl.windows,
+                np.array([3, 4, 5, 3, 4, 5, 0, 1, 2], np.int64), np.zeros(3), fl.buf,
+                np.zeros(20), np.full(3, np.inf))  # fmt: skip
+        calls(*args)
+        cases[S.name] = (scn, law, args)
+    ns = {k: math.inf for k in cases}
+    for _ in range(7):
+        for k, (_, _, args) in cases.items():
+            t0 = time.perf_counter()
+            calls(*args)
+            ns[k] = min(ns[k], 1e9 * (time.perf_counter() - t0) / len(args[0]))
+    from experiments.sim.simulate import run_mujoco
+
+    rates: dict[str, list[float]] = {k: [] for k in cases}
+    done: dict[str, bool] = {}
+    for _ in range(repeat):
+        for k, (scn, law, _) in cases.items():
+            timing: dict[str, float] = {}
+            r = run_mujoco(scn, law, record_dt=scn.trajectory.duration, timing=timing)
+            rates[k].append(timing["steps"] / timing["wall_s"])
+            done[k] = r.completed
+    med = {k: statistics.median(v) for k, v in rates.items()}
+    ref = med["L1-L2-R1"]
+    return {"kernel_ns_per_call": ns, "steps_per_s": med, "completed": done,
+            "ratio_to_L1-L2-R1": {k: v / ref for k, v in med.items()},
+            "spread": {k: _stats(v) for k, v in rates.items()}}  # fmt: skip
 
 
 def video_cost(duration: float = 2.0) -> float | None:
@@ -439,6 +500,11 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
         help="also time the video writer (s of wall per simulated second; needs offscreen GL)",
     )
     p.add_argument(
+        "--sets",
+        action="store_true",
+        help="instead: every 3-joint set's kernel ns/call and closed-loop steps/s",
+    )
+    p.add_argument(
         "--scaling",
         action="store_true",
         help="instead: sweep wall time for 4, 8, 16 runs with 1 and 2 workers",
@@ -461,6 +527,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
         prepare()
     if args.profile is not None:
         return _profile(args.duration, args.profile == "fast")
+    if args.sets:
+        r = set_speeds(args.repeat, args.duration)
+        if args.json:
+            print(json.dumps(r, indent=2))
+            return 0
+        print(f"{'set':9s} {'kernel ns/call':>15s} {'steps/s':>9s} {'min-max':>15s} "
+              f"{'vs L1-L2-R1':>12s}")  # fmt: skip
+        for k, v in r["steps_per_s"].items():
+            sp = r["spread"][k]
+            print(f"{k:9s} {r['kernel_ns_per_call'][k]:15.0f} {v:9,.0f} "
+                  f"{sp['min']:7,.0f}-{sp['max']:<7,.0f} {r['ratio_to_L1-L2-R1'][k]:12.3f}")
+        return 0
     if args.scaling:
         rows = sweep_scaling()
         if args.json:

@@ -40,6 +40,7 @@ import numpy as np
 from controller.compiled import monitor as cm
 from controller.compiled.fast import (
     AVAILABLE,
+    BUF_OUT,
     BUF_SIZE,
     BUF_TAU,
     N_PARAMS,
@@ -185,7 +186,7 @@ def run_batch(
 
     Returns:
         One RunResult per scenario, in order. Scenarios the kernel does not cover (method
-        other than "none"/"paper", actuation set other than L1-L2-R1, a plant, controller
+        other than "none"/"paper", a redundant actuation set, a plant, controller
         clock or sensors other than the ideal), and runs whose kernel reported a status or
         whose state failed the health check, come from run_mujoco.
 
@@ -321,7 +322,7 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
         out: list[RunResult | None] = [None] * n
         if not live.size:
             return out
-        cols = SampleBuffer(model, data, 0, qadr, vadr, BUF_SIZE)  # column addresses
+        cols = SampleBuffer(model, data, 0, qadr, vadr, BUF_OUT)  # column addresses
         bs = mujoco.batch.Batch(model, live.size * ks.size, nthread)
         bs.state[:] = states[live].reshape(-1, nst)
         names = ("time", "qpos", "qvel", "sensordata", "site_xpos", "site_xmat", "userdata")
@@ -337,14 +338,14 @@ def _run_batched(scenarios, laws, fls, nthread, record_dt, tm) -> list[RunResult
         rows = slice(r * m, (r + 1) * m)
         if (f["userdata"][rows, U_STATUS] != 0.0).any():
             continue  # the kernel did not answer at a sample: run_mujoco
-        sb = SampleBuffer(model, data, 0, qadr, vadr, BUF_SIZE)
+        sb = SampleBuffer(model, data, 0, qadr, vadr, BUF_OUT)
         sb.t = f["time"][rows].copy()
         sb.q, sb.dq = f["qpos"][rows][:, qadr], f["qvel"][rows][:, vadr]
         sb.sens = f["sensordata"][rows][:, cols.sadr]
         sb.xpos = f["site_xpos"][rows][:, cols.site_ids]
         sb.xmat = f["site_xmat"][rows][:, cols.site_ids]
         sb.n = m
-        law_rows = f["userdata"][rows, U_BUF:U_BUF + BUF_SIZE].copy()
+        law_rows = f["userdata"][rows, U_BUF:U_BUF + BUF_OUT].copy()
         rec_out = [output_from_row(law_rows[j]) for j in range(m)]
         stats = f["userdata"][rows, U_STATS:U_STATS + CALL_SIZE][-1].copy()
         out[i] = _result(

@@ -2,10 +2,11 @@
 
 Per sample only raw copies into arrays allocated once per run: time, qpos/qvel of the nine
 coordinates, the wrist sensors (force/torque at B and D, site frames), the site frames of
-the wrists and welds, and the law's 45-float kernel buffer when the compiled law produced
-the sample. λ from MuJoCo's sensors and the weld violation are computed once per run,
-vectorised, by the same formulas as :func:`experiments.sim.wrench.wrist_lambda` and
-:func:`experiments.sim.model.weld_violation` (tests/test_sampling.py compares them per sample).
+the wrists and welds, and the law's kernel buffer (its BUF_OUT output floats) when the
+compiled law produced the sample. λ from MuJoCo's sensors and the weld violation are
+computed once per run, vectorised, by the same formulas as
+:func:`experiments.sim.wrench.wrist_lambda` and :func:`experiments.sim.model.weld_violation`
+(tests/test_sampling.py compares them per sample).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ class SampleBuffer:
         model, data: the run's MuJoCo model and data.
         n: maximum number of samples.
         qadr, vadr: qpos/qvel addresses of the nine coordinates (QPOS_NAMES order).
-        law_width: width of a law-buffer row (controller.compiled.fast.BUF_SIZE).
+        law_width: width of a law-buffer row (controller.compiled.fast.BUF_OUT).
         act: actuator ids of the run's motors, whose applied controls are recorded.
     """
 

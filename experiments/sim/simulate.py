@@ -35,7 +35,7 @@ import numpy as np
 
 from controller.compiled.fast import (
     BUF_ACTIVE,
-    BUF_SIZE,
+    BUF_OUT,
     CHECK_NOT_FINITE,
     CHECK_OK,
     CHECK_WARNING,
@@ -219,7 +219,7 @@ def run_mujoco(
             return discrete.active
         return bool(buf[BUF_ACTIVE] != 0.0) if use_fast else bool(law._active)
 
-    samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_SIZE, act)
+    samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_OUT, act)
     rec_out: list[LawOutput | None] = []  # None: the sample's row of samples.law
     error = None
     wall0 = time.perf_counter()
@@ -271,13 +271,13 @@ def run_mujoco(
                     break
                 if discrete is not None:
                     if discrete.fl is not None:
-                        samples.record(buf)
+                        samples.record(buf[:BUF_OUT])
                         rec_out.append(None)
                     else:
                         samples.record()
                         rec_out.append(discrete.out)
                 elif state["out"] is _IN_KERNEL_BUFFER:
-                    samples.record(buf)
+                    samples.record(buf[:BUF_OUT])
                     rec_out.append(None)
                 else:
                     samples.record()

@@ -127,7 +127,7 @@ class ASCLaw:
         self.windows = [(float(a), float(b)) for a, b in windows]
         self.monitored = None if self.S.redundant else self.S
         """The set whose ASC crossings the run watches at every step (controller.verdict)."""
-        self.asc_verdict = self.ctrl.method in ("paper", "none", "consistent")
+        self.asc_verdict = self.ctrl.method in ("paper", "none", "consistent", "optimal")
         """True if a crossing of the monitored set's ASC outside every neighbourhood fails the
         run (the torques of this law are unbounded there); subclasses that handle the ASC
         otherwise (switching) set it False."""

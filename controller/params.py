@@ -147,6 +147,29 @@ class ControlParams:
     """Method "consistent": the planned peak path deviation |P - P*| of the correction around
     each ASC, m; it sets the correction's half-width (deviation ~ width², peak F0 ~ 1/width;
     not in the paper: 0.02 m = 5 % of the object length a3)."""
+    optimal_deviation: float = 0.02
+    """Method "optimal": the largest |P - P*| the optimised passage may take, m (a constraint
+    at every collocation point; not in the paper)."""
+    optimal_orientation_deviation: float = 0.05
+    """Method "optimal": the largest |θb - θb*| of the object's orientation on the passage, rad
+    (0.05 rad moves the object's ends by 10 mm; without it the optimum of the paper's scenario
+    turns the object by 25°)."""
+    optimal_half_width: float = 0.3
+    """Method "optimal": half-width of the window around each ASC crossing of the plan that
+    the optimisation replaces, s (shrunk to fit the motion and the next window)."""
+    optimal_nodes: int = 40
+    """Method "optimal": collocation intervals per window (Hermite-Simpson)."""
+    optimal_deviation_weight: float = 0.0
+    """Method "optimal": weight w of the path deviation in the objective ∫ (τᵀτ + w |P - P*|²)
+    dt, (N m / m)² (0: the torques alone)."""
+    lqr_reference: str = "optimal"
+    """Method "lqr": the consistent reference it tracks: "optimal" (any 3-joint set) or
+    "consistent" (L1-L2-R1)."""
+    lqr_weights: tuple[float, float, float] = (25.0, 0.5, 1.0)
+    """Method "lqr": (q_θ, q_θ̇, r) of Q = diag(q_θ I, q_θ̇ I), R = r I in the cost
+    ∫ (δxᵀ Q δx + δτᵀ R δτ) dt, δx = (θR, θ̇R) - reference, δτ in N m; units (N m/rad)²,
+    (N m s/rad)² per r. The default gives about the PD's bandwidth (10 rad/s, damping 1) on a
+    joint of 0.05 kg m²."""
 
 
 @dataclass(frozen=True)

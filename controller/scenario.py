@@ -35,7 +35,7 @@ __all__ = [
     "SECTIONS", "key_rule",
 ]
 
-METHODS = ("paper", "none", "redundant", "switch", "consistent")
+METHODS = ("paper", "none", "redundant", "switch", "consistent", "optimal", "lqr")
 """Values of control.method (the last three: controller/methods.py)."""
 
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
@@ -276,6 +276,13 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "switch_sets": _set_list,
         "switch_thresholds": _thresholds,
         "consistent_deviation": _positive,
+        "optimal_deviation": _positive,
+        "optimal_orientation_deviation": _positive,
+        "optimal_half_width": _positive,
+        "optimal_nodes": _int_positive,
+        "optimal_deviation_weight": _nonneg,
+        "lqr_reference": _choice(("optimal", "consistent")),
+        "lqr_weights": _vec(3, _positive),
         "epsilon": _unit_open,
         "epsilon_off": _unit_open,
         "rate_hz": _nonneg,
@@ -570,6 +577,17 @@ def _check_method(scn: Scenario, source: str, given: dict[tuple[str, str], str])
         raise ScenarioError(
             f"{src}: [control] method = 'consistent' uses eq. 49, derived for L1-L2-R1 only, "
             f"not for {act}"
+        )
+    if c.method in ("optimal", "lqr") and len(c.actuated) != 3:
+        raise ScenarioError(
+            f"{src}: [control] method = {c.method!r} needs a non-redundant (3-joint) set, got "
+            f"{act}"
+        )
+    if c.method == "lqr" and c.lqr_reference == "consistent" and c.actuated != ("L1", "L2", "R1"):
+        src = _sources(source, given, "control.lqr_reference", "control.actuated")
+        raise ScenarioError(
+            f"{src}: [control] lqr_reference = 'consistent' needs the set L1-L2-R1 (method "
+            f"'consistent'), not {act}; use lqr_reference = 'optimal'"
         )
     if c.method == "redundant" and len(c.actuated) < 4:
         raise ScenarioError(

@@ -38,4 +38,12 @@ def make_law(scenario: Scenario) -> ASCLaw:
         from controller.methods.consistent import ConsistentLaw
 
         return ConsistentLaw(scenario)
+    if method == "optimal":
+        from controller.methods.optimal import OptimalLaw
+
+        return OptimalLaw(scenario)
+    if method == "lqr":
+        from controller.methods.lqr import LqrLaw
+
+        return LqrLaw(scenario)
     return ASCLaw(scenario)

@@ -154,11 +154,14 @@ class ControlParams:
     """Method "optimal": the largest |θb - θb*| of the object's orientation on the passage, rad
     (0.05 rad moves the object's ends by 10 mm; without it the optimum of the paper's scenario
     turns the object by 25°)."""
-    optimal_half_width: float = 0.3
+    optimal_half_width: float = 0.5
     """Method "optimal": half-width of the window around each ASC crossing of the plan that
-    the optimisation replaces, s (shrunk to fit the motion and the next window)."""
-    optimal_nodes: int = 40
-    """Method "optimal": collocation intervals per window (Hermite-Simpson)."""
+    the optimisation replaces, s (shrunk to fit the motion and the next window). The passage
+    cannot lower the plan's torques at its joins (C2: they are the plan's): at 0.3 s the paper
+    motion's plan needs 6.26 N m there, at 0.5 s 4.26 N m (docs/methods.md)."""
+    optimal_nodes: int = 60
+    """Method "optimal": collocation intervals per window (Hermite-Simpson; 60 on the default
+    1 s window: a node every 17 ms, where the interpolated reference meets eq. 49 to 0.5 %)."""
     optimal_deviation_weight: float = 0.0
     """Method "optimal": weight w of the path deviation in the objective ∫ (τᵀτ + w |P - P*|²)
     dt, (N m / m)² (0: the torques alone)."""

@@ -8,9 +8,10 @@ the law (the torques it commands, every RK4 stage):
 * **ASC crossings** of the monitored actuation set: every sign change of the measure s_S of
   :func:`controller.asc.asc_sine` (the chain's three unactuated joints pass through a line),
   at the time interpolated between the two steps (to well within one step), with whether a
-  neighbourhood was active at either step. With methods "paper", "none" and "consistent" a
-  crossing that no neighbourhood covers ends the run as failed: there the torques that the
-  law needs grow without bound, however bounded the torques of the steps before look.
+  neighbourhood was active at either step. With methods "paper", "none", "consistent" and
+  "optimal" (computed torque) a crossing that no neighbourhood covers ends the run as failed:
+  there the torques that the law needs grow without bound, however bounded the torques of the
+  steps before look ("lqr" and "switch" have no inverse dynamics at the crossing).
 * **Peaks** over the whole run: |τ_j| per joint and |F0| over every law call; |P - P*|,
   |θb - θb*| and the weld violation (position, rotation; MuJoCo runs) over every step.
 

@@ -1,14 +1,21 @@
 """Shared fixtures: seeded random reachable states of the closed chain.
 
 MUJOCO_GL is set to egl (unless set) before anything imports mujoco, which picks its
-offscreen OpenGL backend at import: the video tests render headless.
+offscreen OpenGL backend at import: the video tests render headless. ASC_TESTBED_CACHE (the
+solved passages of method "optimal") points to a fresh temporary folder for the session, so
+the tests solve every passage themselves and leave the user's cache alone.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ["ASC_TESTBED_CACHE"] = tempfile.mkdtemp(prefix="asc-testbed-test-cache-")
+atexit.register(shutil.rmtree, os.environ["ASC_TESTBED_CACHE"], True)
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -2,8 +2,8 @@
 
 The motion is the paper scenario started 2.5 s later along its own path (start + 2.5 v), so
 the L1-L2-R1 ASC comes at 0.538 s; 1.4 s covers the switch to another set (0.23 s), the ASC
-and the return to the nominal set (1.22 s). One compare() call makes the five MuJoCo runs
-that most tests read (module fixture).
+and the return to the nominal set (1.22 s). One compare() call makes the seven MuJoCo runs
+(every method) that most tests read (module fixture).
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ def test_compare_writes_the_table_with_the_exact_columns(cmp):
         )  # fmt: skip
         body = list(reader)
     assert [r[0] for r in body] == list(METHODS)
-    assert [r[1] for r in body] == ["true", "false", "true", "true", "true"]
-    assert [r[7] for r in body] == ["true", "false", "true", "true", "true"]  # require_completed
+    assert [r[1] for r in body] == ["true", "false", "true", "true", "true", "true", "true"]
+    assert [r[7] for r in body] == ["true", "false", "true", "true", "true", "true", "true"]
     for m in METHODS:  # one complete run folder and recording per method
         assert json.loads((out / m / "summary.json").read_text())["method"] == m
         assert (out / m / "timeseries.csv").stat().st_size > 0
@@ -78,8 +78,9 @@ def test_none_fails_at_the_asc_with_unbounded_torques(cmp):
 
 
 @pytest.mark.parametrize(
-    "method, bound",  # N m; measured 19.1, 2.1, 3.6, 45.7
-    [("paper", 25.0), ("redundant", 4.0), ("switch", 6.0), ("consistent", 60.0)],
+    "method, bound",  # N m; measured 19.1, 2.1, 3.6, 45.7, 6.52, 6.52
+    [("paper", 25.0), ("redundant", 4.0), ("switch", 6.0), ("consistent", 60.0),
+     ("optimal", 7.0), ("lqr", 7.0)],
 )
 def test_each_method_passes_the_asc_with_bounded_torques_in_mujoco(cmp, method, bound):
     r = cmp[2][method]

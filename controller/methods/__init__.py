@@ -1,4 +1,5 @@
-"""The law of a scenario's ``control.method`` (paper section 7: the three remedies of an ASC).
+"""The law of a scenario's ``control.method`` (paper section 7: the three remedies of an ASC;
+"optimal" and "lqr" after Bordalba et al., T-RO 2023 and IROS 2018).
 
 =============  =========================================  ======================================
 method         law                                        what it does
@@ -8,6 +9,8 @@ method         law                                        what it does
 "redundant"    :class:`.redundant.RedundantLaw`           4-6 joints, weighted minimum norm
 "switch"       :class:`.switching.SwitchLaw`              hand over between non-redundant sets
 "consistent"   :class:`.consistent.ConsistentLaw`         plan corrected to satisfy eq. 49
+"optimal"      :class:`.optimal.OptimalLaw`               collocation passage, computed torque
+"lqr"          :class:`.lqr.LqrLaw`                       time-varying LQR on a consistent plan
 =============  =========================================  ======================================
 
 Every law has the same interface (``evaluate(t, θR, θ̇R) -> LawOutput``, ``plan``, ``S``,

@@ -246,6 +246,19 @@ def solve_passage(scenario: Scenario, S: ActuationSet, window: tuple[float, floa
     thn, dthn, ddthn, posen = _plan_state(plan, tn)
     _, _, _, posem = _plan_state(plan, tm)
     lim = TORQUE_HEADROOM * np.asarray(limits, dtype=float)
+    from controller.reduced import inverse_dynamics
+
+    for k, t_join in ((0, t0), (N, t1)):  # C2 joins fix τ there: the plan's own torques
+        tau_join = inverse_dynamics(sys, S, thn[k], dthn[k], ddthn[k], sigma_L)
+        over = np.abs(tau_join) > lim
+        if np.any(over):
+            j = int(np.argmax(over))
+            raise ScenarioError(
+                f"method 'optimal': the plan needs |τ_{S.joints[j]}| = {abs(tau_join[j]):.3g} "
+                f"N m > the limit {lim[j]:.3g} N m at t = {t_join:.4f} s, the edge of the "
+                f"window around the ASC at {tc:.4f} s, where the passage joins it; widen "
+                "control.optimal_half_width or raise the torque limit"
+            )
     opti = ca.Opti()
     X, Xm = opti.variable(6, N + 1), opti.variable(6, N)
     U, Um = opti.variable(3, N + 1), opti.variable(3, N)
@@ -288,9 +301,9 @@ def solve_passage(scenario: Scenario, S: ActuationSet, window: tuple[float, floa
     opti.set_initial(Xm, np.vstack([thm.T, dthm.T]))
     opti.set_initial(U, 0.0)
     opti.set_initial(Um, 0.0)
-    opti.solver("ipopt", {"print_time": False},
+    opti.solver("ipopt", {"print_time": False, "show_eval_warnings": False},
                 {"print_level": 0, "sb": "yes", "tol": 1e-10, "acceptable_tol": 1e-8,
-                 "max_iter": 3000, "mu_strategy": "adaptive"})  # fmt: skip
+                 "max_iter": 1000, "mu_strategy": "adaptive"})  # fmt: skip
     t_start = time.perf_counter()
     try:
         sol = opti.solve()

@@ -12,7 +12,11 @@ method overrides only ``control.method`` (and, for "redundant", ``control.actuat
 * "redundant": ``--redundant-set`` or, by default, the nominal set plus the passive joint that
   keeps it best conditioned over the planned motion
   (:func:`controller.methods.redundant.best_extra_joint`; L1-L2-R1 + R2 on the paper motion);
-* "switch": the nominal set with ``control.switch_sets`` as candidates.
+* "switch": the nominal set with ``control.switch_sets`` as candidates;
+* "optimal": the collocation passage of each ASC window (any 3-joint set; solved once and
+  cached, controller/methods/optimal.py);
+* "lqr": the time-varying LQR on ``control.lqr_reference`` ("consistent" needs L1-L2-R1: left
+  out for another nominal set).
 
 Writes ``DIR/<method>/`` (a run folder of :func:`experiments.output.folders.write_run`, plus
 ``recording.rrd`` from :func:`experiments.output.record.write_recording`),
@@ -51,7 +55,7 @@ __all__ = [
     "cmd_compare",
 ]
 
-METHODS = ("paper", "none", "redundant", "switch", "consistent")
+METHODS = ("paper", "none", "redundant", "switch", "consistent", "optimal", "lqr")
 """The methods compared, in table order."""
 
 COLUMNS = (
@@ -87,6 +91,10 @@ def method_overrides(
             )
         if m == "consistent" and nominal != PAPER_SET:
             skipped[m] = f"derived for {PAPER_SET.name} only (nominal set {nominal.name})"
+            continue
+        if m == "lqr" and base.control.lqr_reference == "consistent" and nominal != PAPER_SET:
+            skipped[m] = (f"lqr_reference = 'consistent' is derived for {PAPER_SET.name} only "
+                          f"(nominal set {nominal.name})")  # fmt: skip
             continue
         sets = [f"control.method={m}"]
         if m == "redundant":

@@ -27,6 +27,8 @@ COLOURS = {
     "redundant": "tab:green",
     "switch": "tab:purple",
     "consistent": "tab:orange",
+    "optimal": "tab:brown",
+    "lqr": "tab:cyan",
 }
 ZOOM_S = 0.8
 """Half-width of the zoom column around the first ASC, s."""

@@ -176,13 +176,13 @@ def time_column(t):
 
 def f0_reference(result: RunResult) -> tuple[float, bool]:
     """(F_ref in N, bounded): the bound F0* of the run's method if it bounds F0 (method
-    "paper": control.F0_max; "consistent": its guard), else the 99th percentile of |F0|
+    "paper": control.F0_max; "consistent", "optimal": its guard), else the 99th percentile of |F0|
     over the samples (the axis of the F0 view is ±3 F_ref either way)."""
     method = result.scenario.control.method
     if method == "paper":
         return float(result.scenario.control.F0_max), True
     guard = result.extra_summary.get("guard_F0_N")
-    if method == "consistent" and guard:
+    if method in ("consistent", "optimal") and guard:
         return float(guard), True
     f0 = np.abs(result.F0[np.isfinite(result.F0)])
     return (float(np.percentile(f0, 99)) if f0.size else 1.0) or 1.0, False

@@ -56,3 +56,26 @@ def test_controller_imports_no_simulator_viewer_or_plotting():
     bad = [f"{mod} imports {imp}" for mod, path in _modules() if mod.startswith("controller")
            for imp in _imports(path) if imp.split(".")[0] in FORBIDDEN_IN_CONTROLLER]  # fmt: skip
     assert not bad, bad
+
+
+def test_solvers_are_imported_only_by_the_laws_that_need_them():
+    """CasADi and scipy (methods "optimal", "lqr") are imported inside functions, so the
+    other laws and a plain ``import controller`` stay numpy only (docs/design.md)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from controller.methods import make_law; "
+            "from controller.scenario import load_scenario; "
+            "[make_law(load_scenario('', 't', [f'control.method=\"{m}\"'])) "
+            " for m in ('paper', 'none', 'consistent', 'switch')]; "
+            "print(sorted(m for m in ('casadi', 'scipy') if m in sys.modules))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=ROOT, check=True).stdout  # fmt: skip
+    assert out.strip() == "[]"
+    top = [f"{mod} imports {imp}" for mod, path in _modules() if mod.startswith("controller")
+           for node in ast.parse(path.read_text()).body
+           if isinstance(node, (ast.Import, ast.ImportFrom))
+           for imp in ([a.name for a in node.names] if isinstance(node, ast.Import)
+                       else [node.module or ""])
+           if imp.split(".")[0] in ("casadi", "scipy")]  # fmt: skip
+    assert not top, top

@@ -35,11 +35,14 @@ model, the motion, the set, the limits, these keys and this file's source).
 
 **The reference and the law**: between nodes the reference is a cubic Hermite interpolant of
 θR and of θ̇R (C2: θ̈R is continuous, and equal to the plan's at the joins), the torque a
-quadratic through the node, midpoint and node values. The law is the PD law of method "none"
-on this reference (computed torque plus PD); its neighbourhoods are the windows, where F0
-(for another set its internal force f) is clipped to ±``GUARD_FACTOR`` x the reference's
-own peak, as method "consistent" does, with eq. 56's deviation where the clip acts: under
-feedback the actual crossing's H is small but not exactly 0.
+quadratic through the node, midpoint and node values; the torque limit is imposed on its
+Bernstein coefficients (U_k, 2 Um_k − (U_k + U_k+1)/2, U_k+1), so it holds between the points
+too. The C2 joins fix the torques at the window's edges to the plan's own: where those exceed
+the limit, no passage exists and the error says so before IPOPT runs. The law is the PD law
+of method "none" on this reference (computed torque plus PD); its neighbourhoods are the
+windows, where under feedback the actual crossing's H is small but not exactly 0, so F0 (for
+another set its internal force f) is the damped solution of OptimalLaw (→ the reference's
+own f*(t) at the crossing), with eq. 56's deviation where it differs from H / s.
 """
 
 from __future__ import annotations

@@ -30,6 +30,8 @@ COLOURS = {
     "optimal": "tab:brown",
     "lqr": "tab:cyan",
 }
+STYLES = {"lqr": "--"}
+"""Line styles: lqr tracks optimal's passage and would hide it."""
 ZOOM_S = 0.8
 """Half-width of the zoom column around the first ASC, s."""
 
@@ -50,14 +52,15 @@ def write_figure(results: dict[str, RunResult], path: Path) -> Path:
     floor = 1e-3
     for name, r in results.items():
         c = COLOURS.get(name, None)
+        ls = STYLES.get(name, "-")
         tau = np.abs(r.tau).max(axis=1) if r.tau.size else np.zeros_like(r.t)
         label = name + ("" if r.completed else " (not completed)")
         for col in (0, 1):
             ax = axes[0, col]
-            ax.plot(r.t, np.maximum(tau, floor), color=c, lw=1.2, label=label)
-            axes[1, col].plot(r.t, 1e3 * r.path_deviation(), color=c, lw=1.2, label=label)
+            ax.plot(r.t, np.maximum(tau, floor), color=c, ls=ls, lw=1.2, label=label)
+            axes[1, col].plot(r.t, 1e3 * r.path_deviation(), color=c, ls=ls, lw=1.2, label=label)
             F0 = np.abs(np.where(np.isfinite(r.F0), r.F0, np.nan))
-            axes[2, col].plot(r.t, np.maximum(F0, floor), color=c, lw=1.2, label=label)
+            axes[2, col].plot(r.t, np.maximum(F0, floor), color=c, ls=ls, lw=1.2, label=label)
         for ts in r.extra_summary.get("switch_times_s", []):
             for ax in axes.ravel():
                 ax.axvline(ts, color=c, ls=":", lw=1.0)

@@ -25,6 +25,7 @@ around each ASC of the planned motion where |F0| of eq. 57, evaluated on the pla
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -423,6 +424,18 @@ def planned_F0(scenario: Scenario, t: npt.ArrayLike) -> np.ndarray:
     return f0_raw(scenario.system, H0, z)
 
 
+@functools.lru_cache(maxsize=64)
+def _planned_force_grid(system, trajectory, joints: tuple[str, ...], dt: float) -> np.ndarray:
+    """|F0| (|f| for another set) of the plan on the grid k dt, read-only: it depends on the
+    motion only, so the threshold windows of many F0* (a sweep) share one evaluation."""
+    sc = Scenario(system=system, trajectory=trajectory)
+    t = np.arange(int(round(trajectory.duration / dt)) + 1) * dt
+    S = ActuationSet(joints)
+    f = np.abs(planned_F0(sc, t) if S == PAPER_SET else planned_internal_force(sc, S, t))
+    f.setflags(write=False)
+    return f
+
+
 def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple[float, float]]:
     """Neighbourhoods where |F0| (eq. 57; for another 3-joint set its internal force f of
     eq. 57', controller/internal_force.py) on the planned motion exceeds F0*, in s.
@@ -441,7 +454,7 @@ def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple
         def force(sc: Scenario, tt: np.ndarray) -> np.ndarray:
             return planned_internal_force(sc, S, tt)
 
-    over = np.abs(force(scenario, t)) > F0_max
+    over = _planned_force_grid(scenario.system, scenario.trajectory, S.joints, float(dt)) > F0_max
 
     def g(tt: float) -> bool:
         return bool(abs(force(scenario, np.array([tt]))[0]) > F0_max)

@@ -7,6 +7,7 @@ key and the problem.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from collections.abc import Callable, Iterable
@@ -633,30 +634,41 @@ _MOTION_KEYS = (
 )
 
 
-def _check_workspace(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
-    """The planned motion must stay in both arms' workspaces, away from their singularities.
+@functools.lru_cache(maxsize=256)
+def workspace_failure(system: SystemParams, trajectory: TrajectoryParams,
+                      plan_timestep: float) -> KinematicsError | None:  # fmt: skip
+    """The first failure of either arm on the planned motion (None: feasible).
 
-    Sampled every min(plan_timestep, 10 ms) (at most 10^6 samples); the error names the arm
-    and the first sample time at which either arm fails.
+    Sampled every min(plan_timestep, 10 ms) (at most 10^6 samples). It depends on the motion
+    only, so it is computed once per distinct motion and reused (a study of 10^5 runs of one
+    motion resolves in seconds, docs/sweeps.md).
     """
-    tr = scn.trajectory
+    tr = trajectory
     T = tr.duration
-    n = max(1, min(math.ceil(T / min(scn.sim.plan_timestep, 0.01)), 1_000_000))
+    n = max(1, min(math.ceil(T / min(plan_timestep, 0.01)), 1_000_000))
     t = np.linspace(0.0, T, n + 1)
     v = np.asarray(tr.velocity, dtype=float)
     pose = np.asarray(tr.start, dtype=float) + v * t[:, None]
-    wm = wrist_motion(scn.system, pose, np.broadcast_to(v, pose.shape), np.zeros_like(pose))
+    wm = wrist_motion(system, pose, np.broadcast_to(v, pose.shape), np.zeros_like(pose))
     first: KinematicsError | None = None
     for arm, sigma in zip("LR", tr.elbows, strict=True):
         m = len(t)
         while m > 0:  # arm_inverse reports reach before singularity: look again before it
             try:
-                arm_inverse(scn.system, *(a[:m] for a in wm[arm]), sigma=sigma, arm=arm, t=t[:m])
+                arm_inverse(system, *(a[:m] for a in wm[arm]), sigma=sigma, arm=arm, t=t[:m])
                 break
             except KinematicsError as exc:
                 if first is None or exc.t < first.t:
                     first = exc
                 m = int(np.searchsorted(t, exc.t))
+    return first
+
+
+def _check_workspace(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """The planned motion must stay in both arms' workspaces, away from their singularities
+    (:func:`workspace_failure`); the error names the arm and the first sample time at which
+    either arm fails."""
+    first = workspace_failure(scn.system, scn.trajectory, float(scn.sim.plan_timestep))
     if first is not None:
         src = _sources(source, given, *_MOTION_KEYS)
         raise ScenarioError(f"{src}: the planned motion is not feasible: {first}")

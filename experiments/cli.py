@@ -64,11 +64,48 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGINT arrived (raised by the handlers :func:`main` installs)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, _frame) -> None:
+    raise Interrupted(signum)
+
+
+def _interrupted_line(args: argparse.Namespace, argv: list[str], signum: int) -> str:
+    import shlex
+    import signal
+
+    name = signal.Signals(signum).name
+    out = getattr(args, "out", None)
+    if args.func.__name__ in ("cmd_sweep", "cmd_robustness", "cmd_sets", "cmd_reproduce"):
+        again = shlex.join(a for a in argv if a != "--force")  # --force would redo them all
+        return (f"interrupted ({name}): the complete runs in {out} are kept (unfinished ones "
+                f"only as removable .NAME.tmp-PID folders); resume with: asc-testbed {again}")
+    return f"interrupted ({name}): {out or 'the output'} may be incomplete; run the command again"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Parse, dispatch, map errors to exit codes: 2 for bad input (one ``error:`` line),
+    128 + signal for SIGINT (130) and SIGTERM (143), after the study engine has stopped its
+    workers (experiments/commands/study.py)."""
+    import signal
+
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     np.seterr(all="ignore")
+    old = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+    for s in old:
+        signal.signal(s, _raise_interrupted)
     try:
         return args.func(args)
+    except Interrupted as exc:
+        print(_interrupted_line(args, argv, exc.signum), file=sys.stderr)
+        return 128 + exc.signum
     except TestbedError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -77,8 +114,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
+        print(_interrupted_line(args, argv, signal.SIGINT), file=sys.stderr)
         return 130
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 if __name__ == "__main__":

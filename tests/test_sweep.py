@@ -250,3 +250,61 @@ def test_a_run_meeting_the_asc_with_method_none_fails_and_the_sweep_goes_on(tmp_
     rows = list(csv.DictReader((tmp_path / "o" / "sweep.csv").open()))
     assert [r["completed"] for r in rows] == ["false", "true"]
     assert rows[0]["error"] == none["error"] and rows[0]["control.method"] == "none"
+
+
+@pytest.mark.parametrize(("sig", "status", "workers"), [(signal.SIGTERM, 143, "2"),
+                                                          (signal.SIGINT, 130, "1")])  # fmt: skip
+def test_terminated_sweep_stops_cleanly_and_resumes_to_the_same_files(tmp_path, sig, status,
+                                                                      workers):  # fmt: skip
+    f = _sweep_file(tmp_path, SLOW)
+    out = tmp_path / "stopped"
+    cmd = [sys.executable, "-m", "experiments.cli", "sweep", str(f), "--out", str(out),
+           "--workers", workers, "--no-figures", "--no-record"]  # fmt: skip
+    env = {**os.environ, "ASC_TESTBED_PROGRESS_S": "0"}  # a progress line per run
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)  # fmt: skip
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(out.glob("*/summary.json")):
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == status, err
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith(f"interrupted ({signal.Signals(sig).name}): the complete runs")
+    assert "resume with: asc-testbed sweep" in lines[-1] and "--force" not in lines[-1]
+    assert "Traceback" not in err and "Warning" not in err and "leaked" not in err
+    assert all(line.startswith(("sweep: ", "resolving: ")) for line in lines[:-1]), lines
+    left = [p.name for p in out.iterdir() if p.is_dir()]
+    assert all(not n.startswith(".") or ".tmp-" in n for n in left)
+    assert len([n for n in left if not n.startswith(".")]) < 5  # stopped before the end
+    assert subprocess.run(cmd + ["--quiet"], capture_output=True, text=True,
+                          timeout=300).returncode == 0  # fmt: skip
+    assert not [p for p in out.iterdir() if ".tmp-" in p.name]
+    clean = tmp_path / "clean"
+    run_sweep(load_sweep(f), clean, workers=1, progress=False, figures=False, record=False)
+    assert _bytes(out) == _bytes(clean)
+
+
+def test_progress_without_a_terminal_is_one_line_per_interval_and_quiet_is_silent(capsys,
+                                                                                  tmp_path):  # fmt: skip
+    f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50, 200]\n')
+    assert main(["sweep", str(f), "--out", str(tmp_path / "a"), "--workers", "1",
+                 "--no-figures", "--no-record"]) == 0  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    # stderr is not a terminal here: no bar, only the end line (the interval is 10 s)
+    assert len(err) == 1 and err[0].startswith("sweep: 2/2 runs, "), err
+    assert "elapsed" in err[0] and ("0 failed" in err[0] or "1 failed" in err[0])
+    assert main(["sweep", str(f), "--out", str(tmp_path / "b"), "--workers", "1",
+                 "--no-figures", "--no-record", "--quiet"]) == 0  # fmt: skip
+    assert capsys.readouterr().err == ""
+
+
+def test_a_study_above_max_runs_is_refused_before_any_work(capsys, tmp_path):
+    vals = ", ".join(str(50 + i) for i in range(12))
+    f = _sweep_file(tmp_path, f'F0_max = [{vals}]\n[sweep.grid]\n"control.kp" = [50, 100]\n')
+    out = tmp_path / "big"
+    assert main(["sweep", str(f), "--out", str(out), "--max-runs", "20"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"error: {f}: the sweep has 24 runs, more than --max-runs 20; pass "
+                   "--max-runs 24 to allow it")  # fmt: skip
+    assert not out.exists()

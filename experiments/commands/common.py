@@ -10,13 +10,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from controller.errors import TestbedError
+from controller.errors import ScenarioError, TestbedError
 from controller.params import Scenario
 from controller.scenario import load_scenario
 
 __all__ = [
     "add_scenario_args", "scenario_from_args", "add_exec_args", "check_workers",
-    "add_record_args", "add_video_args", "prepare_video",
+    "add_record_args", "add_video_args", "prepare_video", "MAX_RUNS", "check_max_runs",
 ]
 
 
@@ -43,11 +43,31 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     return load_scenario(text, source, args.set or [])
 
 
-def add_exec_args(p: argparse.ArgumentParser) -> None:
-    """--workers, --force, --quiet of the commands that run many MuJoCo runs."""
+MAX_RUNS = 10_000
+"""Default of --max-runs: a study above it is refused before anything is resolved."""
+
+
+def check_max_runs(n: int, max_runs: int | None, what: str) -> None:
+    """ScenarioError (one line, exit 2) if the study's n runs exceed max_runs."""
+    if max_runs is not None and n > max_runs:
+        raise ScenarioError(
+            f"{what} has {n} runs, more than --max-runs {max_runs}; pass --max-runs {n} to "
+            "allow it"
+        )
+
+
+def add_exec_args(p: argparse.ArgumentParser, max_runs: bool = True) -> None:
+    """--workers, --force, --quiet (and --max-runs) of the commands that run many MuJoCo
+    runs."""
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     p.add_argument("--force", action="store_true", help="redo runs that are complete")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress (a bar on a terminal, else a line every 10 s)")
+    if max_runs:
+        p.add_argument("--max-runs", type=int, default=MAX_RUNS, metavar="N",
+                       help=f"refuse a study of more than N runs before any work (default "
+                            f"{MAX_RUNS})")  # fmt: skip
+
 
 
 def add_record_args(p: argparse.ArgumentParser) -> None:

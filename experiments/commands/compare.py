@@ -30,7 +30,6 @@ bad input.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -156,10 +155,11 @@ def compare(
 
     out = Path(out)
     scenarios, skipped = method_scenarios(base, methods, redundant_set)
+    from experiments.output.progress import Progress
+
     rows, results, details = [], {}, []
+    bar = Progress(len(scenarios), "compare", enabled=progress)
     for m, scn in scenarios.items():
-        if progress:
-            print(f"{m}: MuJoCo run ...", file=sys.stderr)
         result = run_mujoco(scn, t_end=t_end)
         props = {"method": m, "actuated": result.actuation.name}
         write_outputs(result, out / m, record=record, properties=props, name=m, video=video)
@@ -168,6 +168,9 @@ def compare(
         s = result.summary()
         details.append({**rows[-1], "actuated": s["actuated"], "error": s["error"],
                         "max_abs_torque_Nm_per_joint": s["max_abs_torque_Nm"]})  # fmt: skip
+        bar.update(1, failed=not result.completed,
+                   note=f"{m}: {'ok' if result.completed else 'not completed'}")
+    bar.close()
     _write_csv(out / "compare.csv", rows)
     if record:
         from experiments.output.overlay import write_overlay

@@ -243,7 +243,7 @@ def add_reproduce_parser(sub) -> None:
 
     rp = sub.add_parser("reproduce", help="the paper's numbers beside the testbed's")
     rp.add_argument("--out", required=True, help="output folder")
-    add_exec_args(rp)
+    add_exec_args(rp, max_runs=False)
     rp.set_defaults(func=cmd_reproduce)
 
 

@@ -134,9 +134,13 @@ def _num_list(where: str, v: Any, lo: float, hi: float, closed_hi: bool) -> list
 
 
 def build_robustness(body: dict, base_text: str | None, base_source: str,
-                     extra_sets: list[str], source: str) -> RobustnessSpec:  # fmt: skip
-    """Resolve and validate every run of a study (ScenarioError names the source)."""
+                     extra_sets: list[str], source: str, max_runs: int | None = None,
+                     progress: bool = False) -> RobustnessSpec:  # fmt: skip
+    """Resolve and validate every run of a study (ScenarioError names the source); more than
+    max_runs runs are refused before any is resolved; progress shows the resolution."""
+    from experiments.commands.common import check_max_runs
     from experiments.commands.compare import METHODS, method_overrides
+    from experiments.output.progress import Progress
 
     bad = set(body) - _KEYS
     if bad:
@@ -177,6 +181,10 @@ def build_robustness(body: dict, base_text: str | None, base_source: str,
     by_method, skipped = method_overrides(base, tuple(methods))
     text = scenario_to_toml(base)
     keys = list(grid)
+    n = (len(by_method) * sum(1 if lv == 0 else samples for lv in levels)
+         * math.prod(len(v) for v in grid.values()))  # fmt: skip
+    check_max_runs(n, max_runs, f"{source}: the study")
+    bar = Progress(n, "resolving", enabled=progress, unit="runs resolved", final_line=False)
     runs: list[RunSpecR] = []
     for method, msets in by_method.items():
         for level in levels:
@@ -200,16 +208,20 @@ def build_robustness(body: dict, base_text: str | None, base_source: str,
                         scn, err = base, str(exc)
                     runs.append(RunSpecR(name, overrides, params_, scn, method, level, s,
                                          cell, plant, err))  # fmt: skip
+                    bar.update(1)
+    bar.close()
     return RobustnessSpec(base, tuple(runs), tuple(by_method), tuple(levels), tuple(params),
                           tuple(keys), source, skipped)  # fmt: skip
 
 
-def load_robustness(path: Path | None, extra_sets: list[str] | None = None) -> RobustnessSpec:
-    """Read a study file (None: the default study) with --set overrides of its base."""
+def load_robustness(path: Path | None, extra_sets: list[str] | None = None,
+                    max_runs: int | None = None, progress: bool = False) -> RobustnessSpec:
+    """Read a study file (None: the default study) with --set overrides of its base;
+    max_runs and progress as in :func:`build_robustness`."""
     extra = list(extra_sets or [])
     if path is None:
         return build_robustness(dict(DEFAULT), None, "<paper scenario>", extra,
-                                "<default robustness study>")  # fmt: skip
+                                "<default robustness study>", max_runs, progress)  # fmt: skip
     from experiments.output.folders import read_text
 
     path = Path(path)
@@ -229,7 +241,7 @@ def load_robustness(path: Path | None, extra_sets: list[str] | None = None) -> R
         bpath = (path.parent / body["scenario"]).resolve()
         base_text = read_text(bpath, "scenario")
         base_source = str(bpath)
-    return build_robustness(body, base_text, base_source, extra, str(path))
+    return build_robustness(body, base_text, base_source, extra, str(path), max_runs, progress)
 
 
 def _p(values: list[float], q: float) -> float | None:
@@ -325,7 +337,7 @@ def _figure(summary: list[dict], study: RobustnessSpec, path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4), dpi=130)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13.5, 4.4), dpi=130)
     lines: dict[tuple, list[dict]] = {}
     for r in summary:
         lines.setdefault((r["method"], *(r[k] for k in study.grid_keys)), []).append(r)
@@ -356,7 +368,7 @@ def _figure(summary: list[dict], study: RobustnessSpec, path: Path) -> Path:
           title="peak torque of the completed runs", yscale="log")  # fmt: skip
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
-    b.legend(fontsize=7, loc="best")
+    b.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # beside, not on, the lines
     fig.suptitle(f"robustness: {', '.join(study.parameters)} perturbed; {study.source}",
                  fontsize=9)  # fmt: skip
     fig.tight_layout()
@@ -412,7 +424,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     check_workers(args)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
-    study = load_robustness(Path(args.study) if args.study else None, args.set or [])
+    study = load_robustness(Path(args.study) if args.study else None, args.set or [],
+                            max_runs=args.max_runs, progress=not args.quiet)  # fmt: skip
     check_out_dir(args.out)
     res = run_robustness(study, Path(args.out), workers=args.workers, scheduler=args.scheduler,
                          force=args.force, record=not args.no_record,

@@ -287,6 +287,9 @@ def cmd_sets(args: argparse.Namespace) -> int:
     sets = _parse_sets(args.sets, args.redundant)
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     check_methods(methods)
+    from experiments.commands.common import check_max_runs
+
+    check_max_runs(len(sets) * len(methods), args.max_runs, "sets: the survey")
     # the base's own set and method are replaced per run; keep it valid for every set
     base = replace(base, control=replace(base.control, method="none"))
     check_out_dir(args.out)

@@ -24,7 +24,6 @@ import multiprocessing
 import os
 import re
 import shutil
-import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
@@ -36,6 +35,7 @@ from typing import Any
 from controller.errors import TestbedError
 from controller.scenario import scenario_to_toml
 from experiments.commands.sweep_spec import RunSpec
+from experiments.output.progress import Progress
 
 __all__ = [
     "RECORDING", "LOCK", "run_one", "is_complete", "study_folder", "execute", "Execution",
@@ -142,16 +142,29 @@ def _executor_serial(todo, root, record, done, video) -> None:
         done(i, run_one(spec, str(root), record, video))
 
 
+def _worker_init() -> None:
+    """Pool workers leave SIGINT to the parent (a Ctrl-C in a terminal reaches the whole
+    process group; the parent stops them, so no worker prints a traceback)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _executor_pool(todo, root, record, done, workers: int, video) -> None:
     ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    try:
         futs = {ex.submit(run_one, spec, str(root), record, video): i for i, spec in todo}
-        try:
-            for fut in cf.as_completed(futs):
-                done(futs[fut], fut.result())
-        except BaseException:
-            ex.shutdown(wait=False, cancel_futures=True)
-            raise
+        for fut in cf.as_completed(futs):
+            done(futs[fut], fut.result())
+    except BaseException:
+        # interrupted (SIGTERM/SIGINT) or failed: stop the runs in flight now; their
+        # .NAME.tmp-PID folders are removed at the next start
+        for p in list(getattr(ex, "_processes", {}).values()):  # no public API for this
+            p.terminate()
+        ex.shutdown(wait=True, cancel_futures=True)
+        raise
+    ex.shutdown(wait=True)
 
 
 def _executor_dask(todo, root, record, done, scheduler: str, video) -> None:
@@ -172,8 +185,12 @@ def _executor_dask(todo, root, record, done, scheduler: str, video) -> None:
             [video] * len(specs), pure=False,
         )
         index = {f.key: i for f, (i, _) in zip(futs, todo, strict=True)}
-        for fut in as_completed(futs):
-            done(index[fut.key], fut.result())
+        try:
+            for fut in as_completed(futs):
+                done(index[fut.key], fut.result())
+        except BaseException:
+            client.cancel(futs)
+            raise
     finally:
         client.close()
 
@@ -223,12 +240,12 @@ def execute(
         else:
             todo.append((i, spec))
     ok = status or (lambda r: bool(r["summary"] and r["summary"].get("completed")))
-    bar = _bar(len(specs), len(specs) - len(todo), progress, desc)
+    bar = Progress(len(specs), desc, enabled=progress, initial=len(specs) - len(todo))
 
     def done(i: int, res: dict) -> None:
         results[i] = res
-        bar.update(1)
-        bar.set_postfix_str(f"{res['name']}: {'ok' if ok(res) else 'FAILED'}")
+        good = ok(res)
+        bar.update(1, failed=not good, note=f"{res['name']}: {'ok' if good else 'FAILED'}")
 
     n = workers if workers is not None else (os.cpu_count() or 1)
     try:
@@ -245,11 +262,3 @@ def execute(
     final = [r for r in results if r is not None]
     return Execution(final, [s.name for _, s in todo], time.perf_counter() - t0)
 
-
-def _bar(total: int, initial: int, enabled: bool, desc: str):
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total, initial=initial, desc=desc, unit="run", file=sys.stderr,
-        disable=None if enabled else True, dynamic_ncols=True,
-    )

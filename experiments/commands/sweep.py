@@ -242,7 +242,8 @@ def cmd_sweep(args) -> int:
     check_workers(args)
     if args.scheduler is not None:
         check_scheduler(args.scheduler)
-    spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [])
+    spec = load_sweep(Path(args.sweep) if args.sweep else None, args.set or [],
+                      max_runs=args.max_runs, progress=not args.quiet)  # fmt: skip
     check_out_dir(args.out)
     video = prepare_video(args)
     res = run_sweep(

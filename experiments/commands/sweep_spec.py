@@ -131,8 +131,17 @@ def build_sweep(
     windows: list[list[float]],
     grid: dict[str, list[Any]],
     source: str,
+    max_runs: int | None = None,
+    progress: bool = False,
 ) -> SweepSpec:
-    """Resolve every run of a sweep (raises ScenarioError naming the source and the run)."""
+    """Resolve every run of a sweep (raises ScenarioError naming the source and the run).
+
+    A sweep of more than max_runs runs is refused before anything is resolved; progress
+    shows the resolution (experiments/output/progress.py, silent when it is quick).
+    """
+    from experiments.commands.common import check_max_runs
+    from experiments.output.progress import Progress
+
     try:
         base = load_scenario(base_text, base_source, base_sets)
     except ScenarioError as exc:
@@ -144,6 +153,9 @@ def build_sweep(
     for k in keys:
         if not isinstance(grid[k], list) or not grid[k]:
             raise ScenarioError(f"{source}: [sweep.grid] {k!r} must be a non-empty list")
+    n = len(widths) * math.prod(len(grid[k]) for k in keys)
+    check_max_runs(n, max_runs, f"{source}: the sweep")
+    bar = Progress(n, "resolving", enabled=progress, unit="runs resolved", final_line=False)
     runs: list[RunSpec] = []
     names: set[str] = set()
     for wname, wsets, wparams in widths:
@@ -162,6 +174,8 @@ def build_sweep(
             params = dict(wparams)
             params.update(dict(pairs))
             runs.append(RunSpec(name, overrides, params, scn))
+            bar.update(1)
+    bar.close()
     return SweepSpec(base_text, base_source, tuple(base_sets), tuple(runs), source, base)
 
 
@@ -174,8 +188,10 @@ def default_sweep(base_text: str | None = None, base_source: str = "<paper scena
     )
 
 
-def load_sweep(path: Path | None, extra_sets: list[str] | None = None) -> SweepSpec:
-    """Read a sweep file (None: the default sweep) and apply --set overrides to its base."""
+def load_sweep(path: Path | None, extra_sets: list[str] | None = None,
+               max_runs: int | None = None, progress: bool = False) -> SweepSpec:  # fmt: skip
+    """Read a sweep file (None: the default sweep) and apply --set overrides to its base;
+    max_runs and progress as in :func:`build_sweep`."""
     extra = list(extra_sets or [])
     if path is None:
         return default_sweep(base_sets=extra)
@@ -219,4 +235,5 @@ def load_sweep(path: Path | None, extra_sets: list[str] | None = None) -> SweepS
     grid = body.get("grid", {})
     if not isinstance(grid, dict):
         raise ScenarioError(f"{path}: [sweep.grid] must be a table of key = [values]")
-    return build_sweep(base_text, base_source, sets + extra, F0s, windows, grid, str(path))
+    return build_sweep(base_text, base_source, sets + extra, F0s, windows, grid, str(path),
+                       max_runs, progress)  # fmt: skip

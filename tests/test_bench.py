@@ -33,6 +33,13 @@ def test_bench_json_schema(capsys):
     assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
     s = r["spread"]["ratio"]
     assert s["min"] <= s["median"] <= s["max"]
+    from experiments.commands.compare import METHODS
+
+    assert list(r["method_ratios"]) == [m for m in METHODS if m != "none"]
+    for m, v in r["method_steps_per_s"].items():
+        assert r["method_ratios"][m] == pytest.approx(
+            v["testbed_steps_per_s"] / v["bare_steps_per_s"], rel=1e-12)
+    assert 0.0 < r["end_to_end_ratio"] < r["ratio"]  # the outputs only add time
 
 
 def test_bench_table_and_bad_repeat(capsys):

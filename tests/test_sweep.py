@@ -285,8 +285,7 @@ def test_terminated_sweep_stops_cleanly_and_resumes_to_the_same_files(tmp_path, 
     assert _bytes(out) == _bytes(clean)
 
 
-def test_progress_without_a_terminal_is_one_line_per_interval_and_quiet_is_silent(capsys,
-                                                                                  tmp_path):  # fmt: skip
+def test_progress_without_a_terminal_is_one_end_line_and_quiet_is_silent(capsys, tmp_path):
     f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50, 200]\n')
     assert main(["sweep", str(f), "--out", str(tmp_path / "a"), "--workers", "1",
                  "--no-figures", "--no-record"]) == 0  # fmt: skip

@@ -23,7 +23,13 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     and ``monitor_fraction_of_step``, that cost over a bare step; with ``--video``,
     ``video_s_per_simulated_s``, the video writer's wall time per simulated second;
 (d) ``sweep_wall_s``: wall time of the default sweep (experiments.commands.sweep.run_sweep,
-    its default workers, recordings and figures) in a temporary folder.
+    its default workers, recordings and figures) in a temporary folder;
+``method_ratios``: for each method of ``compare`` but "none", steps/s of the closed loop with
+    that method's law (compiled where the kernel covers it, else the Python law per RK4
+    stage) over bare steps/s of the same model, both measured in this process, on a 1.4 s
+    motion through the ASC (:data:`METHOD_MOTION`);
+``end_to_end_ratio``: the steps per second of the whole run as ``asc-testbed run`` makes it
+    (samples every 1 ms, the result, the run folder and the recording) over bare steps/s.
 
 Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
 min/max. ``ratio`` = median (b) / median (a); the target is ≥ 0.5, i.e. the callback and the
@@ -71,8 +77,8 @@ def bare_steps_per_s(scenario: Scenario, law: ASCLaw) -> float:
 
     from experiments.sim.model import build_model, set_state
 
-    model = build_model(scenario)
-    data = mujoco.MjData(model)
+    model = build_model(replace(scenario, control=replace(scenario.control, actuated=law.S.joints)))
+    data = mujoco.MjData(model)  # motors on the law's joints, as run_mujoco builds it
     q0, dq0, _ = law.plan.joints(np.asarray(0.0))
     set_state(model, data, q0, dq0)
     out = law.evaluate(0.0, q0[3:6], dq0[3:6])
@@ -122,6 +128,7 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
     logging = timing["sample_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
     total = timing["wall_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
     return {
+        "steps": timing["steps"],
         "fraction": (rec_s / timing["wall_s"]) if rec_s is not None else float("nan"),
         "output_fraction": logging / total,
         "run_wall_s": total,
@@ -130,6 +137,41 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
         "write_run_s": write_s,
         "write_recording_s": rec_s,
     }
+
+
+METHOD_MOTION = ("trajectory.start=[0.2622, 0.1018, 0.125]", "trajectory.duration=1.4")
+"""The motion of method_ratios: the paper motion 2.5 s on (start + 2.5 v), whose ASC of
+L1-L2-R1 comes at 0.538 s (as in tests/test_methods.py), so that each method passes it."""
+
+
+def method_ratios(repeat: int = 1, duration: float | None = None) -> dict[str, dict[str, float]]:
+    """Per method of compare: closed-loop steps/s (each method's own law in the callback: the
+    compiled kernel where it covers the law, else the Python law) over bare steps/s of the
+    same model, in this process, on METHOD_MOTION (cut to duration if shorter); medians over
+    repeat."""
+    from controller.compiled import fast
+    from controller.methods import make_law
+    from controller.scenario import load_scenario
+    from experiments.commands.compare import METHODS, method_scenarios
+
+    sets = list(METHOD_MOTION)
+    if duration is not None and duration < 1.4:
+        sets.append(f"trajectory.duration={float(duration)!r}")
+    base = load_scenario(None, "bench", sets)
+    scns, _ = method_scenarios(base, tuple(m for m in METHODS if m != "none"))
+    out = {}
+    for m, scn in scns.items():
+        law = make_law(scn)
+        if fast.FastLaw(law).supported:  # warm-up of the compiled kernels (the others: none)
+            testbed_steps_per_s(scn, law)
+        a, b = [], []
+        for _ in range(repeat):
+            a.append(bare_steps_per_s(scn, law))
+            b.append(testbed_steps_per_s(scn, law))
+        out[m] = {"bare_steps_per_s": statistics.median(a),
+                  "testbed_steps_per_s": statistics.median(b),
+                  "ratio": statistics.median(b) / statistics.median(a)}  # fmt: skip
+    return out
 
 
 def monitor_cost(scenario: Scenario, law: ASCLaw, n: int = 40000) -> float:
@@ -346,7 +388,9 @@ def run_bench(
     khz = statistics.median(testbed_steps_per_s(scn_1k, ASCLaw(scn_1k)) for _ in range(repeat))
     monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
+    methods = method_ratios(1 if repeat < 3 else 2, duration)
     lf = [x["fraction"] for x in logs]
+    e2e = [x["steps"] / x["run_wall_s"] / a_med for x in logs]
     report: dict[str, object] = {
         "bare_steps_per_s": a_med,
         "testbed_steps_per_s": b_med,
@@ -366,6 +410,9 @@ def run_bench(
             "logging_overhead_fraction": _stats(lf),
             "sweep_wall_s": _stats(walls),
         },
+        "method_ratios": {m: v["ratio"] for m, v in methods.items()},
+        "method_steps_per_s": methods,
+        "end_to_end_ratio": statistics.median(e2e),
         "realtime_1khz_steps_per_s": khz,
         "realtime_1khz_ratio": khz / a_med,
         "kernel_python_callback_steps_per_s": statistics.median(pycb),
@@ -428,6 +475,14 @@ def format_report(r: dict) -> str:
             f"python law in the callback (fast=False): {r['python_law_steps_per_s']:,.0f} "
             f"steps/s, ratio {r['python_law_ratio']:.3f}"
         )
+    lines.append(
+        "methods (each its own law in the callback, 1.4 s motion through the ASC), steps/s "
+        "over bare: " + ", ".join(f"{m} {v:.3f}" for m, v in r["method_ratios"].items())
+    )
+    lines.append(
+        f"end to end (run with samples every 1 ms, result, run folder, recording) over bare: "
+        f"{r['end_to_end_ratio']:.3f}"
+    )
     lb = r["logging_breakdown_s"]
     rec = lb["write_recording_s"]
     lines.append(

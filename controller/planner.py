@@ -43,16 +43,97 @@ def active_asc_times(scenario: Scenario, law: ASCLaw) -> list[float]:
     return planned_asc_times(scenario, (law.monitored,))[law.monitored.name]
 
 
-def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
+def simulate(scenario: Scenario, law: ASCLaw | None = None, fast: bool = True) -> RunResult:
     """Integrate the closed loop analytically over the scenario's duration.
 
     A law error (unreachable pose, singular torque solve) ends the run: the result then has
     completed = False, the reason and time in error, and the samples up to that point.
+
+    fast: where the compiled kernel covers the law (controller.compiled.fast.FastLaw), the
+    whole loop runs compiled (controller/compiled/plan.py, ~50x faster); where the kernel
+    stops on a status only the Python law answers, the run is integrated again in Python.
     """
     if law is None:
         from controller.methods import make_law
 
         law = make_law(scenario)
+    if fast:
+        res = _simulate_compiled(scenario, law)
+        if res is not None:
+            return res
+    return _simulate_python(scenario, law)
+
+
+def _result(scenario, law, t, rows: dict, error, stats, mon, rec=None) -> RunResult:
+    joints = law.S.joints
+    n = len(t)
+    peaks = call_peaks(stats, joints)
+    mp = mon.peaks()
+    peaks.update(
+        max_path_deviation_m=mp["max_path_deviation_m"],
+        max_orientation_deviation_rad=mp["max_orientation_deviation_rad"],
+        min_abs_asc_measure=mp["min_abs_asc_measure"],
+    )
+    peaks.update(mon.summary())
+    return RunResult(
+        scenario=scenario, t=t,
+        q=rows["q"].reshape(n, 9), dq=rows["dq"].reshape(n, 9),
+        tau=rows["tau"].reshape(n, len(joints)), lam=rows["lam"].reshape(n, 6),
+        F0_raw=rows["F0_raw"], F0=rows["F0"], in_window=rows["in_window"],
+        alpha_hat=rows["alpha_hat"].reshape(n, 3),
+        windows=law.windows, t_asc=active_asc_times(scenario, law),
+        completed=error is None, error=error,
+        extra=law.extra_columns(rec() if rec is not None else []),
+        extra_summary=law.extra_summary(), joints=joints, peaks=peaks,
+    )  # fmt: skip
+
+
+def _simulate_compiled(scenario: Scenario, law: ASCLaw) -> RunResult | None:
+    """The loop of controller/compiled/plan.py; None where it does not apply."""
+    from controller.compiled import fast as cf
+
+    if not cf.AVAILABLE:
+        return None
+    fl = cf.FastLaw(law)
+    if not fl.supported:
+        return None
+    from controller.compiled import plan as cp
+
+    law.reset()
+    dt = scenario.sim.plan_timestep
+    t_grid = law.plan.times(dt)
+    q0, dq0, _ = law.plan.joints(np.asarray(0.0))
+    y = np.concatenate([q0[3:6], dq0[3:6]]).astype(float)
+    rows = np.zeros((len(t_grid), cf.BUF_OUT))
+    stats = np.zeros(CALL_SIZE)
+    mon = Monitor(scenario.system, scenario.trajectory, law.monitored, law.windows)
+    code, n = cp.plan_loop(t_grid, float(dt), y, fl.params, fl.windows, np.zeros(cf.BUF_SIZE),
+                           rows, stats, mon.params, mon.win, mon.state,
+                           np.arange(9, dtype=np.int64), bool(law.asc_verdict))  # fmt: skip
+    if code == cp.LOOP_KERNEL:
+        return None
+    error = None
+    if code == cp.LOOP_UNCOVERED:
+        peak = float(np.max(stats[: len(law.S.joints)])) if stats[7] else None
+        error = f"{uncovered_error(law, mon.uncovered_t, peak)} (analytic run)"
+    elif code == cp.LOOP_NOT_FINITE:
+        error = f"state is not finite at t = {t_grid[n - 1] + dt:.4f} s"
+    r = rows[:n]
+    cols = {"q": r[:, cf.BUF_Q:cf.BUF_Q + 9], "dq": r[:, cf.BUF_DQ:cf.BUF_DQ + 9],
+            "tau": r[:, cf.BUF_TAU:cf.BUF_TAU + 3], "lam": r[:, cf.BUF_LAM:cf.BUF_LAM + 6],
+            "F0_raw": r[:, cf.BUF_F0R].copy(), "F0": r[:, cf.BUF_F0].copy(),
+            "in_window": r[:, cf.BUF_IN] != 0.0,
+            "alpha_hat": r[:, cf.BUF_AHAT:cf.BUF_AHAT + 3]}  # fmt: skip
+    rec = None
+    if type(law).extra_columns is not ASCLaw.extra_columns:
+        def rec():
+            return [cf.output_from_row(row) for row in r]
+    return _result(scenario, law, t_grid[:n], {k: np.array(v) for k, v in cols.items()},
+                   error, stats, mon, rec)  # fmt: skip
+
+
+def _simulate_python(scenario: Scenario, law: ASCLaw) -> RunResult:
+    """The loop in Python, calling law.evaluate four times per step."""
     law.reset()
     plan = law.plan
     dt = scenario.sim.plan_timestep
@@ -94,31 +175,9 @@ def simulate(scenario: Scenario, law: ASCLaw | None = None) -> RunResult:
             error = f"state is not finite at t = {t + dt:.4f} s"
             break
     n = len(rec)
-    peaks = call_peaks(stats, joints)
-    mp = mon.peaks()
-    peaks.update(
-        max_path_deviation_m=mp["max_path_deviation_m"],
-        max_orientation_deviation_rad=mp["max_orientation_deviation_rad"],
-        min_abs_asc_measure=mp["min_abs_asc_measure"],
-    )
-    peaks.update(mon.summary())
-    return RunResult(
-        scenario=scenario,
-        t=t_grid[:n],
-        q=np.array([r.q for r in rec]).reshape(n, 9),
-        dq=np.array([r.dq for r in rec]).reshape(n, 9),
-        tau=np.array([r.tau for r in rec]).reshape(n, len(joints)),
-        lam=np.array([r.lam for r in rec]).reshape(n, 6),
-        F0_raw=np.array([r.F0_raw for r in rec]),
-        F0=np.array([r.F0 for r in rec]),
-        in_window=np.array([r.in_window for r in rec], dtype=bool),
-        alpha_hat=np.array([r.alpha_hat for r in rec]).reshape(n, 3),
-        windows=law.windows,
-        t_asc=active_asc_times(scenario, law),
-        completed=error is None,
-        error=error,
-        extra=law.extra_columns(rec),
-        extra_summary=law.extra_summary(),
-        joints=joints,
-        peaks=peaks,
-    )
+    cols = {"q": np.array([r.q for r in rec]), "dq": np.array([r.dq for r in rec]),
+            "tau": np.array([r.tau for r in rec]), "lam": np.array([r.lam for r in rec]),
+            "F0_raw": np.array([r.F0_raw for r in rec]), "F0": np.array([r.F0 for r in rec]),
+            "in_window": np.array([r.in_window for r in rec], dtype=bool),
+            "alpha_hat": np.array([r.alpha_hat for r in rec])}  # fmt: skip
+    return _result(scenario, law, t_grid[:n], cols, error, stats, mon, lambda: rec)

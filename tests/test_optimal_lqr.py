@@ -350,3 +350,13 @@ def test_passages_are_cached_by_what_they_depend_on():
     (p3,) = passages(scenario('control.method="optimal"', *SHORT,
                               "control.optimal_deviation=0.015"), PAPER)  # fmt: skip
     assert p3.max_deviation_m == pytest.approx(0.015, rel=1e-3)
+
+
+def test_plan_reports_the_passage_it_follows(tmp_path, capsys):
+    from experiments.cli import main
+
+    assert main(["plan", "--set", 'control.method="optimal"', *sum((["--set", s] for s in SHORT),
+                 []), "--out", str(tmp_path / "p"), "--no-record"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "optimal passage [2.538, 3.538] s: Solve" in out, out  # _Succeeded or d_To_Accept...
+    assert "IPOPT iterations" in out and "planned peak |τ|" in out

@@ -63,7 +63,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
     result = simulate(scn)
     out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     print(summary_line(result.summary(), out))
+    _print_passages(result.summary())
     return _status(result)
+
+
+def _print_passages(s: dict) -> None:
+    """Method "optimal" (and "lqr" on it): one line per solved passage."""
+    for p in s.get("optimal_passages") or []:
+        w = p["window_s"]
+        print(f"  optimal passage [{w[0]:.3f}, {w[1]:.3f}] s: {p['status']}, "
+              f"{p['iterations']} IPOPT iterations, {p['solve_s']:.2f} s (cached after the "
+              f"first run), ∫τᵀτ dt = {p['objective_Nm2s']:.4g} (N m)² s, planned peak "
+              f"|τ| {p['planned_max_abs_torque_Nm']:.3f} N m")  # fmt: skip
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -85,6 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         f"{_num(s['max_weld_violation_rad']):.3g} rad; wrist force rel. error (outside the "
         f"neighbourhood) {_num(s['wrist_force_max_rel_error']):.3g}"
     )
+    _print_passages(s)
     return _status(result)
 
 

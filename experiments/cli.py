@@ -82,7 +82,7 @@ def _interrupted_line(args: argparse.Namespace, argv: list[str], signum: int) ->
 
     name = signal.Signals(signum).name
     out = getattr(args, "out", None)
-    if args.func.__name__ in ("cmd_sweep", "cmd_robustness", "cmd_sets", "cmd_reproduce"):
+    if getattr(args, "resumable", False):  # set by common.add_exec_args
         again = shlex.join(a for a in argv if a != "--force")  # --force would redo them all
         return (f"interrupted ({name}): the complete runs in {out} are kept (unfinished ones "
                 f"only as removable .NAME.tmp-PID folders); resume with: asc-testbed {again}")

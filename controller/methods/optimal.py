@@ -52,7 +52,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -147,6 +147,10 @@ class Passage:
         u = (2 * (s - 0.5) * (s - 1) * self.U[k] - 4 * s * (s - 1) * self.Um[k]
              + 2 * s * (s - 0.5) * self.U[k + 1])  # fmt: skip
         return th, v, a, u
+
+
+_ARRAYS = ("t", "X", "A", "U", "Um")
+"""The array fields of a Passage (stored as arrays in the cache; the rest as JSON)."""
 
 
 def passage_windows(scenario: Scenario, S: ActuationSet) -> list[tuple[float, float, float]]:
@@ -345,16 +349,14 @@ def passages(scenario: Scenario, S: ActuationSet | None = None) -> list[Passage]
         if path.exists():
             z = np.load(path, allow_pickle=False)
             meta = json.loads(str(z["meta"]))
-            out.append(Passage(t=z["t"], X=z["X"], A=z["A"], U=z["U"], Um=z["Um"], **meta))
+            out.append(Passage(**{k: z[k] for k in _ARRAYS}, **meta))
             continue
         p = solve_passage(scenario, S, w, lim)
-        meta = {k: getattr(p, k) for k in ("t0", "t1", "t_c", "status", "iterations",
-                                           "objective", "solve_s", "max_deviation_m",
-                                           "max_abs_torque_Nm", "max_orientation_rad")}  # fmt: skip
+        meta = {f.name: getattr(p, f.name) for f in fields(Passage) if f.name not in _ARRAYS}
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".tmp-{os.getpid()}.npz")
-            np.savez(tmp, t=p.t, X=p.X, A=p.A, U=p.U, Um=p.Um, meta=json.dumps(meta))
+            np.savez(tmp, **{k: getattr(p, k) for k in _ARRAYS}, meta=json.dumps(meta))
             os.replace(tmp, path)
         except OSError:  # an unwritable cache only costs the solve next time
             pass

@@ -59,6 +59,7 @@ def check_max_runs(n: int, max_runs: int | None, what: str) -> None:
 def add_exec_args(p: argparse.ArgumentParser, max_runs: bool = True) -> None:
     """--workers, --force, --quiet (and --max-runs) of the commands that run many MuJoCo
     runs."""
+    p.set_defaults(resumable=True)  # a study engine command: an interruption can be resumed
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     p.add_argument("--force", action="store_true", help="redo runs that are complete")
     p.add_argument("--quiet", action="store_true",

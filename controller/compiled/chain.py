@@ -1,0 +1,284 @@
+"""Compiled building blocks of the kernels (numba; numpy only, no MuJoCo): the layouts of the
+parameter vector and of the buffer, the closed-form IK of one arm, the chain state from θR,
+the rows of M q̈ + h and Φ_qᵀ, the velocity map ∂q̈/∂θ̈R and the joint positions.
+
+The same formulas as controller/compiled/scalar.py (the scalar Python twins) and
+controller/dynamics.py; :mod:`controller.compiled.fast` (the law), :mod:`.reference` (the
+methods' references) and :mod:`.lqr` (the LQR step) are built from them.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+# parameter vector layout (float64)
+_A0, _A1, _A2, _A3, _B1, _B2, _B3, _M1, _M2, _M3, _G, _I3 = range(12)
+_X0, _Y0, _TH0, _VX, _VY, _W, _SIGL, _SIGR = range(12, 20)
+_KP, _KD, _F0MAX, _WI1, _WI2, _WI3, _PAPER, _SING = range(20, 28)
+_WSTATE, _EPS, _EPSOFF = range(28, 31)
+"""Window "state" (1.0) and its thresholds epsilon, epsilon_off (controller.law)."""
+_GEN, _J1, _J2, _J3, _AC1, _AC2, _AC3, _PTO, _PFROM = range(31, 40)
+"""The general route (1.0: a set other than L1-L2-R1), the passive joints (q indices 0..5,
+in the order L1..R3), the actuated ones (the order of ctrl), and the pair of passive joints
+whose line carries the internal force f (controller.internal_force.force_pair)."""
+N_PARAMS = 40
+
+BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
+BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
+BUF_ACTIVE = 45
+BUF_OUT = 46
+"""Buffer layout: τ (3), λ (6), F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9),
+and the state window's flag (kept from call to call): the first BUF_OUT floats, what a
+sample keeps."""
+BUF_WORK = BUF_OUT
+BUF_SIZE = BUF_WORK + 117
+"""The whole buffer: the output, then the general route's scratch (117 floats)."""
+
+
+def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):
+    """One arm's IK (scalar.arm_ik); returns (status 0/1/2, θ1..3, θ̇1..3, θ̈1..3)."""
+    c2 = (x * x + y * y - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
+    s2sq = 1.0 - c2 * c2
+    if not s2sq >= 0.0:
+        return 1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    s2 = math.sqrt(s2sq)
+    if s2 < sing:
+        return 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    s2 *= sigma
+    th2 = math.atan2(s2, c2)
+    A = (a1 + a2 * c2) * x + a2 * s2 * y
+    B = (a1 + a2 * c2) * y - a2 * s2 * x
+    th1 = math.atan2(B, A)
+    th3 = phi - th1 - th2
+    th3 = math.atan2(math.sin(th3), math.cos(th3))
+    s1, c1 = math.sin(th1), math.cos(th1)
+    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+    det = a1 * a2 * s2
+    j11, j12, j21, j22 = -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
+    d1 = (j22 * vx - j12 * vy) / det
+    d2 = (-j21 * vx + j11 * vy) / det
+    d12 = d1 + d2
+    bx = ax + a1 * c1 * d1 * d1 + a2 * c12 * d12 * d12
+    by = ay + a1 * s1 * d1 * d1 + a2 * s12 * d12 * d12
+    dd1 = (j22 * bx - j12 * by) / det
+    dd2 = (-j21 * bx + j11 * by) / det
+    return 0, th1, th2, th3, d1, d2, vphi - d1 - d2, dd1, dd2, aphi - dd1 - dd2
+
+
+def _chain(p, t1, t2, t3, d1, d2, d3, e1, e2, e3, buf):
+    """chain_from_right: writes q, q̇, q̈ (9 each) into buf; returns the left-arm IK status."""
+    a1, a2, b3 = p[_A1], p[_A2], p[_B3]
+    t12, t123 = t1 + t2, t1 + t2 + t3
+    d12, d123 = d1 + d2, d1 + d2 + d3
+    e12, e123 = e1 + e2, e1 + e2 + e3
+    c1, s1, c12, s12 = math.cos(t1), math.sin(t1), math.cos(t12), math.sin(t12)
+    c123, s123 = math.cos(t123), math.sin(t123)
+    xp = p[_A0] + a1 * c1 + a2 * c12 + b3 * c123
+    yp = a1 * s1 + a2 * s12 + b3 * s123
+    vx = -a1 * s1 * d1 - a2 * s12 * d12 - b3 * s123 * d123
+    vy = a1 * c1 * d1 + a2 * c12 * d12 + b3 * c123 * d123
+    ax = -a1 * (s1 * e1 + c1 * d1 * d1) - a2 * (s12 * e12 + c12 * d12 * d12) - b3 * (
+        s123 * e123 + c123 * d123 * d123
+    )
+    ay = a1 * (c1 * e1 - s1 * d1 * d1) + a2 * (c12 * e12 - s12 * d12 * d12) + b3 * (
+        c123 * e123 - s123 * d123 * d123
+    )
+    tb = t123 - math.pi
+    tb = math.atan2(math.sin(tb), math.cos(tb))
+    c, s = math.cos(tb), math.sin(tb)
+    st, l1, l2, l3, ld1, ld2, ld3, le1, le2, le3 = _arm_ik(
+        a1,
+        a2,
+        p[_SING],
+        xp - b3 * c,
+        yp - b3 * s,
+        tb,
+        vx + b3 * d123 * s,
+        vy - b3 * d123 * c,
+        d123,
+        ax + b3 * (e123 * s + d123 * d123 * c),
+        ay - b3 * (e123 * c - d123 * d123 * s),
+        e123,
+        p[_SIGL],
+    )
+    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
+    buf[q + 0], buf[q + 1], buf[q + 2] = l1, l2, l3
+    buf[q + 3], buf[q + 4], buf[q + 5] = t1, t2, t3
+    buf[q + 6], buf[q + 7], buf[q + 8] = xp, yp, tb
+    buf[dq + 0], buf[dq + 1], buf[dq + 2] = ld1, ld2, ld3
+    buf[dq + 3], buf[dq + 4], buf[dq + 5] = d1, d2, d3
+    buf[dq + 6], buf[dq + 7], buf[dq + 8] = vx, vy, d123
+    buf[ddq + 0], buf[ddq + 1], buf[ddq + 2] = le1, le2, le3
+    buf[ddq + 3], buf[ddq + 4], buf[ddq + 5] = e1, e2, e3
+    buf[ddq + 6], buf[ddq + 7], buf[ddq + 8] = ax, ay, e123
+    return st
+
+
+def _arm_rows(p, th1, th2, d1, d2, e1, e2):
+    """(M q̈ + h) rows of joints 1 and 2 of one arm (scalar._arm_rows)."""
+    a1, b1, b2, m1, m2, g = p[_A1], p[_B1], p[_B2], p[_M1], p[_M2], p[_G]
+    c2, s2 = math.cos(th2), math.sin(th2)
+    I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
+    I12 = m2 * b2 * (a1 * c2 + b2)
+    I2 = m2 * b2 * b2
+    G1 = g * (m1 * b1 + m2 * a1)
+    G12c = m2 * g * b2 * math.cos(th1 + th2)
+    mab = m2 * a1 * b2 * s2
+    r1 = I1 * e1 + I12 * e2 - mab * d2 * (2 * d1 + d2) + G1 * math.cos(th1) + G12c
+    r2 = I12 * e1 + I2 * e2 + mab * d1 * d1 + G12c
+    return r1, r2
+
+
+def _wrap(a):
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def _jpos(p, buf, j):
+    """(x, y) of joint j (0..5 = L1..R3) of the chain state in buf, m."""
+    a1, a2 = p[_A1], p[_A2]
+    k = 0 if j < 3 else 3
+    bx = 0.0 if j < 3 else p[_A0]
+    if j == k:
+        return bx, 0.0
+    t1 = buf[BUF_Q + k]
+    x, y = bx + a1 * math.cos(t1), a1 * math.sin(t1)
+    if j == k + 1:
+        return x, y
+    t12 = t1 + buf[BUF_Q + k + 1]
+    return x + a2 * math.cos(t12), y + a2 * math.sin(t12)
+
+
+def _rows_jac(p, buf, b, JT):
+    """b (9,) = M q̈ + h (controller.dynamics.mass_matrix, bias) and JT = Φ_qᵀ (54,: 9 x 6
+    row-major, JT[6 i + c]; controller.dynamics.constraint_jacobian) at the chain state in buf,
+    one set of sines and cosines for both; returns (sin θb, cos θb)."""
+    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
+    a1, a2, b1, b2, b3, m1, m2, g = p[_A1], p[_A2], p[_B1], p[_B2], p[_B3], p[_M1], p[_M2], p[_G]
+    for i in range(54):
+        JT[i] = 0.0
+    tb = buf[q + 8]
+    sb, cb = math.sin(tb), math.cos(tb)
+    I2 = m2 * b2 * b2
+    for i in range(2):
+        k, sgn = 3 * i, -1.0 if i == 0 else 1.0
+        th1, th2 = buf[q + k], buf[q + k + 1]
+        s1, c1 = math.sin(th1), math.cos(th1)
+        s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+        s2, c2 = math.sin(th2), math.cos(th2)
+        e1, e2, d1, d2 = buf[ddq + k], buf[ddq + k + 1], buf[dq + k], buf[dq + k + 1]
+        I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
+        I12 = m2 * b2 * (a1 * c2 + b2)
+        mab = m2 * a1 * b2 * s2
+        G12c = m2 * g * b2 * c12
+        b[k] = I1 * e1 + I12 * e2 - mab * d2 * (2 * d1 + d2) + g * (m1 * b1 + m2 * a1) * c1 + G12c
+        b[k + 1] = I12 * e1 + I2 * e2 + mab * d1 * d1 + G12c
+        b[k + 2] = 0.0
+        JT[6 * k + k] = -(a1 * s1 + a2 * s12)
+        JT[6 * (k + 1) + k] = -a2 * s12
+        JT[6 * k + k + 1] = a1 * c1 + a2 * c12
+        JT[6 * (k + 1) + k + 1] = a2 * c12
+        JT[6 * k + k + 2] = JT[6 * (k + 1) + k + 2] = JT[6 * (k + 2) + k + 2] = 1.0
+        JT[36 + k] = -1.0
+        JT[42 + k + 1] = -1.0
+        JT[48 + k] = sgn * b3 * sb
+        JT[48 + k + 1] = -sgn * b3 * cb
+        JT[48 + k + 2] = -1.0
+    b[6] = p[_M3] * buf[ddq + 6]
+    b[7] = p[_M3] * (buf[ddq + 7] + g)
+    b[8] = p[_I3] * buf[ddq + 8]
+    return sb, cb
+
+
+def _m_dddq(p, buf, out, dd):
+    """out[9 i : 9 i + 9] = M ∂q̈/∂θ̈R_i and dd[9 i : 9 i + 9] = ∂q̈/∂θ̈R_i (i = 0..2) at the
+    chain configuration in buf: q̈ is
+    affine in θ̈R, and its slope is the chain's velocity map (what _chain gives for q̇ = 0 and
+    θ̈R = e_i): θ̈R itself, P̈ and θ̈b from arm R's Jacobian, B̈ = P̈ + b3 θ̈b (sin θb, −cos θb),
+    arm L's joints from its 2x2 Jacobian, θ̈3L = θ̈b − θ̈1L − θ̈2L."""
+    a1, a2, b3, b1, b2, m1, m2 = p[_A1], p[_A2], p[_B3], p[_B1], p[_B2], p[_M1], p[_M2]
+    q = BUF_Q
+    t1, t12 = buf[q + 3], buf[q + 3] + buf[q + 4]
+    t123 = t12 + buf[q + 5]
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t12), math.cos(t12)
+    s123, c123 = math.sin(t123), math.cos(t123)
+    tb = buf[q + 8]
+    sb, cb = math.sin(tb), math.cos(tb)
+    l1, l12 = buf[q], buf[q] + buf[q + 1]
+    ls1, lc1, ls12, lc12 = math.sin(l1), math.cos(l1), math.sin(l12), math.cos(l12)
+    det = a1 * a2 * math.sin(buf[q + 1])
+    j11, j12, j21, j22 = -a1 * ls1 - a2 * ls12, -a2 * ls12, a1 * lc1 + a2 * lc12, a2 * lc12
+    cL, cR = math.cos(buf[q + 1]), math.cos(buf[q + 4])
+    I1L = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * cL + b2 * b2)
+    I12L = m2 * b2 * (a1 * cL + b2)
+    I1R = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * cR + b2 * b2)
+    I12R = m2 * b2 * (a1 * cR + b2)
+    I2 = m2 * b2 * b2
+    for i in range(3):
+        e1, e2, e3 = (1.0 if i == 0 else 0.0), (1.0 if i == 1 else 0.0), (1.0 if i == 2 else 0.0)
+        e12, e123 = e1 + e2, e1 + e2 + e3
+        ax = -a1 * s1 * e1 - a2 * s12 * e12 - b3 * s123 * e123
+        ay = a1 * c1 * e1 + a2 * c12 * e12 + b3 * c123 * e123
+        bx, by = ax + b3 * e123 * sb, ay - b3 * e123 * cb
+        u1 = (j22 * bx - j12 * by) / det
+        u2 = (-j21 * bx + j11 * by) / det
+        o = 9 * i
+        dd[o + 0], dd[o + 1], dd[o + 2] = u1, u2, e123 - u1 - u2
+        dd[o + 3], dd[o + 4], dd[o + 5] = e1, e2, e3
+        dd[o + 6], dd[o + 7], dd[o + 8] = ax, ay, e123
+        out[o + 0] = I1L * u1 + I12L * u2
+        out[o + 1] = I12L * u1 + I2 * u2
+        out[o + 2] = 0.0
+        out[o + 3] = I1R * e1 + I12R * e2
+        out[o + 4] = I12R * e1 + I2 * e2
+        out[o + 5] = 0.0
+        out[o + 6] = p[_M3] * ax
+        out[o + 7] = p[_M3] * ay
+        out[o + 8] = p[_I3] * e123
+
+
+def _jpos_jt(p, JT, j):
+    """(x, y) of joint j (0..5 = L1..R3) read off Φ_qᵀ (its rows of joints 1 and 2 of each arm
+    hold the wrist relative to the base and to the elbow: no trigonometry), m."""
+    if j == 0:
+        return 0.0, 0.0
+    if j == 3:
+        return p[_A0], 0.0
+    k = 0 if j < 3 else 3
+    x0 = 0.0 if j < 3 else p[_A0]
+    wx, wy = x0 + JT[6 * k + k + 1], -JT[6 * k + k]
+    if j == k + 2:
+        return wx, wy
+    return wx - JT[6 * (k + 1) + k + 1], wy + JT[6 * (k + 1) + k]
+
+
+try:  # numba is a dependency; without it the callers use the Python law
+    import numba
+
+    from controller.compiled import cache as _cache
+
+    _cache.install()  # cached kernels notice changes of the code they call (cache.py)
+    AVAILABLE = True
+except ImportError:  # pragma: no cover - exercised only in a broken install
+    numba = None
+    AVAILABLE = False
+
+
+def _jit(fn):
+    """njit with cache=True, or without cache if numba finds no writable cache directory."""
+    try:
+        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+    except RuntimeError as exc:  # "cannot cache function ...: no locator available"
+        warnings.warn(f"numba cache unavailable ({exc}); compiling without cache", stacklevel=2)
+        return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
+
+
+if AVAILABLE:
+    _arm_ik = _jit(_arm_ik)
+    _chain = _jit(_chain)
+    _arm_rows = _jit(_arm_rows)
+    _wrap = _jit(_wrap)
+    _jpos = _jit(_jpos)
+    _rows_jac = _jit(_rows_jac)
+    _m_dddq = _jit(_m_dddq)
+    _jpos_jt = _jit(_jpos_jt)

@@ -12,6 +12,19 @@ from __future__ import annotations
 import math
 import warnings
 
+STATUS_OK = 0
+"""Torques written."""
+STATUS_PLAN_L, STATUS_PLAN_R = 1, 2
+"""The planned pose is out of reach / singular for arm L or R (evaluate raises)."""
+STATUS_CHAIN_L, STATUS_CHAIN_L2 = 3, 4
+"""Arm L cannot close the chain at the state (first / second chain_from_right)."""
+STATUS_FALLBACK = 5
+"""F0 of eq. 57 is not finite (exactly at an ASC outside a neighbourhood)."""
+STATUS_NOT_FINITE = 6
+"""θR or θ̇R is not finite."""
+STATUS_DEGENERATE = 7
+"""Eq. 56 is degenerate (Kᵀ Ŵ⁻¹ K ≤ 0)."""
+
 # parameter vector layout (float64)
 _A0, _A1, _A2, _A3, _B1, _B2, _B3, _M1, _M2, _M3, _G, _I3 = range(12)
 _X0, _Y0, _TH0, _VX, _VY, _W, _SIGL, _SIGR = range(12, 20)
@@ -22,7 +35,16 @@ _GEN, _J1, _J2, _J3, _AC1, _AC2, _AC3, _PTO, _PFROM = range(31, 40)
 """The general route (1.0: a set other than L1-L2-R1), the passive joints (q indices 0..5,
 in the order L1..R3), the actuated ones (the order of ctrl), and the pair of passive joints
 whose line carries the internal force f (controller.internal_force.force_pair)."""
-N_PARAMS = 40
+_RULE, _KIND = 40, 41
+"""The force in a neighbourhood (0: eq. 58 / 58'; 1: F0 of eq. 57 clipped to ±F0*, method
+"consistent"; 2: the damped force towards the reference's own, clipped, method "optimal") and
+the law (0: PD plus computed torque, every method but "lqr"; 1: the LQR of method "lqr")."""
+_NCOR, _OCOR, _NPAS, _OPAS, _LQN, _LQH, _LQO = range(42, 49)
+"""The method's reference in the tail of p (controller/compiled/reference.py): the number
+and offset of the plan's corrections (method "consistent") and of the passages (method
+"optimal"), and the LQR's tables (grid points, spacing in s, offset)."""
+N_PARAMS = 49
+"""The scalar part of p; a method's reference tables follow it (p[N_PARAMS:])."""
 
 BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
 BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
@@ -32,8 +54,9 @@ BUF_OUT = 46
 and the state window's flag (kept from call to call): the first BUF_OUT floats, what a
 sample keeps."""
 BUF_WORK = BUF_OUT
-BUF_SIZE = BUF_WORK + 117
-"""The whole buffer: the output, then the general route's scratch (117 floats)."""
+BUF_SIZE = BUF_WORK + 303
+"""The whole buffer: the output, then the scratch of the general route (117 floats) or of
+the LQR's forward dynamics (303 floats)."""
 
 
 def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):

@@ -39,6 +39,8 @@ import time
 import numpy as np
 import numpy.typing as npt
 
+from controller.compiled import lqr as _lqr
+from controller.compiled import reference as _ref
 from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-exported)
     _A0,
     _A1,
@@ -60,6 +62,7 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     _J2,
     _J3,
     _KD,
+    _KIND,
     _KP,
     _M1,
     _M2,
@@ -67,6 +70,7 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     _PAPER,
     _PFROM,
     _PTO,
+    _RULE,
     _SIGL,
     _SIGR,
     _SING,
@@ -96,6 +100,14 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     BUF_TAU,
     BUF_WORK,
     N_PARAMS,
+    STATUS_CHAIN_L,
+    STATUS_CHAIN_L2,
+    STATUS_DEGENERATE,
+    STATUS_FALLBACK,
+    STATUS_NOT_FINITE,
+    STATUS_OK,
+    STATUS_PLAN_L,
+    STATUS_PLAN_R,
     _arm_ik,
     _arm_rows,
     _chain,
@@ -129,18 +141,6 @@ __all__ = [
     "STATUS_NOT_FINITE",
 ]
 
-STATUS_OK = 0
-"""Torques written."""
-STATUS_PLAN_L, STATUS_PLAN_R = 1, 2
-"""The planned pose is out of reach / singular for arm L or R (evaluate raises)."""
-STATUS_CHAIN_L, STATUS_CHAIN_L2 = 3, 4
-"""Arm L cannot close the chain at the state (first / second chain_from_right)."""
-STATUS_FALLBACK = 5
-"""F0 of eq. 57 is not finite (exactly at an ASC outside a neighbourhood)."""
-STATUS_NOT_FINITE = 6
-"""θR or θ̇R is not finite."""
-STATUS_DEGENERATE = 7
-"""Eq. 56 is degenerate (Kᵀ Ŵ⁻¹ K ≤ 0)."""
 
 
 def _paper_route(p, F0, buf):
@@ -233,9 +233,13 @@ def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
         K2 = c0 * q0 + c1 * q1 + c2 * q2
         q0, q1, q2 = _r3(dK[18:27], JT, P0, P1, P2, ks, kc)
         K3 = c0 * q0 + c1 * q1 + c2 * q2
-        z0 = H / (2.0 * p[_F0MAX])
-        den = s * s + z0 * z0
-        f = H * s / den if den > 0.0 else 0.0  # eq. 58'
+        if p[_RULE] == _ref.RULE_EQ58:
+            z0 = H / (2.0 * p[_F0MAX])
+            den = s * s + z0 * z0
+            f = H * s / den if den > 0.0 else 0.0  # eq. 58'
+        else:  # (H, s) in the units of internal_force.Consistency: divided by |w_k|
+            kap = _kappa(p, JT, c0, c1, c2, P0, P1, P2, sb, cb)
+            f = _rule_force(t, H / kap, s / kap, p)
         E = s * f - H  # eq. 51'
         w1, w2, w3 = p[_WI1] * K1, p[_WI2] * K2, p[_WI3] * K3
         wK = w1 * K1 + w2 * K2 + w3 * K3
@@ -289,6 +293,40 @@ def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
     return STATUS_OK
 
 
+def _rule_force(t, H, s, p):
+    """The force of a neighbourhood of rule p[_RULE] 1 (F0 = H / s of eq. 57 clipped to
+    ±F0*, ConsistentLaw.bounded_F0) or 2 (the damped (s H + μ² f*) / (s² + μ²) clipped to ±F0*,
+    OptimalLaw.bounded_force), N; ±F0* (0 if H = 0) where the denominator is 0."""
+    bound = p[_F0MAX]
+    if p[_RULE] == _ref.RULE_CLIP:
+        num, den = H, s
+    else:
+        fr, mu = _ref.reference_force(t, p)
+        num, den = s * H + mu * mu * fr, s * s + mu * mu
+    if den == 0.0:
+        return math.copysign(bound, H) if H != 0.0 else 0.0
+    return max(-bound, min(bound, num / den))
+
+
+def _kappa(p, JT, c0, c1, c2, P0, P1, P2, sb, cb):
+    """|w_k|: the kernel's combination of the rows of G (6 x 6) behind (H, s) = (c · r, det A),
+    whose unit vector is internal_force.Consistency.w (so s_Consistency = ± det A / |w_k|):
+    c on the passive rows, and on the object's rows Y with O_Lᵀ Y = −Σ_(i of arm L) c_i
+    (row i of Φ_qᵀ on λL), O_L the object rows' λL block [[-1,0,0],[0,-1,0],[-b3 sb,b3 cb,-1]],
+    which cancels λL as the elimination λL = F λR + e does."""
+    v0 = v1 = v2 = 0.0
+    for ci, row in ((c0, P0), (c1, P1), (c2, P2)):
+        if row < 3:
+            v0 += ci * JT[6 * row]
+            v1 += ci * JT[6 * row + 1]
+            v2 += ci * JT[6 * row + 2]
+    b3 = p[_B3]
+    y2 = v2
+    y1 = v1 + b3 * cb * y2
+    y0 = v0 - b3 * sb * y2
+    return math.sqrt(c0 * c0 + c1 * c1 + c2 * c2 + y0 * y0 + y1 * y1 + y2 * y2)
+
+
 def _arow(JT, row, ks, kc):
     """The row of A of the passive joint q[row] (0..5): arm R's joint sees λR directly, arm
     L's through λL = F λR + e."""
@@ -339,24 +377,39 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
         and math.isfinite(d1) and math.isfinite(d2) and math.isfinite(d3)
     ):
         return STATUS_NOT_FINITE
+    if p[_KIND] == _ref.KIND_LQR:  # method "lqr": no PD law (controller/compiled/lqr.py)
+        return _lqr.lqr_law(t, t1, t2, t3, d1, d2, d3, p, win, buf)
     a1, a2 = p[_A1], p[_A2]
-    # 1. planned motion (object_ik with zero object acceleration): arm R's joints, and for arm
-    # L only the test that evaluate's IK makes (reach, not singular; its joints are unused)
-    xp, yp, tb = p[_X0] + p[_VX] * t, p[_Y0] + p[_VY] * t, p[_TH0] + p[_W] * t
-    vx, vy, wb = p[_VX], p[_VY], p[_W]
-    c, s = math.cos(tb), math.sin(tb)
-    wx, wy = xp - p[_B3] * c, yp - p[_B3] * s
-    c2 = (wx * wx + wy * wy - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
-    s2sq = 1.0 - c2 * c2
-    if not s2sq >= 0.0 or math.sqrt(s2sq) < p[_SING]:
-        return STATUS_PLAN_L
-    b3 = p[_B3]
-    st, q1, q2, q3, v1, v2, v3, u1, u2, u3 = _arm_ik(
-        a1, a2, p[_SING], xp + b3 * c - p[_A0], yp + b3 * s, tb + math.pi, vx - b3 * wb * s,
-        vy + b3 * wb * c, wb, -b3 * (wb * wb * c), b3 * (-wb * wb * s), 0.0, p[_SIGR],
-    )
-    if st != 0:
-        return STATUS_PLAN_R
+    # 1. planned motion: an optimal passage where one holds t, else the plan (object_ik with
+    # zero object acceleration: arm R's joints, and for arm L only the test that evaluate's
+    # IK makes, reach and not singular) with a consistent correction where one holds t
+    ip = _ref.passage_index(t, p)
+    if ip >= 0:
+        q1, q2, q3, v1, v2, v3, u1, u2, u3 = _ref.passage_sample(t, p, ip)
+        if _chain(p, q1, q2, q3, v1, v2, v3, u1, u2, u3, buf) != 0:
+            return STATUS_PLAN_L  # the reference's chain (OptimalLaw.planned_joints)
+    else:
+        xp, yp, tb = p[_X0] + p[_VX] * t, p[_Y0] + p[_VY] * t, p[_TH0] + p[_W] * t
+        vx, vy, wb = p[_VX], p[_VY], p[_W]
+        c, s = math.cos(tb), math.sin(tb)
+        wx, wy = xp - p[_B3] * c, yp - p[_B3] * s
+        c2 = (wx * wx + wy * wy - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
+        s2sq = 1.0 - c2 * c2
+        if not s2sq >= 0.0 or math.sqrt(s2sq) < p[_SING]:
+            return STATUS_PLAN_L
+        b3 = p[_B3]
+        st, q1, q2, q3, v1, v2, v3, u1, u2, u3 = _arm_ik(
+            a1, a2, p[_SING], xp + b3 * c - p[_A0], yp + b3 * s, tb + math.pi, vx - b3 * wb * s,
+            vy + b3 * wb * c, wb, -b3 * (wb * wb * c), b3 * (-wb * wb * s), 0.0, p[_SIGR],
+        )
+        if st != 0:
+            return STATUS_PLAN_R
+        ok, o1, o2, o3, w1, w2, w3, e1, e2, e3 = _ref.correction_offsets(t, p)
+        if ok:
+            q1, q2, q3, v1, v2, v3 = q1 + o1, q2 + o2, q3 + o3, v1 + w1, v2 + w2, v3 + w3
+            u1, u2, u3 = u1 + e1, u2 + e2, u3 + e3
+            if _chain(p, q1, q2, q3, v1, v2, v3, u1, u2, u3, buf) != 0:
+                return STATUS_PLAN_L  # the corrected plan's chain (ConsistentLaw)
     # 2. PD command
     kp, kd = p[_KP], p[_KD]
     al1 = u1 + kd * (v1 - d1) + kp * _wrap(q1 - t1)
@@ -395,9 +448,12 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     F0 = F0r
     h1 = h2 = h3 = 0.0
     if active:
-        z0 = H0 / (2.0 * a2 * a3 * p[_F0MAX])
-        den2 = a2 * a3 * (z * z + z0 * z0)
-        F0 = H0 * z / den2 if den2 > 0.0 else 0.0
+        if p[_RULE] == _ref.RULE_EQ58:
+            z0 = H0 / (2.0 * a2 * a3 * p[_F0MAX])
+            den2 = a2 * a3 * (z * z + z0 * z0)
+            F0 = H0 * z / den2 if den2 > 0.0 else 0.0
+        else:
+            F0 = _rule_force(t, H0, a2 * a3 * z, p)
         E0 = a2 * a3 * F0 * z - H0  # eq. 51
         w1, w2, w3 = p[_WI1] * K1, p[_WI2] * K2, p[_WI3] * K3
         wK = w1 * K1 + w2 * K2 + w3 * K3
@@ -491,6 +547,8 @@ if AVAILABLE:
     _arow = _jit(_arow)
     _rrow = _jit(_rrow)
     _r3 = _jit(_r3)
+    _rule_force = _jit(_rule_force)
+    _kappa = _jit(_kappa)
     _general = _jit(_general)
     _active = _jit(_active)
     _law = _jit(_law)
@@ -556,6 +614,16 @@ def _plain_law(law) -> bool:
     )
 
 
+def _method_law(law) -> bool:
+    """A law of controller/methods that the kernel mirrors (exactly that class: a subclass
+    may change what the kernel copies)."""
+    from controller.methods.consistent import ConsistentLaw
+    from controller.methods.lqr import LqrLaw
+    from controller.methods.optimal import OptimalLaw
+
+    return type(law) in (ConsistentLaw, OptimalLaw, LqrLaw)
+
+
 class FastLaw:
     """The compiled twin of an :class:`controller.law.ASCLaw` (same scenario and windows).
 
@@ -569,9 +637,12 @@ class FastLaw:
 
         self.law = law
         sys, tr, k = law.sys, law.scenario.trajectory, law.ctrl
-        self.supported = bool(AVAILABLE and not law.S.redundant and _plain_law(law))
-        """True if the kernel covers this law: a 3-joint set, numba importable, and none of
-        the methods the kernel mirrors is overridden by a subclass (e.g. controller/methods)."""
+        self.supported = bool(AVAILABLE and not law.S.redundant
+                              and (_plain_law(law) or _method_law(law)))  # fmt: skip
+        """True if the kernel covers this law: a 3-joint set, numba importable, and a law it
+        mirrors: the PD law of methods "paper" and "none" (none of the methods the kernel
+        mirrors overridden by a subclass), or exactly the laws of "consistent", "optimal"
+        and "lqr" (their references in the tail of :attr:`params`)."""
         p = np.zeros(N_PARAMS)
         p[_A0:_I3 + 1] = (
             sys.a0, sys.a1, sys.a2, sys.a3, sys.b1, sys.b2, sys.b3, sys.m1, sys.m2, sys.m3,
@@ -595,7 +666,7 @@ class FastLaw:
             p[_PTO:_PFROM + 1] = [JOINTS.index(j) for j in force_pair(law.S)]
         if getattr(law, "state_window", False):
             p[_WSTATE], p[_EPS], p[_EPSOFF] = 1.0, law.epsilon, law.epsilon_off
-        self.params = p
+        self.params = _ref.pack(law, p) if self.supported else p
         self.windows = np.array(law.windows, dtype=float).reshape(-1, 2)
         self.buf = np.zeros(BUF_SIZE)
 

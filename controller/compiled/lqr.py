@@ -1,98 +1,173 @@
-"""Compiled step of method "lqr" (controller/methods/lqr.py): the feedback and the forward
-dynamics at a state, in one numba call (numpy only, no MuJoCo).
+"""Compiled law of method "lqr" (controller/methods/lqr.py): the feedback and the forward
+dynamics at a state, in one numba call with no allocation (numpy only, no MuJoCo).
 
-``lqr_step`` does what ``LqrLaw.evaluate`` describes: τ = τ*(t) − K(t) (x − x*(t)) with the
-tables linear in t, the chain state from θR (fast._chain), and the regular forward dynamics
-[[M, −Φ_qᵀ], [Φ_q, 0]] [q̈; λ] = [B τ − h; −Φ̇_q q̇] for q̈, λ and the internal force
-f = u · λR (fast._jpos_jt). The same formulas as controller.dynamics (mass_matrix, bias,
-constraint_jacobian, constraint_bias); tests/test_methods.py compares with them.
+``lqr_law`` does what ``LqrLaw.evaluate_reference`` describes: τ = τ*(t) − K(t) (x − x*(t))
+with the tables (in the tail of p, controller/compiled/reference.py) linear in t, the angle
+errors wrapped; the chain state from θR (chain._chain with θ̈R = 0); the regular forward
+dynamics
+
+    [[M, −Φ_qᵀ], [Φ_q, 0]] [q̈; λ] = [B τ − h; −Φ̇_q q̇]            (15 x 15)
+
+by Gaussian elimination with partial pivoting in the buffer's scratch; the internal force
+f = u · λR (u from the set's force pair, chain._jpos_jt). It fills the kernel's buffer like
+the PD law (layout BUF_* of controller/compiled/chain.py: F0_raw = F0 = f, α = θ̈R, α̂ = 0,
+in_window from the time windows), so the native callback, the discrete controller and the
+planner take it unchanged. The same formulas as controller.dynamics (mass_matrix, bias,
+constraint_jacobian, constraint_bias); tests/test_compiled_methods.py compares with them.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
+from controller.compiled.chain import (
+    _A1,
+    _A2,
+    _AC1,
+    _AC2,
+    _AC3,
+    _B1,
+    _B2,
+    _B3,
+    _I3,
+    _M1,
+    _M2,
+    _M3,
+    _PFROM,
+    _PTO,
+    AVAILABLE,
+    BUF_AHAT,
+    BUF_ALPHA,
+    BUF_DDQ,
+    BUF_DQ,
+    BUF_F0,
+    BUF_F0R,
+    BUF_IN,
+    BUF_LAM,
+    BUF_Q,
+    BUF_TAU,
+    BUF_WORK,
+    STATUS_CHAIN_L,
+    STATUS_OK,
+    _chain,
+    _jit,
+    _jpos_jt,
+    _rows_jac,
+    _wrap,
+)
+from controller.compiled.reference import lqr_tables
 
-from controller.compiled import fast
+__all__ = ["lqr_law"]
 
-__all__ = ["OUT_SIZE", "lqr_step"]
-
-OUT_TAU, OUT_LAM, OUT_F, OUT_Q, OUT_DQ, OUT_DDQ = 0, 3, 9, 10, 19, 28
-OUT_SIZE = 37
-"""Output layout: τ (3), λ (6), f, q (9), q̇ (9), q̈ (9)."""
+_KKT = BUF_WORK + 63
+"""Scratch of the 15 x 15 system (row-major) and its right-hand side (15), after h and Φ_qᵀ."""
+_RHS = _KKT + 225
 
 
-def _wrap(a):
-    return math.atan2(math.sin(a), math.cos(a))
-
-
-def lqr_step(t, th, dth, grid_h, x_ref, tau_ref, K, act, p, buf, out):
-    """One law call (module text); returns fast.STATUS_OK, or fast.STATUS_CHAIN_L where arm L
-    cannot close the chain (the Python law then raises its KinematicsError)."""
-    n = x_ref.shape[0]
-    u = t / grid_h
+def lqr_law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
+    """One law call (module text); returns STATUS_OK, or STATUS_CHAIN_L where arm L cannot
+    close the chain (the Python law then raises its KinematicsError)."""
+    n, gh, off = lqr_tables(p)
+    u = t / gh
     k = min(max(int(u), 0), n - 2)
     w = min(max(u - k, 0.0), 1.0)
-    dx = np.empty(6)
-    for j in range(3):
-        dx[j] = _wrap(th[j] - ((1 - w) * x_ref[k, j] + w * x_ref[k + 1, j]))
-        dx[3 + j] = dth[j] - ((1 - w) * x_ref[k, 3 + j] + w * x_ref[k + 1, 3 + j])
+    xo, to, ko = off, off + 6 * n, off + 9 * n
+    th = (t1, t2, t3)
+    dth = (d1, d2, d3)
     for i in range(3):
-        acc = (1 - w) * tau_ref[k, i] + w * tau_ref[k + 1, i]
+        acc = (1 - w) * p[to + 3 * k + i] + w * p[to + 3 * (k + 1) + i]
         for j in range(6):
-            acc -= ((1 - w) * K[k, i, j] + w * K[k + 1, i, j]) * dx[j]
-        out[OUT_TAU + i] = acc
-    if fast._chain(p, th[0], th[1], th[2], dth[0], dth[1], dth[2], 0.0, 0.0, 0.0, buf) != 0:
-        return fast.STATUS_CHAIN_L
+            xr = (1 - w) * p[xo + 6 * k + j] + w * p[xo + 6 * (k + 1) + j]
+            dx = _wrap(th[j] - xr) if j < 3 else dth[j - 3] - xr
+            kij = (1 - w) * p[ko + 18 * k + 6 * i + j] + w * p[ko + 18 * (k + 1) + 6 * i + j]
+            acc -= kij * dx
+        buf[BUF_TAU + i] = acc
+    if _chain(p, t1, t2, t3, d1, d2, d3, 0.0, 0.0, 0.0, buf) != 0:
+        return STATUS_CHAIN_L
     for j in range(9):
-        buf[fast.BUF_DDQ + j] = 0.0
-    W = fast.BUF_WORK
+        buf[BUF_DDQ + j] = 0.0
+    W = BUF_WORK
     h, JT = buf[W:W + 9], buf[W + 9:W + 63]
-    fast._rows_jac(p, buf, h, JT)  # with q̈ = 0: b = h, and Φ_qᵀ
-    a1, a2, b1, b2, b3, m1, m2 = p[fast._A1], p[fast._A2], p[fast._B1], p[fast._B2], \
-        p[fast._B3], p[fast._M1], p[fast._M2]  # fmt: skip
-    Q, V = fast.BUF_Q, fast.BUF_DQ
-    A = np.zeros((15, 15))
-    r = np.zeros(15)
+    _rows_jac(p, buf, h, JT)  # with q̈ = 0: b = h, and Φ_qᵀ
+    A, r = buf[_KKT:_KKT + 225], buf[_RHS:_RHS + 15]
+    for i in range(225):
+        A[i] = 0.0
+    a1, a2, b1, b2, b3, m1, m2 = p[_A1], p[_A2], p[_B1], p[_B2], p[_B3], p[_M1], p[_M2]
+    Q, V = BUF_Q, BUF_DQ
     for i in range(2):
         kk = 3 * i
         c2 = math.cos(buf[Q + kk + 1])
-        A[kk, kk] = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
-        A[kk, kk + 1] = A[kk + 1, kk] = m2 * b2 * (a1 * c2 + b2)
-        A[kk + 1, kk + 1] = m2 * b2 * b2
-        t1, t12 = buf[Q + kk], buf[Q + kk] + buf[Q + kk + 1]
-        d1, d12 = buf[V + kk], buf[V + kk] + buf[V + kk + 1]
+        A[15 * kk + kk] = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
+        A[15 * kk + kk + 1] = A[15 * (kk + 1) + kk] = m2 * b2 * (a1 * c2 + b2)
+        A[15 * (kk + 1) + kk + 1] = m2 * b2 * b2
+        tt1, tt12 = buf[Q + kk], buf[Q + kk] + buf[Q + kk + 1]
+        v1, v12 = buf[V + kk], buf[V + kk] + buf[V + kk + 1]
         sgn = -1.0 if i == 0 else 1.0
         tb, dtb = buf[Q + 8], buf[V + 8]
-        r[9 + kk] = (a1 * math.cos(t1) * d1 * d1 + a2 * math.cos(t12) * d12 * d12
+        r[9 + kk] = (a1 * math.cos(tt1) * v1 * v1 + a2 * math.cos(tt12) * v12 * v12
                      - sgn * b3 * math.cos(tb) * dtb * dtb)  # fmt: skip
-        r[9 + kk + 1] = (a1 * math.sin(t1) * d1 * d1 + a2 * math.sin(t12) * d12 * d12
+        r[9 + kk + 1] = (a1 * math.sin(tt1) * v1 * v1 + a2 * math.sin(tt12) * v12 * v12
                          - sgn * b3 * math.sin(tb) * dtb * dtb)  # fmt: skip
-    A[6, 6] = A[7, 7] = p[fast._M3]
-    A[8, 8] = p[fast._I3]
+        r[9 + kk + 2] = 0.0
+    A[15 * 6 + 6] = A[15 * 7 + 7] = p[_M3]
+    A[15 * 8 + 8] = p[_I3]
     for a in range(9):
         for c in range(6):
-            A[a, 9 + c] = -JT[6 * a + c]
-            A[9 + c, a] = JT[6 * a + c]
+            A[15 * a + 9 + c] = -JT[6 * a + c]
+            A[15 * (9 + c) + a] = JT[6 * a + c]
         r[a] = -h[a]
-    for i in range(3):
-        r[act[i]] += out[OUT_TAU + i]
-    sol = np.linalg.solve(A, r)
+    r[int(p[_AC1])] += buf[BUF_TAU]
+    r[int(p[_AC2])] += buf[BUF_TAU + 1]
+    r[int(p[_AC3])] += buf[BUF_TAU + 2]
+    _solve(A, r, 15)
     for j in range(9):
-        out[OUT_Q + j] = buf[Q + j]
-        out[OUT_DQ + j] = buf[V + j]
-        out[OUT_DDQ + j] = sol[j]
+        buf[BUF_DDQ + j] = r[j]
     for c in range(6):
-        out[OUT_LAM + c] = sol[9 + c]
-    xt, yt = fast._jpos_jt(p, JT, int(p[fast._PTO]))
-    xf, yf = fast._jpos_jt(p, JT, int(p[fast._PFROM]))
+        buf[BUF_LAM + c] = r[9 + c]
+    xt, yt = _jpos_jt(p, JT, int(p[_PTO]))
+    xf, yf = _jpos_jt(p, JT, int(p[_PFROM]))
     ux, uy = xt - xf, yt - yf
     nrm = math.hypot(ux, uy)
-    out[OUT_F] = (ux * sol[12] + uy * sol[13]) / nrm if nrm > 0.0 else 0.0
-    return fast.STATUS_OK
+    f = (ux * r[12] + uy * r[13]) / nrm if nrm > 0.0 else 0.0
+    buf[BUF_F0R] = buf[BUF_F0] = f
+    inside = 0.0
+    for i in range(win.shape[0]):
+        if win[i, 0] <= t and t <= win[i, 1]:
+            inside = 1.0
+            break
+    buf[BUF_IN] = inside
+    for i in range(3):
+        buf[BUF_ALPHA + i] = r[3 + i]
+        buf[BUF_AHAT + i] = 0.0
+    return STATUS_OK
 
 
-if fast.AVAILABLE:
-    _wrap = fast._jit(_wrap)
-    lqr_step = fast._jit(lqr_step)
+def _solve(A, r, n):
+    """A x = r in place (x into r) by Gaussian elimination with partial pivoting; A (n x n,
+    row-major, overwritten). A singular pivot leaves non-finite values (the caller's check)."""
+    for c in range(n):
+        piv, big = c, abs(A[n * c + c])
+        for i in range(c + 1, n):
+            if abs(A[n * i + c]) > big:
+                piv, big = i, abs(A[n * i + c])
+        if piv != c:
+            for j in range(c, n):
+                A[n * c + j], A[n * piv + j] = A[n * piv + j], A[n * c + j]
+            r[c], r[piv] = r[piv], r[c]
+        d = A[n * c + c]
+        for i in range(c + 1, n):
+            m = A[n * i + c] / d
+            if m != 0.0:
+                for j in range(c + 1, n):
+                    A[n * i + j] -= m * A[n * c + j]
+                r[i] -= m * r[c]
+    for c in range(n - 1, -1, -1):
+        acc = r[c]
+        for j in range(c + 1, n):
+            acc -= A[n * c + j] * r[j]
+        r[c] = acc / A[n * c + c]
+
+
+if AVAILABLE:
+    _solve = _jit(_solve)
+    lqr_law = _jit(lqr_law)

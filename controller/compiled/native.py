@@ -30,13 +30,15 @@ from controller.realtime.discrete import discrete_kernel as _discrete
 
 __all__ = ["available", "NativeContext", "callback_pointer"]
 
-SYMBOL = "asc_testbed_native_ctx_v4"
+SYMBOL = "asc_testbed_native_ctx_v5"
 """Name of the exported int64 that holds the address of the active context (0: none)."""
 
 (CTX_P, CTX_WIN, CTX_NWIN, CTX_IDX, CTX_BUF, CTX_TIME_OFF, CTX_CTRL, CTX_NU, CTX_QPOS,
  CTX_QVEL, CTX_NQ, CTX_NV, CTX_STATUS, CTX_FAIL, CTX_STATS, CTX_LIM) = range(16)
 (CTX_MODE, CTX_SP, CTX_SST, CTX_NOISE, CTX_NROWS, CTX_RING, CTX_RSIZE, CTX_D, CTX_L,
  CTX_CLK, CTX_MEAS) = range(16, 27)
+CTX_NP = 27
+"""The length of p: its N_PARAMS scalars and the method's reference tables."""
 """Mode 1 (a controller on a clock, controller/realtime/discrete.py): the sensor model's
 parameters, state and noise table, the command ring, ticks D and delay L in steps, the clock
 state (last call's time, last step processed, RK4 flag, timestep) and the reading."""
@@ -100,7 +102,7 @@ if fast.AVAILABLE:
                 ctrl[i] = 0.0
             return
         t = carray(_f64(_address(d) + c[CTX_TIME_OFF]), (1,))[0]
-        p = carray(_f64(c[CTX_P]), (fast.N_PARAMS,))
+        p = carray(_f64(c[CTX_P]), (c[CTX_NP],))
         win = carray(_f64(c[CTX_WIN]), (c[CTX_NWIN], 2))
         idx = carray(_i64(c[CTX_IDX]), (9,))
         buf = carray(_f64(c[CTX_BUF]), (fast.BUF_SIZE,))
@@ -224,7 +226,7 @@ class NativeContext:
         self._keep = (arrays, qpos, qvel, ctrl, stats)
         self.fail = arrays["fail"]
         c = np.zeros(CTX_SIZE, dtype=np.int64)
-        c[CTX_P] = arrays["p"].ctypes.data
+        c[CTX_P], c[CTX_NP] = arrays["p"].ctypes.data, arrays["p"].size
         c[CTX_WIN] = arrays["win"].ctypes.data
         c[CTX_NWIN] = arrays["win"].shape[0]
         c[CTX_IDX] = arrays["idx"].ctypes.data

@@ -153,11 +153,8 @@ class LqrLaw(ASCLaw):
         self.asc_verdict = False
         from controller.compiled import fast
 
-        self._fast = None
-        if fast.AVAILABLE:  # the compiled step (controller/compiled/lqr.py)
-            plain = ASCLaw(replace(scenario, control=replace(c, method="none")))
-            self._fast = (fast.FastLaw(plain).params, np.zeros(fast.BUF_SIZE),
-                          np.zeros(37), np.array(self.S.indices, dtype=np.int64))  # fmt: skip
+        fl = fast.FastLaw(self)  # the compiled law (controller/compiled/lqr.py)
+        self._fast = fl if fl.supported else None
 
     def _default_windows(self) -> list[tuple[float, float]]:
         return []
@@ -184,19 +181,12 @@ class LqrLaw(ASCLaw):
         """
         if self._fast is None:
             return self.evaluate_reference(t, thR, dthR)
-        from controller.compiled import lqr as clqr
-
-        p, buf, out, act = self._fast
         th = np.asarray(thR, dtype=float)
         dth = np.asarray(dthR, dtype=float)
         _check_finite(t, th, dth)
-        st = clqr.lqr_step(float(t), th, dth, GRID_S, self.x_ref, self.tau_ref, self.K, act, p,
-                           buf, out)  # fmt: skip
-        if st != 0:  # arm L cannot close the chain: the Python route raises the error
-            return self.evaluate_reference(t, thR, dthR)
-        o = out.copy()
-        return LawOutput(o[0:3], o[3:9], float(o[9]), float(o[9]), self.in_window(t),
-                         o[31:34], np.zeros(3), o[10:19], o[19:28], o[28:37])  # fmt: skip
+        if self._fast.status(t, th, dth) != 0:  # arm L cannot close the chain: the Python
+            return self.evaluate_reference(t, thR, dthR)  # route raises the error
+        return self._fast.output()
 
     def evaluate_reference(self, t: float, thR, dthR) -> LawOutput:
         """The same through the vectorised modules (controller.dynamics, numpy)."""

@@ -152,7 +152,7 @@ def run_mujoco(
     act = [model.actuator(j).id for j in law.S.joints]
     lim = motor_limits(scenario, law.S.joints)  # the motors' |τ| limits, inf: none
     # the methods of controller/methods (subclasses) change the plan or the set: Python path
-    fl = FastLaw(law) if fast and source is None and type(law) is ASCLaw else None
+    fl = FastLaw(law) if fast and source is None else None
     compile_seconds()  # compile or load the kernels once per process, outside the timing
     monitor_warm_up()
     use_fast = fl is not None and fl.supported

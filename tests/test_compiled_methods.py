@@ -1,0 +1,156 @@
+"""The methods "consistent", "optimal" and "lqr" compiled (controller/compiled/reference.py,
+lqr.py, fast.py) against their Python laws.
+
+References: each law's evaluate_reference (numpy modules: the corrected plan or the
+passage through PlannedMotion-like ``joints``, right_arm_to_chain, h0_coefficients or
+internal_force.Consistency, the 9x9 / 15x15 solves of controller.dynamics), which shares no
+code with the kernel; and the scalar Python evaluate. Tolerance 1e-10 relative to the largest
+entry of each reference array, as tests/test_fast.py. Then whole MuJoCo runs: the native
+callback against the Python callback (same law, same model) sample by sample.
+"""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+
+from controller.compiled import fast, scalar
+from controller.dynamics import bias, mass_matrix
+from controller.errors import TestbedError
+from controller.internal_force import Consistency
+from controller.methods import make_law
+from controller.scenario import load_scenario
+from experiments.sim.simulate import run_mujoco
+
+pytestmark = pytest.mark.skipif(not fast.AVAILABLE, reason="numba not installed")
+
+RTOL = 1e-10
+
+SHORT = ["trajectory.duration=4.0"]
+"""The paper motion up to 4 s: its ASC at 3.038 s and the methods' windows around it."""
+BEYOND = ["trajectory.velocity=[0.03, 0.025, 0.04]", "trajectory.duration=8.0", "system.m3=0.9",
+          "system.I3=0.01", "system.m1=0.7"]  # fmt: skip
+"""Another motion, other masses and object inertia (tests/test_optimal_lqr.py)."""
+L1R1R2 = 'control.actuated=["L1","R1","R2"]'
+
+CASES = {
+    "consistent": ['control.method="consistent"', *SHORT],
+    "consistent_masses": ['control.method="consistent"', "system.m3=0.9", "system.I3=0.01",
+                          "control.consistent_deviation=0.01", *SHORT],
+    "optimal": ['control.method="optimal"', *SHORT],
+    "optimal_L1-R1-R2": ['control.method="optimal"', L1R1R2, *SHORT],
+    "lqr_optimal": ['control.method="lqr"', *SHORT],
+    "lqr_consistent": ['control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT],
+    "lqr_L1-R1-R2": ['control.method="lqr"', L1R1R2, *SHORT],
+}
+
+
+@pytest.fixture(scope="module")
+def laws():
+    return {k: make_law(load_scenario("", k, v)) for k, v in CASES.items()}
+
+
+def _close(a, b, scale=None) -> None:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    s = np.abs(b).max() if scale is None else scale
+    assert np.abs(a - b).max() <= RTOL * max(s, 1e-300), (a, b)
+
+
+def _outcome(fn, *args):
+    try:
+        return fn(*args), None
+    except TestbedError as exc:
+        return None, exc
+
+
+def _times(law, rng) -> np.ndarray:
+    T = law.scenario.trajectory.duration
+    ts = [rng.uniform(0.0, T, 40), [0.0, T]]
+    for a, b in law.windows:  # inside, at the closed edges, just outside
+        ts += [rng.uniform(a, b, 60), [a, b, a - 1e-6, b + 1e-6]]
+    ref = getattr(law, "reference_law", law)  # an LQR's reference law
+    for c in (*getattr(ref, "passages", ()), *getattr(ref, "corrections", ())):
+        ts.append(c.t_c + rng.normal(0.0, 2e-3, 20))  # near each crossing
+    return np.concatenate(ts)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_compiled_method_equals_its_python_law(laws, name):
+    law = laws[name]
+    fl = fast.FastLaw(law)
+    assert fl.supported and fl.params.size > fast.N_PARAMS  # the reference is in the tail
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    counts = {"ok": 0, "inside": 0, "raised": 0}
+    for t in _times(law, rng):
+        qs, dqs, _ = law.plan.joints(np.asarray(t))
+        for noise in (0.005, 0.05):
+            thR = qs[3:6] + rng.normal(0.0, noise, 3)
+            dthR = dqs[3:6] + rng.normal(0.0, 5 * noise, 3)
+            ref, ref_exc = _outcome(law.evaluate_reference, t, thR, dthR)
+            got, got_exc = _outcome(fl.evaluate, t, thR, dthR)
+            if ref_exc is not None:
+                counts["raised"] += 1
+                assert type(got_exc) is type(ref_exc), (t, ref_exc, got_exc)
+                continue
+            assert got_exc is None, (t, got_exc)
+            assert fl.status(t, thR, dthR) == fast.STATUS_OK, t
+            counts["ok"] += 1
+            counts["inside"] += ref.in_window
+            assert got.in_window == ref.in_window
+            for field in ("tau", "lam", "alpha", "q", "dq", "ddq"):
+                _close(getattr(got, field), getattr(ref, field))
+            ah_scale = max(np.abs(ref.alpha_hat).max(), np.abs(ref.alpha).max())
+            _close(got.alpha_hat, ref.alpha_hat, scale=ah_scale)
+            lam_scale = np.abs(ref.lam).max()
+            _close(got.F0, ref.F0, scale=max(abs(ref.F0), lam_scale))
+            _close(got.F0_raw, ref.F0_raw, scale=max(abs(ref.F0_raw), lam_scale))
+            py = law.evaluate(t, thR, dthR)  # the scalar Python law too
+            _close(got.tau, py.tau)
+    print(name, counts)
+    assert counts["ok"] > 150 and counts["inside"] > 50
+
+
+def test_kernel_scale_of_the_general_force_is_the_consistency_s(laws):
+    """The damped force of "optimal" on another set sees the scale of s: the kernel's
+    (H, s) = (c · r, det A) divided by |w_k| must be internal_force.Consistency's (up to the
+    sign of w). Checked through the kernel's own output: f inside a window computed from
+    Consistency.s and .H at the state equals the kernel's F0 (1e-10)."""
+    law = laws["optimal_L1-R1-R2"]
+    fl = fast.FastLaw(law)
+    rng = np.random.default_rng(5)
+    (a, b), = law.windows
+    n = 0
+    for t in rng.uniform(a, b, 40):
+        qs, dqs, _ = law.plan.joints(np.asarray(t))
+        thR, dthR = qs[3:6] + rng.normal(0, 0.002, 3), dqs[3:6] + rng.normal(0, 0.02, 3)
+        out, exc = _outcome(fl.evaluate, t, thR, dthR)
+        if exc is not None:  # arm L is folded near its reach on this passage
+            continue
+        alpha = out.alpha
+        q, dq, ddq = (np.array(x) for x in scalar.chain_from_right(
+            law.sys, list(thR), list(dthR), list(alpha), law.sigma_L, t))  # fmt: skip
+        c = Consistency(law.sys, law.S, q)
+        H = c.H(mass_matrix(law.sys, q) @ ddq + bias(law.sys, q, dq))
+        fr, mu = law.reference_force(t)
+        f = max(-law.F0_bound, min(law.F0_bound, (c.s * H + mu * mu * fr) / (c.s**2 + mu**2)))
+        assert out.F0 == pytest.approx(f, rel=1e-10, abs=1e-10 * abs(fr))
+        n += 1
+    assert n >= 30
+
+
+@pytest.mark.parametrize("name", ["consistent", "optimal_L1-R1-R2", "lqr_optimal"])
+def test_native_run_equals_the_python_callback(laws, name):
+    """A whole MuJoCo run (1 s around the crossing) with the native callback and with the
+    Python law in a Python callback: the same samples to 1e-8 (the law agrees to 1e-10 per
+    call; RK4 over 4000 steps amplifies round-off) and the same verdict."""
+    law = laws[name]
+    scn = load_scenario("", name, [*CASES[name], "trajectory.duration=3.6"])
+    a = run_mujoco(scn, make_law(scn), record_dt=0.01)
+    b = run_mujoco(scn, make_law(scn), record_dt=0.01, fast=False)
+    assert a.completed and b.completed, (a.error, b.error)
+    assert law.windows  # the run passes through a window
+    for x, y in ((a.q, b.q), (a.tau, b.tau), (a.F0, b.F0)):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-8 * max(np.abs(y).max(), 1.0))
+    assert a.peaks["max_abs_torque_Nm"] == pytest.approx(b.peaks["max_abs_torque_Nm"], rel=1e-8)

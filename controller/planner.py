@@ -107,11 +107,12 @@ def _simulate_compiled(scenario: Scenario, law: ASCLaw) -> RunResult | None:
     rows = np.zeros((len(t_grid), cf.BUF_OUT))
     stats = np.zeros(CALL_SIZE)
     mon = Monitor(scenario.system, scenario.trajectory, law.monitored, law.windows)
-    code, n = cp.plan_loop(t_grid, float(dt), y, fl.params, fl.windows, np.zeros(cf.BUF_SIZE),
+    code, n = cp.plan_loop(t_grid, float(dt), y, fl.params, fl.windows, fl.buf,
                            rows, stats, mon.params, mon.win, mon.state,
                            np.arange(9, dtype=np.int64), bool(law.asc_verdict))  # fmt: skip
     if code == cp.LOOP_KERNEL:
         return None
+    fl.sync()  # the kernel's state (a switching law's events) into the law
     error = None
     if code == cp.LOOP_UNCOVERED:
         peak = float(np.max(stats[: len(law.S.joints)])) if stats[7] else None
@@ -120,14 +121,15 @@ def _simulate_compiled(scenario: Scenario, law: ASCLaw) -> RunResult | None:
         error = f"state is not finite at t = {t_grid[n - 1] + dt:.4f} s"
     r = rows[:n]
     cols = {"q": r[:, cf.BUF_Q:cf.BUF_Q + 9], "dq": r[:, cf.BUF_DQ:cf.BUF_DQ + 9],
-            "tau": r[:, cf.BUF_TAU:cf.BUF_TAU + 3], "lam": r[:, cf.BUF_LAM:cf.BUF_LAM + 6],
+            "tau": r[:, cf.BUF_TAU:cf.BUF_TAU + len(law.S.joints)],
+            "lam": r[:, cf.BUF_LAM:cf.BUF_LAM + 6],
             "F0_raw": r[:, cf.BUF_F0R].copy(), "F0": r[:, cf.BUF_F0].copy(),
             "in_window": r[:, cf.BUF_IN] != 0.0,
             "alpha_hat": r[:, cf.BUF_AHAT:cf.BUF_AHAT + 3]}  # fmt: skip
     rec = None
     if type(law).extra_columns is not ASCLaw.extra_columns:
         def rec():
-            return [cf.output_from_row(row) for row in r]
+            return [fl.row_output(row) for row in r]
     return _result(scenario, law, t_grid[:n], {k: np.array(v) for k, v in cols.items()},
                    error, stats, mon, rec)  # fmt: skip
 

@@ -44,6 +44,16 @@ CASES = {
     "lqr_optimal": ['control.method="lqr"', *SHORT],
     "lqr_consistent": ['control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT],
     "lqr_L1-R1-R2": ['control.method="lqr"', L1R1R2, *SHORT],
+    "redundant": ['control.method="redundant"', 'control.actuated=["L1","L2","R1","R2"]',
+                  "control.torque_weights=[1.0, 2.0, 0.5, 1.0, 4.0, 1.0]", *SHORT],
+    "redundant_6": ['control.method="redundant"',
+                    'control.actuated=["L1","L2","L3","R1","R2","R3"]', *BEYOND],
+    "none_5": ['control.method="none"', 'control.actuated=["L1","L2","L3","R1","R2"]', *SHORT],
+}
+SWITCH = {
+    "switch": ['control.method="switch"', *SHORT],
+    "switch_some": ['control.method="switch"', 'control.switch_sets=["L1-L2-R3","L1-R1-R2"]',
+                    "control.switch_thresholds=[0.02, 0.05]", *BEYOND],
 }
 
 
@@ -67,7 +77,7 @@ def _outcome(fn, *args):
 
 def _times(law, rng) -> np.ndarray:
     T = law.scenario.trajectory.duration
-    ts = [rng.uniform(0.0, T, 40), [0.0, T]]
+    ts = [rng.uniform(0.0, T, 40 if law.windows else 140), [0.0, T]]
     for a, b in law.windows:  # inside, at the closed edges, just outside
         ts += [rng.uniform(a, b, 60), [a, b, a - 1e-6, b + 1e-6]]
     ref = getattr(law, "reference_law", law)  # an LQR's reference law
@@ -109,7 +119,45 @@ def test_compiled_method_equals_its_python_law(laws, name):
             py = law.evaluate(t, thR, dthR)  # the scalar Python law too
             _close(got.tau, py.tau)
     print(name, counts)
-    assert counts["ok"] > 150 and counts["inside"] > 50
+    assert counts["ok"] > 150 and (counts["inside"] > 50 or not law.windows)
+
+
+@pytest.mark.parametrize("name", list(SWITCH))
+def test_compiled_switching_equals_the_python_law(name):
+    """The stateful hand-over: two laws driven through the same states in time order (along
+    the plan, perturbed), one compiled: the same active set and c at every call, torques to
+    1e-10, the same events after FastLaw.sync (times, sets, c, torque jumps)."""
+    scn = load_scenario("", name, SWITCH[name])
+    py, twin = make_law(scn), make_law(scn)
+    fl = fast.FastLaw(twin)
+    assert fl.supported
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    T = scn.trajectory.duration
+    n = 0
+    for t in np.linspace(0.0, T, 1500):
+        qs, dqs, _ = py.plan.joints(np.asarray(t))
+        thR, dthR = qs[3:6] + rng.normal(0, 0.003, 3), dqs[3:6] + rng.normal(0, 0.01, 3)
+        a, a_exc = _outcome(py.evaluate, t, thR, dthR)
+        b, b_exc = _outcome(fl.evaluate, t, thR, dthR)
+        if a_exc is not None:
+            assert type(b_exc) is type(a_exc) and str(b_exc) == str(a_exc)
+            continue
+        assert b_exc is None, b_exc
+        assert (b.active, b.conditioning) == (a.active, pytest.approx(a.conditioning, rel=1e-10))
+        for field in ("tau", "lam", "q", "ddq"):
+            _close(getattr(b, field), getattr(a, field))
+        assert b.F0 == pytest.approx(a.F0, rel=1e-10, abs=1e-10 * np.abs(a.lam).max())
+        n += 1
+    fl.sync()
+    assert n > 1000 and len(py.events) >= 2, py.events  # it switches, and back
+    assert len(twin.events) == len(py.events)
+    for e, g in zip(py.events, twin.events, strict=True):
+        assert (g["t_s"], g["from"], g["to"]) == (e["t_s"], e["from"], e["to"])
+        assert g["c_from"] == pytest.approx(e["c_from"], rel=1e-10)
+        assert g["c_to"] == pytest.approx(e["c_to"], rel=1e-10)
+        for j, v in e["torque_jump_Nm"].items():
+            assert g["torque_jump_Nm"][j] == pytest.approx(v, rel=1e-9, abs=1e-10)
+    assert twin.active == py.active
 
 
 def test_kernel_scale_of_the_general_force_is_the_consistency_s(laws):
@@ -140,17 +188,56 @@ def test_kernel_scale_of_the_general_force_is_the_consistency_s(laws):
     assert n >= 30
 
 
-@pytest.mark.parametrize("name", ["consistent", "optimal_L1-R1-R2", "lqr_optimal"])
+@pytest.mark.parametrize("name", ["consistent", "optimal_L1-R1-R2", "lqr_optimal", "redundant",
+                                  "switch"])  # fmt: skip
 def test_native_run_equals_the_python_callback(laws, name):
     """A whole MuJoCo run (1 s around the crossing) with the native callback and with the
     Python law in a Python callback: the same samples to 1e-8 (the law agrees to 1e-10 per
     call; RK4 over 4000 steps amplifies round-off) and the same verdict."""
-    law = laws[name]
-    scn = load_scenario("", name, [*CASES[name], "trajectory.duration=3.6"])
+    spec = {**CASES, **SWITCH}[name]
+    scn = load_scenario("", name, [*spec, "trajectory.duration=3.6"])
     a = run_mujoco(scn, make_law(scn), record_dt=0.01)
     b = run_mujoco(scn, make_law(scn), record_dt=0.01, fast=False)
     assert a.completed and b.completed, (a.error, b.error)
-    assert law.windows  # the run passes through a window
+    if name in laws:
+        assert bool(laws[name].windows) != laws[name].S.redundant  # through a window
     for x, y in ((a.q, b.q), (a.tau, b.tau), (a.F0, b.F0)):
         np.testing.assert_allclose(x, y, rtol=0, atol=1e-8 * max(np.abs(y).max(), 1.0))
     assert a.peaks["max_abs_torque_Nm"] == pytest.approx(b.peaks["max_abs_torque_Nm"], rel=1e-8)
+    ea, eb = (r.extra_summary.get("switch_events", []) for r in (a, b))
+    assert [e["to"] for e in ea] == [e["to"] for e in eb]
+    np.testing.assert_allclose([e["t_s"] for e in ea], [e["t_s"] for e in eb], atol=1e-12)
+    if name == "switch":
+        assert len(ea) >= 1 and np.array_equal(a.extra["active_set"], b.extra["active_set"])
+
+
+REAL = ["control.rate_hz=1000", "control.delay_s=0.001",
+        'sensors.velocity="difference"', "sensors.velocity_filter_hz=200",
+        "sensors.position_noise_rad=1e-4", "sensors.seed=3", "plant.m3=0.66"]  # fmt: skip
+"""A realistic controller: 1 kHz with a delay, noisy encoders with filtered difference
+velocities, a heavier object than the law assumes, saturating motors. Without quantisation:
+a round-off difference of the two routes (1e-16) can flip an encoder count, and from there
+the runs differ by the count (measured: 7.6e-4 rad at 65536 counts on redundant_6 at 1.5 N
+m, 6e-14 without quantisation); tests/test_realtime.py covers the quantiser itself."""
+
+
+@pytest.mark.parametrize("case", [("switch_some", 3.0), ("switch_some", 1.5), ("redundant_6", 1.5),
+                                  ("lqr_optimal", 6.0)], ids=str)  # fmt: skip
+def test_native_clock_equals_the_python_clock(case):
+    """The law on a clock with sensors, plant error and saturating motors in the native
+    callback (controller/compiled/native.py mode 1) against the Python discrete controller
+    with the Python law: the same samples to 1e-8, saturation, law calls, events and verdict
+    (switch_some at 1.5 N m stops: no candidate is well-conditioned; the same error)."""
+    name, limit = case
+    spec = {**CASES, **SWITCH}[name]
+    scn = load_scenario("", name, [*spec, *REAL, f"plant.torque_limit={limit}"])
+    a = run_mujoco(scn, make_law(scn), record_dt=0.01)
+    b = run_mujoco(scn, make_law(scn), record_dt=0.01, fast=False)
+    assert (a.completed, a.error) == (b.completed, b.error)
+    for x, y in ((a.q, b.q), (a.tau, b.tau)):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-8 * max(np.abs(y).max(), 1.0))
+    assert a.peaks["saturated_fraction"] == b.peaks["saturated_fraction"]
+    assert max(a.peaks["saturated_fraction"].values()) > 0.0  # the motors do saturate
+    assert a.peaks["law_calls"] == b.peaks["law_calls"]
+    ea, eb = (r.extra_summary.get("switch_events", []) for r in (a, b))
+    assert [(e["to"], e["t_s"]) for e in ea] == [(e["to"], e["t_s"]) for e in eb]

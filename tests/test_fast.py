@@ -159,18 +159,30 @@ def test_kernel_covers_every_set(S):
 
 
 def test_unsupported_laws_fall_back_to_the_python_law():
-    law = ASCLaw(Scenario(control=ControlParams(actuated=("L1", "L2", "R1", "R2"), method="none")))
-    fl = fast.FastLaw(law)
-    assert not fl.supported
-    qs, dqs, _ = law.plan.joints(np.asarray(1.0))
-    got, ref = fl.evaluate(1.0, qs[3:6], dqs[3:6]), law.evaluate(1.0, qs[3:6], dqs[3:6])
-    np.testing.assert_array_equal(got.tau, ref.tau)
+    """A subclass that changes what the kernel mirrors runs the Python law (its answers
+    exactly); the laws of controller/methods themselves, and "none" on a redundant set, are
+    compiled (tests/test_compiled_methods.py)."""
+    from controller.methods.switching import SwitchLaw
 
     class Custom(ASCLaw):
         def command(self, t, thR, dthR):
             return super().command(t, thR, dthR) * 0.5
 
-    assert not fast.FastLaw(Custom(Scenario())).supported
+    class CustomSwitch(SwitchLaw):
+        pass
+
+    redundant = ASCLaw(Scenario(control=ControlParams(actuated=("L1", "L2", "R1", "R2"),
+                                                      method="none")))  # fmt: skip
+    assert fast.FastLaw(redundant).supported
+    switch = Scenario(control=ControlParams(method="switch"))
+    assert fast.FastLaw(SwitchLaw(switch)).supported
+    assert not fast.FastLaw(CustomSwitch(switch)).supported
+    law = Custom(Scenario())
+    fl = fast.FastLaw(law)
+    assert not fl.supported
+    qs, dqs, _ = law.plan.joints(np.asarray(1.0))
+    got, ref = fl.evaluate(1.0, qs[3:6], dqs[3:6]), law.evaluate(1.0, qs[3:6], dqs[3:6])
+    np.testing.assert_array_equal(got.tau, ref.tau)
 
 
 def test_non_finite_state_is_reported_not_computed():

@@ -43,20 +43,31 @@ _NCOR, _OCOR, _NPAS, _OPAS, _LQN, _LQH, _LQO = range(42, 49)
 """The method's reference in the tail of p (controller/compiled/reference.py): the number
 and offset of the plan's corrections (method "consistent") and of the passages (method
 "optimal"), and the LQR's tables (grid points, spacing in s, offset)."""
-N_PARAMS = 49
+_NTAU, _OMETH = 49, 50
+"""The number of motors (3 to 6: the torques of a redundant set, of a switching law's union
+of sets), and the offset of the redundant or switching law's table in the tail of p."""
+N_PARAMS = 51
 """The scalar part of p; a method's reference tables follow it (p[N_PARAMS:])."""
 
-BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 3, 9, 10, 11
-BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 12, 15, 18, 27, 36
-BUF_ACTIVE = 45
-BUF_OUT = 46
-"""Buffer layout: τ (3), λ (6), F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9),
-and the state window's flag (kept from call to call): the first BUF_OUT floats, what a
-sample keeps."""
+N_TAU_MAX = 6
+"""Torque slots of the buffer (and ctrl indices of idx, limits of lim): the motors of a set."""
+BUF_TAU, BUF_LAM, BUF_F0R, BUF_F0, BUF_IN = 0, 6, 12, 13, 14
+BUF_ALPHA, BUF_AHAT, BUF_Q, BUF_DQ, BUF_DDQ = 15, 18, 21, 30, 39
+BUF_ACTIVE, BUF_SET, BUF_COND = 48, 49, 50
+BUF_OUT = 51
+"""Buffer layout: τ (6: the first p[_NTAU] used, in the order of the set's joints), λ (6),
+F0_raw, F0, in_window, α (3), α̂ (3), q (9), q̇ (9), q̈ (9), the state window's flag (kept from
+call to call), a switching law's active set (its index, kept) and its c: the first BUF_OUT
+floats, what a sample keeps."""
 BUF_WORK = BUF_OUT
-BUF_SIZE = BUF_WORK + 303
+BUF_EVENTS = BUF_WORK + 560
+"""A switching law's events: their count, then EVENT_SIZE floats each (MAX_EVENTS)."""
+EVENT_SIZE, MAX_EVENTS = 11, 200
+"""An event: t, from, to (set indices), c_from, c_to, τ_new − τ_old on the 6 slots."""
+BUF_SIZE = BUF_EVENTS + 1 + EVENT_SIZE * MAX_EVENTS
 """The whole buffer: the output, then the scratch of the general route (117 floats) or of
-the LQR's forward dynamics (303 floats)."""
+the LQR's forward dynamics, the switching law's matrices or a redundant set's KKT system
+(560 floats), then the events."""
 
 
 def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):
@@ -260,6 +271,79 @@ def _m_dddq(p, buf, out, dd):
         out[o + 8] = p[_I3] * e123
 
 
+def _paper_route(p, F0, buf):
+    """(T1L, T2L, T1R) and λ of L12-R1 for F0 (scalar.paper_route) from the state in buf."""
+    a1, a2, m3 = p[_A1], p[_A2], p[_M3]
+    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
+    bL1, bL2 = _arm_rows(p, buf[q], buf[q + 1], buf[dq], buf[dq + 1], buf[ddq], buf[ddq + 1])
+    bR1, bR2 = _arm_rows(
+        p, buf[q + 3], buf[q + 4], buf[dq + 3], buf[dq + 4], buf[ddq + 3], buf[ddq + 4]
+    )
+    t12 = buf[q + 3] + buf[q + 4]
+    c12, s12 = math.cos(t12), math.sin(t12)
+    F2R = bR2 / a2
+    lR1, lR2 = -F2R * s12 + F0 * c12, F2R * c12 + F0 * s12
+    lL1 = -(lR1 + m3 * buf[ddq + 6])
+    lL2 = -(lR2 + m3 * buf[ddq + 7] + m3 * p[_G])
+    tL1 = buf[q]
+    tL12 = buf[q] + buf[q + 1]
+    sL1, cL1, sL12, cL12 = math.sin(tL1), math.cos(tL1), math.sin(tL12), math.cos(tL12)
+    s1R, c1R = math.sin(buf[q + 3]), math.cos(buf[q + 3])
+    buf[BUF_TAU + 0] = bL1 - (-(a1 * sL1 + a2 * sL12) * lL1 + (a1 * cL1 + a2 * cL12) * lL2)
+    buf[BUF_TAU + 1] = bL2 - (-a2 * sL12 * lL1 + a2 * cL12 * lL2)
+    buf[BUF_TAU + 2] = bR1 - (-(a1 * s1R + a2 * s12) * lR1 + (a1 * c1R + a2 * c12) * lR2)
+    lam = BUF_LAM
+    buf[lam + 0], buf[lam + 1], buf[lam + 2] = lL1, lL2, 0.0
+    buf[lam + 3], buf[lam + 4], buf[lam + 5] = lR1, lR2, 0.0
+
+
+def _h0_terms(p, buf):
+    """(K1, K2, K3, K0, z = sin θ3R) of eq. 49 at the chain state in buf (scalar.h0_terms):
+    H0 = K1 θ̈1R + K2 θ̈2R + K3 θ̈3R + K0 = a2 a3 F0 z."""
+    a1, a2, a3, m3, I3, m2, b2, g = p[_A1], p[_A2], p[_A3], p[_M3], p[_I3], p[_M2], p[_B2], p[_G]
+    b3 = p[_B3]
+    t1, t2, t3 = buf[BUF_Q + 3], buf[BUF_Q + 4], buf[BUF_Q + 5]
+    dd1, dd12 = buf[BUF_DQ + 3], buf[BUF_DQ + 3] + buf[BUF_DQ + 4]
+    I12 = m2 * b2 * (a1 * math.cos(t2) + b2)
+    I2 = m2 * b2 * b2
+    B2 = m2 * a1 * b2 * math.sin(t2) * dd1 * dd1 + m2 * g * b2 * math.cos(t1 + t2)
+    c3, z = math.cos(t3), math.sin(t3)
+    c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
+    K1 = a3 * c3 * I12 + a2 * m3 * b3 * (a1 * c23 + a2 * c3 + b3) - a2 * I3
+    K2 = a3 * c3 * I2 + a2 * m3 * b3 * (a2 * c3 + b3) - a2 * I3
+    K3 = a2 * (m3 * b3 * b3 - I3)
+    K0 = a3 * c3 * B2 + a2 * m3 * b3 * (
+        a1 * dd1 * dd1 * s23 + a2 * dd12 * dd12 * z - g * math.cos(buf[BUF_Q + 8])
+    )
+    return K1, K2, K3, K0, z
+
+
+def _solve(A, r, n):
+    """A x = r in place (x into r) by Gaussian elimination with partial pivoting; A (n x n,
+    row-major, overwritten). A zero pivot leaves non-finite values (the caller's check)."""
+    for c in range(n):
+        piv, big = c, abs(A[n * c + c])
+        for i in range(c + 1, n):
+            if abs(A[n * i + c]) > big:
+                piv, big = i, abs(A[n * i + c])
+        if piv != c:
+            for j in range(c, n):
+                A[n * c + j], A[n * piv + j] = A[n * piv + j], A[n * c + j]
+            r[c], r[piv] = r[piv], r[c]
+        d = A[n * c + c]
+        for i in range(c + 1, n):
+            m = A[n * i + c] / d
+            if m != 0.0:
+                for j in range(c + 1, n):
+                    A[n * i + j] -= m * A[n * c + j]
+                r[i] -= m * r[c]
+    for c in range(n - 1, -1, -1):
+        acc = r[c]
+        for j in range(c + 1, n):
+            acc -= A[n * c + j] * r[j]
+        r[c] = acc / A[n * c + c]
+
+
 def _jpos_jt(p, JT, j):
     """(x, y) of joint j (0..5 = L1..R3) read off Φ_qᵀ (its rows of joints 1 and 2 of each arm
     hold the wrist relative to the base and to the elbow: no trigonometry), m."""
@@ -305,3 +389,6 @@ if AVAILABLE:
     _rows_jac = _jit(_rows_jac)
     _m_dddq = _jit(_m_dddq)
     _jpos_jt = _jit(_jpos_jt)
+    _h0_terms = _jit(_h0_terms)
+    _paper_route = _jit(_paper_route)
+    _solve = _jit(_solve)

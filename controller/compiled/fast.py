@@ -21,12 +21,20 @@ What the kernel does not do, it reports by a status code instead of raising (no 
 in compiled code): an arm that cannot reach or is singular, and F0 = ±inf exactly at an ASC
 with method "none". :class:`FastLaw` answers a non-zero status by calling the Python
 ``evaluate`` at the same state, which raises the same KinematicsError or ActuationError (same
-message). Redundant sets and the methods of controller/methods are not compiled
-(:attr:`FastLaw.supported` is False; callers use ``evaluate``).
+message).
+
+Every method of controller/methods runs in this kernel (the law's kind and its tables in p,
+:mod:`controller.compiled.reference`): "consistent" and "optimal" change step 1 (the
+corrected plan, the passage) and the force of step 4 (a clip, the damped force towards the
+reference's own); "lqr" replaces steps 2-5 by its feedback and forward dynamics
+(:mod:`.lqr`); "redundant" (and "none" on 4-6 joints) and "switch" replace steps 3-5 by the
+weighted minimum-norm torques (:mod:`.redundant`) and the hand-over between sets
+(:mod:`.switching`). A subclass of these laws is not mirrored (:attr:`FastLaw.supported` is
+False; callers use ``evaluate``).
 
 No allocation per call: the kernel writes into preallocated arrays (the simulator's ctrl and
-a BUF_SIZE-float buffer: the BUF_OUT floats of the output, layout ``BUF_*``, then the general
-route's scratch). Compiled with ``cache=True`` (compile cost once per
+a BUF_SIZE-float buffer: the BUF_OUT floats of the output, layout ``BUF_*`` of
+:mod:`controller.compiled.chain`, then scratch and a switching law's events). Compiled with ``cache=True`` (compile cost once per
 machine, in ``controller/__pycache__`` or numba's user cache); if no cache directory is
 writable the kernel is compiled without cache, and without numba :data:`AVAILABLE` is False.
 """
@@ -40,7 +48,9 @@ import numpy as np
 import numpy.typing as npt
 
 from controller.compiled import lqr as _lqr
+from controller.compiled import redundant as _red
 from controller.compiled import reference as _ref
+from controller.compiled import switching as _sw
 from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-exported)
     _A0,
     _A1,
@@ -67,6 +77,8 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     _M1,
     _M2,
     _M3,
+    _NTAU,
+    _OMETH,
     _PAPER,
     _PFROM,
     _PTO,
@@ -88,18 +100,24 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     BUF_ACTIVE,
     BUF_AHAT,
     BUF_ALPHA,
+    BUF_COND,
     BUF_DDQ,
     BUF_DQ,
+    BUF_EVENTS,
     BUF_F0,
     BUF_F0R,
     BUF_IN,
     BUF_LAM,
     BUF_OUT,
     BUF_Q,
+    BUF_SET,
     BUF_SIZE,
     BUF_TAU,
     BUF_WORK,
+    EVENT_SIZE,
+    MAX_EVENTS,
     N_PARAMS,
+    N_TAU_MAX,
     STATUS_CHAIN_L,
     STATUS_CHAIN_L2,
     STATUS_DEGENERATE,
@@ -111,11 +129,14 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     _arm_ik,
     _arm_rows,
     _chain,
+    _h0_terms,
     _jit,
     _jpos,
     _jpos_jt,
     _m_dddq,
+    _paper_route,
     _rows_jac,
+    _solve,
     _wrap,
     numba,
 )
@@ -141,32 +162,6 @@ __all__ = [
     "STATUS_NOT_FINITE",
 ]
 
-
-
-def _paper_route(p, F0, buf):
-    """(T1L, T2L, T1R) and λ of L12-R1 for F0 (scalar.paper_route) from the state in buf."""
-    a1, a2, m3 = p[_A1], p[_A2], p[_M3]
-    q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
-    bL1, bL2 = _arm_rows(p, buf[q], buf[q + 1], buf[dq], buf[dq + 1], buf[ddq], buf[ddq + 1])
-    bR1, bR2 = _arm_rows(
-        p, buf[q + 3], buf[q + 4], buf[dq + 3], buf[dq + 4], buf[ddq + 3], buf[ddq + 4]
-    )
-    t12 = buf[q + 3] + buf[q + 4]
-    c12, s12 = math.cos(t12), math.sin(t12)
-    F2R = bR2 / a2
-    lR1, lR2 = -F2R * s12 + F0 * c12, F2R * c12 + F0 * s12
-    lL1 = -(lR1 + m3 * buf[ddq + 6])
-    lL2 = -(lR2 + m3 * buf[ddq + 7] + m3 * p[_G])
-    tL1 = buf[q]
-    tL12 = buf[q] + buf[q + 1]
-    sL1, cL1, sL12, cL12 = math.sin(tL1), math.cos(tL1), math.sin(tL12), math.cos(tL12)
-    s1R, c1R = math.sin(buf[q + 3]), math.cos(buf[q + 3])
-    buf[BUF_TAU + 0] = bL1 - (-(a1 * sL1 + a2 * sL12) * lL1 + (a1 * cL1 + a2 * cL12) * lL2)
-    buf[BUF_TAU + 1] = bL2 - (-a2 * sL12 * lL1 + a2 * cL12 * lL2)
-    buf[BUF_TAU + 2] = bR1 - (-(a1 * s1R + a2 * s12) * lR1 + (a1 * c1R + a2 * c12) * lR2)
-    lam = BUF_LAM
-    buf[lam + 0], buf[lam + 1], buf[lam + 2] = lL1, lL2, 0.0
-    buf[lam + 3], buf[lam + 4], buf[lam + 5] = lR1, lR2, 0.0
 
 
 def _set_sine(p, buf):
@@ -418,23 +413,23 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     # 3. chain state and eq. 49 terms (h0_terms)
     if _chain(p, t1, t2, t3, d1, d2, d3, al1, al2, al3, buf) != 0:
         return STATUS_CHAIN_L
+    kind = p[_KIND]
+    if kind == _ref.KIND_REDUNDANT or kind == _ref.KIND_SWITCH:  # no deviation: the PD
+        # command's torques of a redundant set (redundant.py) or of the active set (switching.py)
+        if kind == _ref.KIND_REDUNDANT:
+            st = _red.redundant_torques(p, buf)
+        else:
+            st = _sw.switch_law(t, p, buf)
+        f = _red.axial_force(buf)
+        buf[BUF_F0R], buf[BUF_F0], buf[BUF_IN] = f, f, 0.0
+        buf[BUF_ALPHA], buf[BUF_ALPHA + 1], buf[BUF_ALPHA + 2] = al1, al2, al3
+        buf[BUF_AHAT] = buf[BUF_AHAT + 1] = buf[BUF_AHAT + 2] = 0.0
+        return st
     if p[_GEN] != 0.0:  # another set: its internal force (controller.internal_force)
         return _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, _active(t, p, win, buf),
                         p, buf)  # fmt: skip
-    a3, m3, I3, m2, b2, g = p[_A3], p[_M3], p[_I3], p[_M2], p[_B2], p[_G]
-    b3 = p[_B3]
-    dd1, dd12 = d1, d1 + d2
-    I12 = m2 * b2 * (a1 * math.cos(t2) + b2)
-    I2 = m2 * b2 * b2
-    B2 = m2 * a1 * b2 * math.sin(t2) * dd1 * dd1 + m2 * g * b2 * math.cos(t1 + t2)
-    c3, z = math.cos(t3), math.sin(t3)
-    c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
-    K1 = a3 * c3 * I12 + a2 * m3 * b3 * (a1 * c23 + a2 * c3 + b3) - a2 * I3
-    K2 = a3 * c3 * I2 + a2 * m3 * b3 * (a2 * c3 + b3) - a2 * I3
-    K3 = a2 * (m3 * b3 * b3 - I3)
-    K0 = a3 * c3 * B2 + a2 * m3 * b3 * (
-        a1 * dd1 * dd1 * s23 + a2 * dd12 * dd12 * z - g * math.cos(buf[BUF_Q + 8])
-    )
+    a3 = p[_A3]
+    K1, K2, K3, K0, z = _h0_terms(p, buf)
     # 4. eq. 57, the neighbourhood, eq. 58 and eq. 56
     H0 = K1 * al1 + K2 * al2 + K3 * al3 + K0
     den = a2 * a3 * z
@@ -478,9 +473,10 @@ def law_kernel(t, thR, dthR, p, win, buf):
     return _law(t, thR[0], thR[1], thR[2], dthR[0], dthR[1], dthR[2], p, win, buf)
 
 
-def call_peaks(buf, stats):
-    """Add the call in buf to the per-call peaks (controller.verdict.CALL_SIZE layout)."""
-    for i in range(3):
+def call_peaks(buf, stats, n):
+    """Add the call in buf (its n torques) to the per-call peaks (controller.verdict.CALL_SIZE
+    layout)."""
+    for i in range(n):
         a = abs(buf[BUF_TAU + i])
         if a > stats[i] and math.isfinite(a):
             stats[i] = a
@@ -490,10 +486,10 @@ def call_peaks(buf, stats):
     stats[7] += 1.0
 
 
-def clip_motors(buf, lim, stats):
-    """Clip τ in buf to ±lim (the motors), counting commanded peaks and saturations in stats
-    (controller.verdict layout: commanded peaks at 8, counts at 14)."""
-    for i in range(3):
+def clip_motors(buf, lim, stats, n):
+    """Clip the n torques in buf to ±lim (the motors), counting commanded peaks and
+    saturations in stats (controller.verdict layout: commanded peaks at 8, counts at 14)."""
+    for i in range(n):
         a = abs(buf[BUF_TAU + i])
         if a > stats[8 + i] and math.isfinite(a):
             stats[8 + i] = a
@@ -502,20 +498,26 @@ def clip_motors(buf, lim, stats):
             stats[14 + i] += 1.0
 
 
+def apply_torques(p, buf, idx, ctrl, stats, lim):
+    """After a STATUS_OK call: clip the p[_NTAU] torques in buf to the motors' ±lim, write
+    them to ctrl[idx[6 + i]] (the set's joints in order) and the call into the peaks stats."""
+    n = int(p[_NTAU])
+    clip_motors(buf, lim, stats, n)
+    for i in range(n):
+        ctrl[idx[6 + i]] = buf[BUF_TAU + i]
+    call_peaks(buf, stats, n)
+
+
 def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf, stats, lim):
     """Hot-path entry: θR = qpos[idx[0:3]], θ̇R = qvel[idx[3:6]]; on STATUS_OK clips τ to the
-    motors' ±lim, writes ctrl[idx[6 + i]] = τ_i (T1L, T2L, T1R), the full output (applied τ)
-    into buf, and the call into the per-call peaks stats."""
+    motors' ±lim (lim: N_TAU_MAX), writes ctrl[idx[6 + i]] = τ_i (idx: 6 + N_TAU_MAX), the
+    full output (applied τ) into buf, and the call into the per-call peaks stats."""
     st = _law(
         t, qpos[idx[0]], qpos[idx[1]], qpos[idx[2]], qvel[idx[3]], qvel[idx[4]], qvel[idx[5]],
         p, win, buf,
     )
     if st == STATUS_OK:
-        clip_motors(buf, lim, stats)
-        ctrl[idx[6]] = buf[BUF_TAU]
-        ctrl[idx[7]] = buf[BUF_TAU + 1]
-        ctrl[idx[8]] = buf[BUF_TAU + 2]
-        call_peaks(buf, stats)
+        apply_torques(p, buf, idx, ctrl, stats, lim)
     return st
 
 
@@ -542,7 +544,6 @@ def state_check(qpos, qvel, warn, ix, iy, limit):
 
 
 if AVAILABLE:
-    _paper_route = _jit(_paper_route)
     _set_sine = _jit(_set_sine)
     _arow = _jit(_arow)
     _rrow = _jit(_rrow)
@@ -555,6 +556,7 @@ if AVAILABLE:
     law_kernel = _jit(law_kernel)
     call_peaks = _jit(call_peaks)
     clip_motors = _jit(clip_motors)
+    apply_torques = _jit(apply_torques)
     control_kernel = _jit(control_kernel)
     state_check = _jit(state_check)
 
@@ -573,8 +575,8 @@ def compile_seconds() -> float:
     buf = np.zeros(BUF_SIZE)
     t0 = time.perf_counter()
     control_kernel(
-        0.0, np.zeros(9), np.zeros(9), p, win, np.zeros(9, np.int64), np.zeros(3), buf,
-        np.zeros(20), np.full(3, np.inf),
+        0.0, np.zeros(9), np.zeros(9), p, win, np.zeros(6 + N_TAU_MAX, np.int64),
+        np.zeros(N_TAU_MAX), buf, np.zeros(20), np.full(N_TAU_MAX, np.inf),
     )
     law_kernel(0.0, np.zeros(3), np.zeros(3), p, win, buf)
     # warn is MuJoCo's strided int32 view data.warning.number: compile for that layout
@@ -583,13 +585,13 @@ def compile_seconds() -> float:
     return _compile_s
 
 
-def output_from_row(b: np.ndarray):
-    """The LawOutput of one kernel buffer row (its first BUF_OUT floats); its arrays are views
-    of b."""
+def output_from_row(b: np.ndarray, n: int = 3):
+    """The LawOutput of one kernel buffer row (its first BUF_OUT floats) of a law with n
+    motors; its arrays are views of b."""
     from controller.law import LawOutput
 
     return LawOutput(
-        tau=b[BUF_TAU:BUF_TAU + 3],
+        tau=b[BUF_TAU:BUF_TAU + n],
         lam=b[BUF_LAM:BUF_LAM + 6],
         F0_raw=float(b[BUF_F0R]),
         F0=float(b[BUF_F0]),
@@ -620,8 +622,29 @@ def _method_law(law) -> bool:
     from controller.methods.consistent import ConsistentLaw
     from controller.methods.lqr import LqrLaw
     from controller.methods.optimal import OptimalLaw
+    from controller.methods.redundant import RedundantLaw
+    from controller.methods.switching import SwitchLaw
 
+    if type(law) is SwitchLaw:
+        return len(law.S.joints) <= N_TAU_MAX
+    if law.S.redundant:
+        return type(law) is RedundantLaw or _plain_law(law)
     return type(law) in (ConsistentLaw, OptimalLaw, LqrLaw)
+
+
+def _switch_sync(fl) -> None:
+    """The kernel's active set and events into the SwitchLaw (its events list and active)."""
+    law, buf = fl.law, fl.buf
+    sets = (law.nominal, *law.candidates)
+    law.active = sets[int(buf[BUF_SET])]
+    cols = list(law._col.items())
+    events = []
+    for m in range(int(buf[BUF_EVENTS])):
+        e = buf[BUF_EVENTS + 1 + EVENT_SIZE * m: BUF_EVENTS + 1 + EVENT_SIZE * (m + 1)]
+        events.append({"t_s": float(e[0]), "from": sets[int(e[1])].name,
+                       "to": sets[int(e[2])].name, "c_from": float(e[3]), "c_to": float(e[4]),
+                       "torque_jump_Nm": {j: float(e[5 + k]) for j, k in cols}})  # fmt: skip
+    law.events = events
 
 
 class FastLaw:
@@ -637,12 +660,13 @@ class FastLaw:
 
         self.law = law
         sys, tr, k = law.sys, law.scenario.trajectory, law.ctrl
-        self.supported = bool(AVAILABLE and not law.S.redundant
-                              and (_plain_law(law) or _method_law(law)))  # fmt: skip
+        self.supported = bool(AVAILABLE and ((not law.S.redundant and _plain_law(law))
+                                             or _method_law(law)))  # fmt: skip
         """True if the kernel covers this law: a 3-joint set, numba importable, and a law it
         mirrors: the PD law of methods "paper" and "none" (none of the methods the kernel
-        mirrors overridden by a subclass), or exactly the laws of "consistent", "optimal"
-        and "lqr" (their references in the tail of :attr:`params`)."""
+        mirrors overridden by a subclass; "none" also on a redundant set), or exactly the
+        laws of "redundant", "switch", "consistent", "optimal" and "lqr" (their references
+        and tables in the tail of :attr:`params`)."""
         p = np.zeros(N_PARAMS)
         p[_A0:_I3 + 1] = (
             sys.a0, sys.a1, sys.a2, sys.a3, sys.b1, sys.b2, sys.b3, sys.m1, sys.m2, sys.m3,
@@ -656,6 +680,7 @@ class FastLaw:
         p[_WI1:_WI3 + 1] = law._winv
         p[_PAPER] = 1.0 if getattr(law, "guarded", k.method == "paper") else 0.0
         p[_SING] = SINGULAR_SIN_THETA2
+        p[_NTAU] = len(law.S.joints)
         if not law.S.redundant:
             from controller.internal_force import force_pair
             from controller.params import JOINTS
@@ -667,6 +692,8 @@ class FastLaw:
         if getattr(law, "state_window", False):
             p[_WSTATE], p[_EPS], p[_EPSOFF] = 1.0, law.epsilon, law.epsilon_off
         self.params = _ref.pack(law, p) if self.supported else p
+        self.kind = float(self.params[_KIND])
+        self.set_names = _ref.set_names(law) if self.kind == _ref.KIND_SWITCH else ()
         self.windows = np.array(law.windows, dtype=float).reshape(-1, 2)
         self.buf = np.zeros(BUF_SIZE)
 
@@ -678,7 +705,25 @@ class FastLaw:
 
     def output(self):
         """The LawOutput held in :attr:`buf` after a STATUS_OK call (a copy)."""
-        return output_from_row(self.buf.copy())
+        return self.row_output(self.buf[:BUF_OUT].copy())
+
+    def row_output(self, row: np.ndarray):
+        """The law's output of one buffer row (its first BUF_OUT floats; arrays are views):
+        a LawOutput with the law's motors, for a switching law its SwitchOutput."""
+        out = output_from_row(row, int(self.params[_NTAU]))
+        if self.kind == _ref.KIND_SWITCH:
+            from controller.methods.switching import SwitchOutput
+
+            return SwitchOutput(**vars(out), active=self.set_names[int(row[BUF_SET])],
+                                conditioning=float(row[BUF_COND]))  # fmt: skip
+        return out
+
+    def sync(self) -> None:
+        """Hand the kernel's state after calls (a run) to the Python law: a switching law's
+        active set and events; the state window's flag."""
+        self.law._active = bool(self.buf[BUF_ACTIVE] != 0.0)
+        if self.kind == _ref.KIND_SWITCH:
+            _switch_sync(self)
 
     def evaluate(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike):
         """LawOutput at (t, θR, θ̇R) through the kernel; the Python law where the kernel
@@ -695,8 +740,16 @@ class FastLaw:
         return self.fallback(st, t, thR, dthR)
 
     def fallback(self, status: int, t: float, thR, dthR):
-        """The Python law's answer for a non-OK status (raises what evaluate raises)."""
-        self.law._active = bool(self.buf[BUF_ACTIVE] != 0.0)  # the kernel's state-window flag
+        """The Python law's answer for a non-OK status (raises what evaluate raises), from
+        the kernel's state (the state window's flag, a switching law's active set)."""
+        self.sync()
+        if status == _sw.STATUS_EVENTS:
+            from controller.errors import ActuationError
+
+            raise ActuationError(
+                f"more than {MAX_EVENTS} set switches by t = {t:.4f} s (the sets chatter; "
+                "widen control.switch_thresholds)"
+            )
         out = self.law.evaluate(t, thR, dthR)
         if status not in (STATUS_FALLBACK, STATUS_DEGENERATE):
             raise RuntimeError(

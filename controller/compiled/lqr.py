@@ -53,6 +53,7 @@ from controller.compiled.chain import (
     _jit,
     _jpos_jt,
     _rows_jac,
+    _solve,
     _wrap,
 )
 from controller.compiled.reference import lqr_tables
@@ -142,32 +143,5 @@ def lqr_law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     return STATUS_OK
 
 
-def _solve(A, r, n):
-    """A x = r in place (x into r) by Gaussian elimination with partial pivoting; A (n x n,
-    row-major, overwritten). A singular pivot leaves non-finite values (the caller's check)."""
-    for c in range(n):
-        piv, big = c, abs(A[n * c + c])
-        for i in range(c + 1, n):
-            if abs(A[n * i + c]) > big:
-                piv, big = i, abs(A[n * i + c])
-        if piv != c:
-            for j in range(c, n):
-                A[n * c + j], A[n * piv + j] = A[n * piv + j], A[n * c + j]
-            r[c], r[piv] = r[piv], r[c]
-        d = A[n * c + c]
-        for i in range(c + 1, n):
-            m = A[n * i + c] / d
-            if m != 0.0:
-                for j in range(c + 1, n):
-                    A[n * i + j] -= m * A[n * c + j]
-                r[i] -= m * r[c]
-    for c in range(n - 1, -1, -1):
-        acc = r[c]
-        for j in range(c + 1, n):
-            acc -= A[n * c + j] * r[j]
-        r[c] = acc / A[n * c + c]
-
-
 if AVAILABLE:
-    _solve = _jit(_solve)
     lqr_law = _jit(lqr_law)

@@ -104,7 +104,7 @@ if fast.AVAILABLE:
         t = carray(_f64(_address(d) + c[CTX_TIME_OFF]), (1,))[0]
         p = carray(_f64(c[CTX_P]), (c[CTX_NP],))
         win = carray(_f64(c[CTX_WIN]), (c[CTX_NWIN], 2))
-        idx = carray(_i64(c[CTX_IDX]), (9,))
+        idx = carray(_i64(c[CTX_IDX]), (6 + fast.N_TAU_MAX,))
         buf = carray(_f64(c[CTX_BUF]), (fast.BUF_SIZE,))
         qpos = carray(_f64(c[CTX_QPOS]), (c[CTX_NQ],))
         qvel = carray(_f64(c[CTX_QVEL]), (c[CTX_NV],))
@@ -128,7 +128,8 @@ if fast.AVAILABLE:
             st = _discrete(
                 k, t, qpos, qvel, idx, p, win, buf, carray(_f64(c[CTX_SP]), (5,)),
                 carray(_f64(c[CTX_SST]), (7,)), carray(_f64(c[CTX_NOISE]), (c[CTX_NROWS], 6)),
-                carray(_f64(c[CTX_LIM]), (3,)), carray(_f64(c[CTX_RING]), (c[CTX_RSIZE], 3)),
+                carray(_f64(c[CTX_LIM]), (fast.N_TAU_MAX,)),
+                carray(_f64(c[CTX_RING]), (c[CTX_RSIZE], fast.N_TAU_MAX)),
                 c[CTX_D], c[CTX_L], ctrl, carray(_f64(c[CTX_STATS]), (20,)), meas,
             )
             if st != 0:
@@ -144,12 +145,8 @@ if fast.AVAILABLE:
         d1, d2, d3 = qvel[idx[3]], qvel[idx[4]], qvel[idx[5]]
         st = fast._law(t, t1, t2, t3, d1, d2, d3, p, win, buf)
         if st == 0:
-            stats = carray(_f64(c[CTX_STATS]), (20,))
-            fast.clip_motors(buf, carray(_f64(c[CTX_LIM]), (3,)), stats)
-            ctrl[idx[6]] = buf[0]
-            ctrl[idx[7]] = buf[1]
-            ctrl[idx[8]] = buf[2]
-            fast.call_peaks(buf, stats)
+            fast.apply_torques(p, buf, idx, ctrl, carray(_f64(c[CTX_STATS]), (20,)),
+                               carray(_f64(c[CTX_LIM]), (fast.N_TAU_MAX,)))  # fmt: skip
             return
         c[CTX_STATUS] = st
         fail = carray(_f64(c[CTX_FAIL]), (7,))
@@ -185,6 +182,14 @@ def callback_pointer():
     return None if cb is None else cb.ctypes
 
 
+def _padded(a, n: int, fill, dtype) -> np.ndarray:
+    """a as a C-contiguous array of n entries of dtype, padded with fill."""
+    out = np.full(n, fill, dtype=dtype)
+    a = np.asarray(a, dtype=dtype).ravel()[:n]
+    out[: a.size] = a
+    return out
+
+
 class NativeContext:
     """The context of one run for the native callback; keeps every array it points to alive.
 
@@ -192,12 +197,13 @@ class NativeContext:
         fl: the compiled law (its params, windows and buf are used in place).
         qpos, qvel, ctrl: the simulator's arrays (C-contiguous float64, not reallocated
             during the run).
-        idx: int64 (9,): qpos addresses of θR, qvel addresses of θ̇R, ctrl indices of the set.
+        idx: int64: qpos addresses of θR, qvel addresses of θ̇R, ctrl indices of the set's
+            motors (up to N_TAU_MAX; padded with 0).
         time_offset: byte offset of the time (float64) in the structure the callback's
             second argument points to.
         stats: float64 (20,): the per-call peaks (controller.verdict.CALL_SIZE), updated by
             every call whose status is OK.
-        lim: float64 (3,): the motors' |τ| limits of T1L, T2L, T1R (inf: none); the callback
+        lim: float64: the motors' |τ| limits in the set's order (inf: none); the callback
             clips to them.
         discrete: a controller on a clock (controller.realtime.discrete.DiscreteController):
             the callback then acts only at the start of each step (the forward of the step,
@@ -213,10 +219,10 @@ class NativeContext:
         if not (stats.dtype == np.float64 and stats.flags.c_contiguous and stats.size >= 20):
             raise ValueError("stats must be a C-contiguous float64 array of 20")
         arrays = {
-            "lim": np.ascontiguousarray(lim, dtype=np.float64)[:3].copy(),
+            "lim": _padded(lim, fast.N_TAU_MAX, np.inf, np.float64),
             "p": np.ascontiguousarray(fl.params, dtype=np.float64),
             "win": np.ascontiguousarray(fl.windows, dtype=np.float64).reshape(-1, 2),
-            "idx": np.ascontiguousarray(idx, dtype=np.int64),
+            "idx": _padded(idx, 6 + fast.N_TAU_MAX, 0, np.int64),
             "buf": fl.buf,
             "fail": np.zeros(7),
         }

@@ -33,7 +33,7 @@ def _stage(t, y, p, win, buf, stats, kk):
     st = fast._law(t, y[0], y[1], y[2], y[3], y[4], y[5], p, win, buf)
     if st != fast.STATUS_OK:
         return st
-    fast.call_peaks(buf, stats)
+    fast.call_peaks(buf, stats, int(p[fast._NTAU]))
     for i in range(3):
         kk[i] = y[3 + i]
         kk[3 + i] = buf[fast.BUF_DDQ + 3 + i]

@@ -31,6 +31,7 @@ from controller.compiled.chain import (
     _NCOR,
     _NPAS,
     _OCOR,
+    _OMETH,
     _OPAS,
     _RULE,
     AVAILABLE,
@@ -48,16 +49,19 @@ PAS_SIZE = 7
 NODE_SIZE = 10
 """Floats per node: t, θR (3), θ̇R (3), θ̈R (3)."""
 RULE_EQ58, RULE_CLIP, RULE_DAMPED = 0.0, 1.0, 2.0
-KIND_PD, KIND_LQR = 0.0, 1.0
+KIND_PD, KIND_LQR, KIND_REDUNDANT, KIND_SWITCH = 0.0, 1.0, 2.0, 3.0
 
 
 def pack(law, p: np.ndarray) -> np.ndarray:
     """p (N_PARAMS,) with the law's method written into it and its reference appended: the
     corrections of a ConsistentLaw, the passages and force tables of an OptimalLaw, the
     tables of an LqrLaw (x*, τ*, K on its grid); a plain law leaves p as it is."""
+    from controller.law import PAPER_SET
     from controller.methods.consistent import ConsistentLaw
     from controller.methods.lqr import LqrLaw
     from controller.methods.optimal import OptimalLaw
+    from controller.methods.redundant import RedundantLaw
+    from controller.methods.switching import SwitchLaw
 
     p = np.array(p[:N_PARAMS], dtype=float)
     tail: list[np.ndarray] = []
@@ -81,11 +85,25 @@ def pack(law, p: np.ndarray) -> np.ndarray:
             nodes = np.column_stack([ps.t, ps.X, ps.A])
             heads[i] = (ps.t0, ps.t1, len(ps.t) - 1, put(nodes), put(np.r_[ts, f]), len(ts), mu)
         tail[0] = heads.ravel()
+    elif type(law) is SwitchLaw:
+        p[_KIND] = KIND_SWITCH
+        rows = [(*S.indices, *(law._col[j] for j in S.joints), 1.0 if S == PAPER_SET else 0.0)
+                for S in (law.nominal, *law.candidates)]  # fmt: skip
+        p[_OMETH] = put(np.r_[len(rows), law.c_off, law.c_on, np.ravel(rows)])
+    elif law.S.redundant:  # RedundantLaw, or "none" on a redundant set (all weights 1)
+        p[_KIND] = KIND_REDUNDANT
+        w = law.torque_weights if type(law) is RedundantLaw else np.ones(len(law.S.joints))
+        p[_OMETH] = put(np.r_[law.S.indices, np.asarray(w, dtype=float)])
     elif type(law) is LqrLaw:
         p[_KIND] = KIND_LQR
         p[_LQN], p[_LQH] = len(law.t_grid), law.t_grid[1] - law.t_grid[0]
         p[_LQO] = put(np.concatenate([law.x_ref.ravel(), law.tau_ref.ravel(), law.K.ravel()]))
     return np.concatenate([p, *tail])
+
+
+def set_names(law) -> tuple[str, ...]:
+    """The names of a SwitchLaw's sets in the kernel's order (the nominal set first)."""
+    return tuple(S.name for S in (law.nominal, *law.candidates))
 
 
 def correction_offsets(t, p):

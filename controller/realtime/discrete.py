@@ -33,9 +33,10 @@ __all__ = ["DiscreteController", "discrete_kernel"]
 
 def discrete_kernel(k, t, qpos, qvel, idx, p, win, buf, sp, sst, noise, lim, ring, D, L,
                     ctrl, stats, meas):  # fmt: skip
-    """One step of the compiled discrete controller of L1-L2-R1: θR = qpos[idx[0:3]],
-    θ̇R = qvel[idx[3:6]], ctrl[idx[6:9]] the motors. Returns the law's status of a tick at k
-    (its reading stays in meas for the Python law's answer), else STATUS_OK."""
+    """One step of the compiled discrete controller: θR = qpos[idx[0:3]], θ̇R = qvel[idx[3:6]],
+    ctrl[idx[6:6 + n]] the n = p[_NTAU] motors (lim and the ring's rows: N_TAU_MAX). Returns
+    the law's status of a tick at k (its reading stays in meas for the Python law's answer),
+    else STATUS_OK."""
     R = ring.shape[0]
     if k % D == 0:
         i = k // D
@@ -44,12 +45,13 @@ def discrete_kernel(k, t, qpos, qvel, idx, p, win, buf, sp, sst, noise, lim, rin
         st = fast._law(t, meas[0], meas[1], meas[2], meas[3], meas[4], meas[5], p, win, buf)
         if st != fast.STATUS_OK:
             return st
-        fast.clip_motors(buf, lim, stats)
-        fast.call_peaks(buf, stats)
-        for m in range(3):
+        n = int(p[fast._NTAU])
+        fast.clip_motors(buf, lim, stats, n)
+        fast.call_peaks(buf, stats, n)
+        for m in range(n):
             ring[i % R, m] = buf[fast.BUF_TAU + m]
     j = applied_tick(k, L, D) % R
-    for m in range(3):
+    for m in range(int(p[fast._NTAU])):
         ctrl[idx[6 + m]] = ring[j, m]
     return fast.STATUS_OK
 
@@ -81,7 +83,12 @@ class DiscreteController:
         self.sst = np.zeros(S_SIZE)
         self.noise = noise_table(scenario.sensors, self.clock.n_ticks(n_steps))
         self.lim = motor_limits(scenario, tuple(joints))
-        self.ring = np.zeros((self.clock.ring_size, len(joints)))
+        self.n = len(joints)
+        self.lim_k = np.full(fast.N_TAU_MAX, np.inf)
+        self.lim_k[: self.n] = self.lim
+        """The limits padded to the kernel's N_TAU_MAX slots."""
+        self.ring = np.zeros((self.clock.ring_size, fast.N_TAU_MAX))
+        """Commands of the latest ticks (the first n columns used)."""
         self.stats = stats
         self.meas = np.zeros(6)
         self.fl = fl if fl is not None and fl.supported else None
@@ -108,7 +115,7 @@ class DiscreteController:
         if self.fl is not None:
             fl = self.fl
             st = discrete_kernel(k, t, qpos, qvel, idx, fl.params, fl.windows, fl.buf, self.sp,
-                                 self.sst, self.noise, self.lim, self.ring, c.decimation,
+                                 self.sst, self.noise, self.lim_k, self.ring, c.decimation,
                                  c.delay_steps, ctrl, self.stats, self.meas)  # fmt: skip
             if st == fast.STATUS_OK:
                 return
@@ -124,13 +131,13 @@ class DiscreteController:
                 raise
             self._store(k, out)
         j = applied_tick(k, c.delay_steps, c.decimation) % self.ring.shape[0]
-        ctrl[idx[6:]] = self.ring[j]
+        ctrl[idx[6:6 + self.n]] = self.ring[j, : self.n]
 
     def _store(self, k: int, out) -> None:
         """The Python law's answer of a tick: clip, count, into the ring."""
         tau = clip_and_count(self.stats, out.tau, self.lim)
         update_call_peaks(self.stats, tau, out.F0)
-        self.ring[(k // self.clock.decimation) % self.ring.shape[0]] = tau
+        self.ring[(k // self.clock.decimation) % self.ring.shape[0], : self.n] = tau
         self.out = replace(out, tau=tau) if not np.array_equal(tau, out.tau) else out
         if self.fl is not None:  # the kernel's buffer no longer holds this tick's output
             self.fl = None

@@ -150,12 +150,12 @@ def _cfunc():
             ud[0:N_PARAMS], win, ud[U_BUF:U_BUF + BUF_SIZE],
         )
         if st == STATUS_OK:  # run_mujoco's order: clip (no limit here), write, count
-            clip(ud[U_BUF:U_BUF + BUF_SIZE], no_limit, ud[U_STATS:U_STATS + CALL_SIZE])
+            clip(ud[U_BUF:U_BUF + BUF_SIZE], no_limit, ud[U_STATS:U_STATS + CALL_SIZE], 3)
         for i in range(3):
             a = int(ud[U_IDX + 6 + i])
             ctrl[a] = ud[U_BUF + BUF_TAU + i] if st == STATUS_OK else 0.0
         if st == STATUS_OK:
-            peaks(ud[U_BUF:U_BUF + BUF_SIZE], ud[U_STATS:U_STATS + CALL_SIZE])
+            peaks(ud[U_BUF:U_BUF + BUF_SIZE], ud[U_STATS:U_STATS + CALL_SIZE], 3)
         if st != STATUS_OK and ud[U_STATUS] == 0.0:
             ud[U_STATUS] = st
             ud[U_STATUS_T] = t
@@ -197,7 +197,7 @@ def run_batch(
     if not scenarios:
         return []
     laws = [make_law(s) for s in scenarios]
-    fls = [FastLaw(w) if type(w) is ASCLaw else None for w in laws]
+    fls = [FastLaw(w) if type(w) is ASCLaw and not w.S.redundant else None for w in laws]
     batched = [
         i for i, fl in enumerate(fls)
         if fl is not None and fl.supported and scenarios[i].ideal  # no plant, clock, sensors

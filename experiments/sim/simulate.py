@@ -5,9 +5,10 @@ afterwards; process-global, so one run at a time per process) reads only MuJoCo'
 θR, θ̇R and the time, evaluates the law (PD on the planned motion, the paper's method in the
 neighbourhood) and writes data.ctrl. With RK4 it runs four times per step, at each stage's
 state. Nothing of the analytic planner's integration enters the run: the law knows only the
-planned motion. For L1-L2-R1 the law is the compiled kernel of controller/fast.py, installed
-as a native C callback (controller/native.py, experiments/native_control.py) or called from
-a Python callback; otherwise, or with fast=False, the Python law.
+planned motion. The law of every method is the compiled kernel of controller/compiled/fast.py,
+installed as a native C callback (controller/compiled/native.py, experiments/sim/
+native_control.py) or called from a Python callback; with fast=False, with ``source``, for a
+subclass of a law, or without numba, the Python law.
 
 A step is mj_step split into its parts (mj_checkPos, mj_checkVel, mj_forward, mj_checkAcc and
 the integrator: bit for bit mj_step, tests/test_mujoco_runs.py), so that a sample is taken
@@ -35,16 +36,22 @@ import numpy as np
 
 from controller.compiled.fast import (
     BUF_ACTIVE,
+    BUF_AHAT,
+    BUF_F0,
+    BUF_F0R,
+    BUF_IN,
+    BUF_LAM,
     BUF_OUT,
+    BUF_TAU,
     CHECK_NOT_FINITE,
     CHECK_OK,
     CHECK_WARNING,
     CHECK_WORKSPACE,
+    N_TAU_MAX,
     STATUS_OK,
     FastLaw,
     compile_seconds,
     control_kernel,
-    output_from_row,
 )
 from controller.compiled.monitor import CHECK_ASC, step_verdict
 from controller.compiled.monitor import warm_up as monitor_warm_up
@@ -123,8 +130,9 @@ def run_mujoco(
         source: replaces law.evaluate as the torque source (e.g. open-loop torques).
         progress: print a progress line on stderr.
         fast: evaluate the law in the callback through the compiled kernel of
-            :mod:`controller.compiled.fast` (set L1-L2-R1; other sets, ``source`` and a missing
-            numba use the Python ``law.evaluate``). False: always the Python law.
+            :mod:`controller.compiled.fast` (every method and set; ``source``, a subclass of a
+            law and a missing numba use the Python ``law.evaluate``). False: always the
+            Python law.
         native: with the kernel, install it as a native C callback (controller/compiled/native.py,
             no Python per RK4 stage) where available; False: a Python callback that calls
             the kernel (same results).
@@ -171,7 +179,8 @@ def run_mujoco(
             raise ValueError("run_mujoco: source= needs a continuous controller (rate_hz = 0)")
         discrete = DiscreteController(law, scenario, law.S.joints, n_steps, dt, stats,
                                       fl if use_fast else None)  # fmt: skip
-    lim3 = np.ascontiguousarray(lim[:3]) if len(lim) >= 3 else np.full(3, np.inf)
+    lim3 = np.full(N_TAU_MAX, np.inf)  # the kernel's torque slots
+    lim3[: min(len(lim), N_TAU_MAX)] = lim[:N_TAU_MAX]
     nctx = None
     if use_fast and native:  # the law, or the law on its clock, as a native C callback
         nctx = native_context(fl, data, idx, stats, lim3, discrete, model)
@@ -297,7 +306,10 @@ def run_mujoco(
             if nctx is not None and nstatus[0]:
                 _native_outcome(nctx, fl, state)
             if state["error"] is not None:
-                error = _stopped(data, state)
+                # a controller on a clock stops at its tick (the Python clock's time, before
+                # the step); the native one reports it after the step
+                t_stop = nctx.failure()[1] if native_clock and nctx.status else data.time
+                error = _stopped(data, state, t_stop)
                 break
             code = step_verdict(data.time, qpos, qvel, warn, qadr_arr, WORKSPACE_LIMIT_M,
                                 mp, mwin, mst, active())  # fmt: skip
@@ -322,14 +334,21 @@ def run_mujoco(
     wall1 = time.perf_counter()
     if progress:
         _progress(data.time, T, wall0, end=True)
+    if use_fast and (discrete is None or discrete.fl is not None):
+        fl.sync()  # the kernel's state (a switching law's events) into the Python law
     n = samples.n
-    rec_out = [
-        output_from_row(samples.law[k]) if o is None else o for k, o in enumerate(rec_out)
-    ]
+    law_rows = None
+    if use_fast and all(o is None for o in rec_out):  # every sample is a kernel row: columns
+        law_rows = samples.law[:n]
+        rec_out = _LazyOutputs(fl, law_rows)
+    else:
+        rec_out = [
+            fl.row_output(samples.law[k]) if o is None else o for k, o in enumerate(rec_out)
+        ]
     result = _result(
         scenario, law, samples.t[:n], samples.q[:n], samples.dq[:n], rec_out,
         samples.wrist_lambda(), samples.weld_violation(), error, _peaks(stats, law, mon),
-        samples.ctrl[:n],
+        samples.ctrl[:n], law_rows,
     )
     if timing is not None:
         timing.update(
@@ -367,11 +386,13 @@ def _native_outcome(nctx, fl: FastLaw, state: dict) -> None:
     )
 
 
-def _stopped(data, state) -> str:
-    """The error text of a law error (state["error"]) with the time and MuJoCo's warning."""
+def _stopped(data, state, t: float | None = None) -> str:
+    """The error text of a law error (state["error"]) with the time (default the
+    simulator's) and MuJoCo's warning."""
     seen = state.get("warnings")
     also = f"; MuJoCo warned first: {seen[0].strip()}" if seen else ""
-    return f"{state['error']} (MuJoCo run stopped at t = {data.time:.4f} s{also})"
+    t = data.time if t is None else t
+    return f"{state['error']} (MuJoCo run stopped at t = {t:.4f} s{also})"
 
 
 def _health_error(code: int, data, state, warn) -> str | None:
@@ -403,20 +424,51 @@ def _progress(t: float, T: float, wall0: float, end: bool = False) -> None:
     sys.stderr.flush()
 
 
+class _LazyOutputs:
+    """The LawOutputs of kernel rows, built only if a law's extra_columns asks for them."""
+
+    def __init__(self, fl: FastLaw, rows: np.ndarray):
+        self.fl, self.rows = fl, rows
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __iter__(self):
+        return (self.fl.row_output(r) for r in self.rows)
+
+
+def _law_columns(rec_out, law_rows, n: int, nS: int) -> dict[str, np.ndarray]:
+    """lam, F0_raw, F0, in_window, alpha_hat and the law's τ of the samples: slices of the
+    kernel rows (one copy each), else gathered from the LawOutputs."""
+    if law_rows is not None:
+        r = law_rows
+        return {"lam": r[:, BUF_LAM:BUF_LAM + 6].copy(), "F0_raw": r[:, BUF_F0R].copy(),
+                "F0": r[:, BUF_F0].copy(), "in_window": r[:, BUF_IN] != 0.0,
+                "alpha_hat": r[:, BUF_AHAT:BUF_AHAT + 3].copy(),
+                "tau": r[:, BUF_TAU:BUF_TAU + nS].copy()}  # fmt: skip
+    return {"lam": np.array([o.lam for o in rec_out]).reshape(n, 6),
+            "F0_raw": np.array([o.F0_raw for o in rec_out]),
+            "F0": np.array([o.F0 for o in rec_out]),
+            "in_window": np.array([o.in_window for o in rec_out], dtype=bool),
+            "alpha_hat": np.array([o.alpha_hat for o in rec_out]).reshape(n, 3),
+            "tau": np.array([o.tau for o in rec_out]).reshape(n, nS)}  # fmt: skip
+
+
 def _result(
     scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error, peaks,
-    rec_ctrl=None,
+    rec_ctrl=None, law_rows=None,
 ) -> RunResult:
     n = len(rec_t)
     nS = len(law.S.joints)
     t = np.array(rec_t)
-    lam = np.array([o.lam for o in rec_out]).reshape(n, 6)
+    cols = _law_columns(rec_out, law_rows, n, nS)
+    lam = cols["lam"]
     mj = np.array(rec_mj).reshape(n, 6)
     weld = np.array(rec_weld).reshape(n, 2)
-    in_win = np.array([o.in_window for o in rec_out], dtype=bool)
+    in_win = cols["in_window"]
     # the applied torques: MuJoCo's controls at the sample (the law's clipped command, or the
     # held and delayed command of a controller on a clock)
-    tau = (np.array([o.tau for o in rec_out]).reshape(n, nS) if rec_ctrl is None
+    tau = (cols["tau"] if rec_ctrl is None
            else np.array(rec_ctrl, dtype=float).reshape(n, nS))  # fmt: skip
     t_asc = active_asc_times(scenario, law)
     extra = {f"mj_{name}": mj[:, i] for i, name in enumerate(LAMBDA_NAMES)}
@@ -424,7 +476,9 @@ def _result(
     extra["weld_rot_rad"] = weld[:, 1]
     # outside the neighbourhood, after the start-up transient of the soft welds (the first
     # forward pass at t = 0 differs by ~1e-3 relative; from 10 ms on by ~1e-6)
-    away = ~in_win & (t >= STARTUP_S) & np.array([not law.in_window(x) for x in t], dtype=bool)
+    win = np.asarray(law.windows, dtype=float).reshape(-1, 2)
+    in_any = ((t[:, None] >= win[:, 0]) & (t[:, None] <= win[:, 1])).any(axis=1)
+    away = ~in_win & (t >= STARTUP_S) & ~in_any
     # relative to the sample's largest component, floored at 1 % of the run's peak wrist
     # force: where the forces pass near zero (e.g. g = 0) a pure per-sample ratio would
     # divide MuJoCo's ~1e-6 N soft-weld noise by ~1e-7 N and report 15
@@ -446,15 +500,16 @@ def _result(
         dq=np.array(rec_dq).reshape(n, 9),
         tau=tau,
         lam=lam,
-        F0_raw=np.array([o.F0_raw for o in rec_out]),
-        F0=np.array([o.F0 for o in rec_out]),
+        F0_raw=cols["F0_raw"],
+        F0=cols["F0"],
         in_window=in_win,
-        alpha_hat=np.array([o.alpha_hat for o in rec_out]).reshape(n, 3),
+        alpha_hat=cols["alpha_hat"],
         windows=law.windows,
         t_asc=t_asc,
         completed=error is None,
         error=error,
-        extra={**extra, **law.extra_columns(rec_out)},
+        extra={**extra, **(law.extra_columns(list(rec_out))
+                           if type(law).extra_columns is not ASCLaw.extra_columns else {})},
         extra_summary={**extra_summary, **law.extra_summary()},
         joints=law.S.joints,
         peaks=peaks,

@@ -67,9 +67,19 @@ class RunResult:
         return ActuationSet(tuple(self.joints or self.scenario.control.actuated))
 
     def planned(self) -> tuple[np.ndarray, np.ndarray]:
-        """Planned (pose, q*) at the sample times."""
+        """Planned (pose, q*) at the sample times (computed once per t and scenario: the
+        summary, the CSV, the recording and the figures all ask for it; read-only arrays)."""
+        ends = (float(self.t[0]), float(self.t[-1])) if len(self.t) else ()
+        key = (id(self.t), len(self.t), ends, id(self.scenario))
+        cached = self.__dict__.get("_planned")
+        if cached is not None and cached[0] == key:
+            return cached[1]
         plan = PlannedMotion(self.scenario.system, self.scenario.trajectory)
-        return plan.pose(self.t)[0], plan.joints(self.t)[0]
+        out = (plan.pose(self.t)[0], plan.joints(self.t)[0])
+        for a in out:
+            a.flags.writeable = False
+        self.__dict__["_planned"] = (key, out)
+        return out
 
     def path_deviation(self) -> np.ndarray:
         """|P - P*|, (N,), m."""

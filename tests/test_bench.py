@@ -40,6 +40,10 @@ def test_bench_json_schema(capsys):
         assert r["method_ratios"][m] == pytest.approx(
             v["testbed_steps_per_s"] / v["bare_steps_per_s"], rel=1e-12)
     assert 0.0 < r["end_to_end_ratio"] < r["ratio"]  # the outputs only add time
+    for m, v in r["method_steps_per_s"].items():  # every method runs compiled
+        assert v["compiled"], m
+        assert 0.0 < r["method_end_to_end_ratios"][m] == pytest.approx(
+            v["end_to_end_steps_per_s"] / v["bare_steps_per_s"], rel=1e-12)
 
 
 def test_bench_table_and_bad_repeat(capsys):

@@ -27,9 +27,11 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
 ``method_ratios``: for each method of ``compare`` but "none", steps/s of the closed loop with
     that method's law (compiled where the kernel covers it, else the Python law per RK4
     stage) over bare steps/s of the same model, both measured in this process, on a 1.4 s
-    motion through the ASC (:data:`METHOD_MOTION`);
+    motion through the ASC (:data:`METHOD_MOTION`); ``method_end_to_end_ratios`` the same for
+    the whole run of each method (as end_to_end_ratio);
 ``end_to_end_ratio``: the steps per second of the whole run as ``asc-testbed run`` makes it
-    (samples every 1 ms, the result, the run folder and the recording) over bare steps/s.
+    (samples every 1 ms, the result, the run folder and the recording) over bare steps/s
+    (the paper scenario, 10 s).
 
 Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
 min/max. ``ratio`` = median (b) / median (a); the target is ≥ 0.5, i.e. the callback and the
@@ -160,17 +162,23 @@ def method_ratios(repeat: int = 1, duration: float | None = None) -> dict[str, d
     base = load_scenario(None, "bench", sets)
     scns, _ = method_scenarios(base, tuple(m for m in METHODS if m != "none"))
     out = {}
-    for m, scn in scns.items():
-        law = make_law(scn)
-        if fast.FastLaw(law).supported:  # warm-up of the compiled kernels (the others: none)
-            testbed_steps_per_s(scn, law)
-        a, b = [], []
-        for _ in range(repeat):
-            a.append(bare_steps_per_s(scn, law))
-            b.append(testbed_steps_per_s(scn, law))
-        out[m] = {"bare_steps_per_s": statistics.median(a),
-                  "testbed_steps_per_s": statistics.median(b),
-                  "ratio": statistics.median(b) / statistics.median(a)}  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="asc-bench-methods-") as tmp:
+        for m, scn in scns.items():
+            law = make_law(scn)
+            compiled = fast.FastLaw(law).supported
+            testbed_steps_per_s(scn, law)  # warm-up (the compiled kernels, the law's caches)
+            a, b, e = [], [], []
+            for i in range(repeat):
+                a.append(bare_steps_per_s(scn, law))
+                b.append(testbed_steps_per_s(scn, law))
+                whole = logging_overhead(scn, make_law(scn), Path(tmp) / f"{m}{i}")
+                e.append(whole["steps"] / whole["run_wall_s"])
+            bare = statistics.median(a)
+            out[m] = {"bare_steps_per_s": bare, "compiled": compiled,
+                      "testbed_steps_per_s": statistics.median(b),
+                      "ratio": statistics.median(b) / bare,
+                      "end_to_end_steps_per_s": statistics.median(e),
+                      "end_to_end_ratio": statistics.median(e) / bare}  # fmt: skip
     return out
 
 
@@ -411,6 +419,7 @@ def run_bench(
             "sweep_wall_s": _stats(walls),
         },
         "method_ratios": {m: v["ratio"] for m, v in methods.items()},
+        "method_end_to_end_ratios": {m: v["end_to_end_ratio"] for m, v in methods.items()},
         "method_steps_per_s": methods,
         "end_to_end_ratio": statistics.median(e2e),
         "realtime_1khz_steps_per_s": khz,
@@ -478,6 +487,10 @@ def format_report(r: dict) -> str:
     lines.append(
         "methods (each its own law in the callback, 1.4 s motion through the ASC), steps/s "
         "over bare: " + ", ".join(f"{m} {v:.3f}" for m, v in r["method_ratios"].items())
+    )
+    lines.append(
+        "methods, the whole run over bare: "
+        + ", ".join(f"{m} {v:.3f}" for m, v in r["method_end_to_end_ratios"].items())
     )
     lines.append(
         f"end to end (run with samples every 1 ms, result, run folder, recording) over bare: "

@@ -343,6 +343,23 @@ def scene_indices(t: np.ndarray, rate_hz: float) -> np.ndarray:
     return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
 
 
+def _growing_strips(P: np.ndarray):
+    """The strips P[:1], P[:2], ..., P[:n] as one Arrow list array (no Python per strip)."""
+    import pyarrow as pa
+    import rerun as rr
+
+    n = len(P)
+    lengths = np.arange(1, n + 1)
+    offsets = np.r_[0, np.cumsum(lengths)].astype(np.int32)
+    flat = P[np.arange(offsets[-1]) - np.repeat(offsets[:-1], lengths)]
+    dtype = rr.components.LineStrip2DBatch._ARROW_DATATYPE  # list<fixed_size_list<float, 2>>
+    vec = dtype.value_type
+    inner = pa.FixedSizeListArray.from_arrays(
+        pa.array(np.ascontiguousarray(flat, dtype=np.float32).ravel(), type=vec.value_type), 2,
+    ).cast(vec)
+    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=dtype)
+
+
 def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     import rerun as rr
 
@@ -365,11 +382,10 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     q = result.q[k]
     jp = joint_positions(sys_, q)
     n = len(k)
-    strips = []
-    for i in range(n):
-        strips.append(np.stack([jp["L1"][i], jp["L2"][i], jp["L3"][i]]))
-        strips.append(np.stack([jp["R1"][i], jp["R2"][i], jp["R3"][i]]))
-        strips.append(np.stack([jp["L3"][i], jp["P"][i], jp["R3"][i]]))
+    # (3 n, 3, 2): arm L, arm R, the object per frame, one array (rerun's numpy fast path)
+    strips = np.stack([np.stack([jp["L1"], jp["L2"], jp["L3"]], axis=1),
+                       np.stack([jp["R1"], jp["R2"], jp["R3"]], axis=1),
+                       np.stack([jp["L3"], jp["P"], jp["R3"]], axis=1)], axis=1).reshape(-1, 3, 2)
     idx = [time_column(result.t[k])]
     rec.send_columns(
         "scene/world/arms",
@@ -397,7 +413,7 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     rec.send_columns(
         "scene/world/path_actual",
         indexes=idx,
-        columns=rr.LineStrips2D.columns(strips=[P[: i + 1] for i in range(n)]),
+        columns=rr.LineStrips2D.columns(strips=_growing_strips(P)),
     )
     rec.log(
         "scene/world/path_actual",
@@ -407,8 +423,7 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     # the object at its planned pose: B* - P* - D* (grey, behind the actual one)
     pose = result.planned()[0][k]
     e = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=-1)
-    ghost = [np.stack([pose[i, :2] - sys_.b3 * e[i], pose[i, :2] + sys_.b3 * e[i]])
-             for i in range(n)]  # fmt: skip
+    ghost = np.stack([pose[:, :2] - sys_.b3 * e, pose[:, :2] + sys_.b3 * e], axis=1)
     rec.send_columns(
         "scene/world/object_planned",
         indexes=idx,

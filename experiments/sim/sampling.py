@@ -16,7 +16,36 @@ import numpy as np
 from experiments.sim.model import WELDS
 from experiments.sim.wrench import WRIST_SITES
 
-__all__ = ["SampleBuffer"]
+__all__ = ["SampleBuffer", "copy_sample"]
+
+
+def copy_sample(k, qpos, qvel, sens, xpos, xmat, ctrl, qadr, vadr, sadr, sid, act,
+                Q, DQ, S, XP, XM, C, row, L):  # fmt: skip
+    """Row k of every column from MuJoCo's arrays (the np.take of each), and the law row."""
+    for i in range(qadr.shape[0]):
+        Q[k, i] = qpos[qadr[i]]
+    for i in range(vadr.shape[0]):
+        DQ[k, i] = qvel[vadr[i]]
+    for i in range(sadr.shape[0]):
+        S[k, i] = sens[sadr[i]]
+    for i in range(sid.shape[0]):
+        for j in range(3):
+            XP[k, i, j] = xpos[sid[i], j]
+        for j in range(9):
+            XM[k, i, j] = xmat[sid[i], j]
+    for i in range(act.shape[0]):
+        C[k, i] = ctrl[act[i]]
+    for i in range(row.shape[0]):
+        L[k, i] = row[i]
+
+
+try:
+    from controller.compiled.chain import AVAILABLE as _NUMBA
+    from controller.compiled.chain import _jit
+
+    _copy = _jit(copy_sample) if _NUMBA else None
+except ImportError:  # pragma: no cover
+    _copy = None
 
 
 class SampleBuffer:
@@ -52,20 +81,32 @@ class SampleBuffer:
         self.ctrl = np.empty((n, self.act.size))
         """The applied controls of the motors act at each sample, N m."""
 
+        d = data  # views of MjData's arrays (stable for its lifetime), taken once
+        self._src = (d.qpos, d.qvel, d.sensordata, d.site_xpos, d.site_xmat, d.ctrl)
+        self._adr = (self.qadr, self.vadr, self.sadr, self.site_ids, self.act)
+        self._dst = (self.q, self.dq, self.sens, self.xpos, self.xmat, self.ctrl)
+        self._none = np.zeros(0)
+
     def record(self, law_row: np.ndarray | None = None) -> int:
         """Copy the current (forwarded) state; law_row: the kernel buffer, if any. Returns
-        the sample's index."""
-        k, d = self.n, self.data
-        self.t[k] = d.time
-        np.take(d.qpos, self.qadr, out=self.q[k])
-        np.take(d.qvel, self.vadr, out=self.dq[k])
-        np.take(d.sensordata, self.sadr, out=self.sens[k])
-        np.take(d.site_xpos, self.site_ids, axis=0, out=self.xpos[k])
-        np.take(d.site_xmat, self.site_ids, axis=0, out=self.xmat[k])
-        if law_row is not None:
-            self.law[k] = law_row
-        if self.act.size:
-            np.take(d.ctrl, self.act, out=self.ctrl[k])
+        the sample's index. One compiled call (:func:`copy_sample`), the same copies as
+        np.take of each column."""
+        k = self.n
+        self.t[k] = self.data.time
+        row = self._none if law_row is None else law_row
+        if _copy is not None and self.law.shape[1] >= row.shape[0]:
+            _copy(k, *self._src, *self._adr, *self._dst, row, self.law)
+        else:  # no numba: the same copies with numpy
+            d = self.data
+            np.take(d.qpos, self.qadr, out=self.q[k])
+            np.take(d.qvel, self.vadr, out=self.dq[k])
+            np.take(d.sensordata, self.sadr, out=self.sens[k])
+            np.take(d.site_xpos, self.site_ids, axis=0, out=self.xpos[k])
+            np.take(d.site_xmat, self.site_ids, axis=0, out=self.xmat[k])
+            if law_row is not None:
+                self.law[k] = law_row
+            if self.act.size:
+                np.take(d.ctrl, self.act, out=self.ctrl[k])
         self.n = k + 1
         return k
 

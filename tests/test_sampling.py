@@ -44,3 +44,57 @@ def test_sample_columns_match_wrist_lambda_and_weld_violation():
     np.testing.assert_allclose(w[:, 1], ref_weld[:, 1], rtol=1e-9, atol=1e-15)
     np.testing.assert_array_equal(buf.t, np.linspace(0.0, 9.0, 12))
     np.testing.assert_array_equal(buf.law[:, 0], np.arange(12.0))
+
+
+def test_compiled_sample_copy_equals_numpy_take():
+    """SampleBuffer.record's one compiled copy against np.take of each column (exactly)."""
+    scn = Scenario()
+    model = build_model(scn)
+    data = mujoco.MjData(model)
+    qadr = [int(model.joint(n).qposadr[0]) for n in QPOS_NAMES]
+    vadr = [int(model.joint(n).dofadr[0]) for n in QPOS_NAMES]
+    act = list(range(model.nu))
+    buf = SampleBuffer(model, data, 5, qadr, vadr, law_width=6, act=act)
+    rng = np.random.default_rng(4)
+    for i in range(5):
+        data.qpos[:] = rng.normal(size=model.nq)
+        data.qvel[:] = rng.normal(size=model.nv)
+        data.ctrl[:] = rng.normal(size=model.nu)
+        mujoco.mj_forward(model, data)
+        row = rng.normal(size=6)
+        buf.record(row)
+        np.testing.assert_array_equal(buf.q[i], np.take(data.qpos, qadr))
+        np.testing.assert_array_equal(buf.dq[i], np.take(data.qvel, vadr))
+        np.testing.assert_array_equal(buf.sens[i], np.take(data.sensordata, buf.sadr))
+        np.testing.assert_array_equal(buf.xpos[i], np.take(data.site_xpos, buf.site_ids, axis=0))
+        np.testing.assert_array_equal(buf.xmat[i], np.take(data.site_xmat, buf.site_ids, axis=0))
+        np.testing.assert_array_equal(buf.ctrl[i], data.ctrl[act])
+        np.testing.assert_array_equal(buf.law[i], row)
+
+
+def test_result_columns_from_kernel_rows_equal_the_law_outputs():
+    """The result's law columns sliced from the kernel rows (the fast output path) against
+    gathering them from one LawOutput per sample (the path of the Python law): identical."""
+    from controller.compiled import fast
+    from controller.methods import make_law
+    from controller.scenario import load_scenario
+    from experiments.sim.simulate import _LazyOutputs, _law_columns
+
+    for spec in ([], ['control.method="switch"']):
+        scn = load_scenario("", "t", [*spec, "trajectory.duration=3.2"])
+        fl = fast.FastLaw(make_law(scn))
+        plan = PlannedMotion(scn.system, scn.trajectory)
+        ts = np.linspace(0.0, 3.2, 300)
+        rows = []
+        for t in ts:
+            q, dq, _ = plan.joints(np.asarray(t))
+            assert fl.status(t, q[3:6], dq[3:6]) == fast.STATUS_OK
+            rows.append(fl.buf[: fast.BUF_OUT].copy())
+        rows = np.array(rows)
+        nS = len(fl.law.S.joints)
+        a = _law_columns(None, rows, len(ts), nS)
+        b = _law_columns(list(_LazyOutputs(fl, rows)), None, len(ts), nS)
+        assert a.keys() == b.keys()
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k])
+        assert a["in_window"].any() == (not spec)  # the paper's window is crossed

@@ -64,7 +64,11 @@ BUF_EVENTS = BUF_WORK + 560
 """A switching law's events: their count, then EVENT_SIZE floats each (MAX_EVENTS)."""
 EVENT_SIZE, MAX_EVENTS = 11, 200
 """An event: t, from, to (set indices), c_from, c_to, τ_new − τ_old on the 6 slots."""
-BUF_SIZE = BUF_EVENTS + 1 + EVENT_SIZE * MAX_EVENTS
+BUF_SWV = BUF_EVENTS + 1 + EVENT_SIZE * MAX_EVENTS
+"""A switching law's right singular vectors of each set's Ã from its previous call (9 x 9 per
+set, MAX_SETS), then per set the calls since they were reset (0: none yet)."""
+MAX_SETS = 20
+BUF_SIZE = BUF_SWV + 82 * MAX_SETS
 """The whole buffer: the output, then the scratch of the general route (117 floats) or of
 the LQR's forward dynamics, the switching law's matrices or a redundant set's KKT system
 (560 floats), then the events."""

@@ -34,9 +34,10 @@ False; callers use ``evaluate``).
 
 No allocation per call: the kernel writes into preallocated arrays (the simulator's ctrl and
 a BUF_SIZE-float buffer: the BUF_OUT floats of the output, layout ``BUF_*`` of
-:mod:`controller.compiled.chain`, then scratch and a switching law's events). Compiled with ``cache=True`` (compile cost once per
-machine, in ``controller/__pycache__`` or numba's user cache); if no cache directory is
-writable the kernel is compiled without cache, and without numba :data:`AVAILABLE` is False.
+:mod:`controller.compiled.chain`, then scratch and a switching law's events). Compiled
+with ``cache=True`` (compile cost once per machine, in ``controller/__pycache__`` or
+numba's user cache); if no cache directory is writable the kernel is compiled without
+cache, and without numba :data:`AVAILABLE` is False.
 """
 
 from __future__ import annotations
@@ -116,6 +117,7 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     BUF_WORK,
     EVENT_SIZE,
     MAX_EVENTS,
+    MAX_SETS,
     N_PARAMS,
     N_TAU_MAX,
     STATUS_CHAIN_L,
@@ -626,7 +628,7 @@ def _method_law(law) -> bool:
     from controller.methods.switching import SwitchLaw
 
     if type(law) is SwitchLaw:
-        return len(law.S.joints) <= N_TAU_MAX
+        return len(law.S.joints) <= N_TAU_MAX and 1 + len(law.candidates) <= MAX_SETS
     if law.S.redundant:
         return type(law) is RedundantLaw or _plain_law(law)
     return type(law) in (ConsistentLaw, OptimalLaw, LqrLaw)

@@ -4,20 +4,20 @@ controller/methods/redundant.py, controller.actuation.solve_torques) (numba; num
 At the chain state in the buffer (q, q̇, and q̈ of the PD command, no deviation), with
 b = M q̈ + h, the weighted minimum-norm torques
 
-    τ_S = argmin ½ Σ w_j τ_j²   subject to   B_S τ_S + Φ_qᵀ λ = b
+    τ_S = argmin Σ w_j τ_j²   subject to   B_S τ_S + Φ_qᵀ λ = b
 
-are the solution of the KKT system (unknowns τ_S, λ and the multipliers ν of the 9 equations)
+by the null-space method: a Householder QR of Φ_qᵀ = [Q1 N] [R; 0] (9 x 6) gives N, an
+orthonormal basis of the feasible motions (the complement of the range of Φ_qᵀ); projected on
+it λ drops out,
 
-    [ W    0    B_Sᵀ ] [τ_S]   [0]
-    [ 0    0    Φ_q  ] [ λ ] = [0]          (n + 15 rows),
-    [ B_S  Φ_qᵀ 0    ] [ ν ]   [b]
+    C τ_S = Nᵀ b,   C = Nᵀ B_S (3 x n),   τ_S = W⁻¹ Cᵀ (C W⁻¹ Cᵀ)⁻¹ Nᵀ b,
 
-by Gaussian elimination with partial pivoting (chain._solve): the solution the Python route
-finds with a pseudo-inverse of the projected equations. Decision: not the smaller 3 x 3
-route through the chain's velocity map V (τ = W⁻¹Cᵀ(CW⁻¹Cᵀ)⁻¹Vᵀb, C = VᵀB_S), which loses
-digits where arm L nears its own singularity (V ~ 1/sin θ2L: 5e-9 relative at sin θ2L = 0.025
-against 1e-16 for the KKT route, both checked against a 40-digit solve). F0 is the axial force
-of λR along link 2R. Table in the tail of p at p[_OMETH]: the n actuated joints' rows of q,
+and R λ = Q1ᵀ (b − B_S τ_S). The same solution as the Python route (a pseudo-inverse of the
+projected equations; any orthonormal basis gives the same τ). Decisions: not the 3 x 3 route
+through the chain's velocity map V (also a basis, but not orthonormal: V ~ 1/sin θ2L near arm
+L's own singularity, 5e-9 relative there against 1e-16 here, both checked against a 40-digit
+KKT solve), and not the (n + 15)-row KKT solve (as accurate, 2.5x the time). F0 is the axial
+force of λR along link 2R. Table in the tail of p at p[_OMETH]: the n actuated joints' rows of q,
 then w_j.
 """
 
@@ -37,47 +37,100 @@ from controller.compiled.chain import (
     STATUS_OK,
     _jit,
     _rows_jac,
-    _solve,
 )
 
 __all__ = ["redundant_torques", "axial_force"]
 
-_KKT = BUF_WORK + 63
-"""Scratch of the KKT system (at most 21 x 21) and its right-hand side, after h and Φ_qᵀ."""
+_QR = BUF_WORK + 63
+"""Scratch after h and Φ_qᵀ: Φ_qᵀ becoming R (54), the reflections (54), Qᵀ of the n unit
+vectors of the motors and of b (at most 7 x 9)."""
 
 
 def redundant_torques(p, buf):
     """τ_S (p[_NTAU] slots), λ and F0 into buf from the chain state in it; STATUS_OK, or
-    STATUS_FALLBACK where the KKT system is singular (τ not finite)."""
+    STATUS_FALLBACK where C W⁻¹ Cᵀ or R is singular (τ or λ not finite)."""
     n, o = int(p[_NTAU]), int(p[_OMETH])
     W = BUF_WORK
     b, JT = buf[W:W + 9], buf[W + 9:W + 63]
     _rows_jac(p, buf, b, JT)
-    N = n + 15
-    K, r = buf[_KKT:_KKT + N * N], buf[_KKT + N * N:_KKT + N * N + N]
-    for i in range(N * N):
-        K[i] = 0.0
-    for i in range(N):
-        r[i] = 0.0
-    nu = n + 6
+    A, V, E = buf[_QR:_QR + 54], buf[_QR + 54:_QR + 108], buf[_QR + 108:_QR + 171]
+    for i in range(54):
+        A[i] = JT[i]  # Φ_qᵀ, 9 x 6 row-major, becomes R (rows 0..5) by Householder
+    for k in range(6):  # reflection k: v (rows k..8) into V[9 k:], H = I − 2 v vᵀ / vᵀv
+        nx = 0.0
+        for r in range(k, 9):
+            nx += A[6 * r + k] * A[6 * r + k]
+        nx = math.sqrt(nx)
+        alpha = -nx if A[6 * k + k] >= 0.0 else nx
+        vv = 0.0
+        for r in range(9):
+            v = 0.0 if r < k else A[6 * r + k] - (alpha if r == k else 0.0)
+            V[9 * k + r] = v
+            vv += v * v
+        if vv == 0.0:
+            continue
+        for c in range(k, 6):
+            d = 0.0
+            for r in range(k, 9):
+                d += V[9 * k + r] * A[6 * r + c]
+            d *= 2.0 / vv
+            for r in range(k, 9):
+                A[6 * r + c] -= d * V[9 * k + r]
+    # Qᵀ b and Qᵀ e_a of the actuated rows (E: n + 1 columns of 9)
+    for j in range(n + 1):
+        for r in range(9):
+            E[9 * j + r] = b[r] if j == n else (1.0 if r == int(p[o + j]) else 0.0)
+        _reflect(V, E, 9 * j)
+    # C = Nᵀ B (3 x n: rows 6..8 of Qᵀ e_a), r = Nᵀ b; N = C W⁻¹ Cᵀ (3 x 3)
+    qb = 9 * n
+    r0, r1, r2 = E[qb + 6], E[qb + 7], E[qb + 8]
+    n00 = n01 = n02 = n11 = n12 = n22 = 0.0
     for j in range(n):
-        a = int(p[o + j])
-        K[N * j + j] = p[o + n + j]  # w_j
-        K[N * j + nu + a] = 1.0  # B_Sᵀ
-        K[N * (nu + a) + j] = 1.0  # B_S
-    for a in range(9):
-        for c in range(6):
-            K[N * (n + c) + nu + a] = JT[6 * a + c]  # Φ_q
-            K[N * (nu + a) + n + c] = JT[6 * a + c]  # Φ_qᵀ
-        r[nu + a] = b[a]
-    _solve(K, r, N)
+        wi = 1.0 / p[o + n + j]
+        c0, c1, c2 = E[9 * j + 6], E[9 * j + 7], E[9 * j + 8]
+        n00 += wi * c0 * c0
+        n01 += wi * c0 * c1
+        n02 += wi * c0 * c2
+        n11 += wi * c1 * c1
+        n12 += wi * c1 * c2
+        n22 += wi * c2 * c2
+    m00, m01, m02 = n11 * n22 - n12 * n12, n02 * n12 - n01 * n22, n01 * n12 - n02 * n11
+    m11, m12, m22 = n00 * n22 - n02 * n02, n02 * n01 - n00 * n12, n00 * n11 - n01 * n01
+    dn = n00 * m00 + n01 * m01 + n02 * m02
+    y0 = (m00 * r0 + m01 * r1 + m02 * r2) / dn
+    y1 = (m01 * r0 + m11 * r1 + m12 * r2) / dn
+    y2 = (m02 * r0 + m12 * r1 + m22 * r2) / dn
     for j in range(n):
-        if not math.isfinite(r[j]):
+        tau = (E[9 * j + 6] * y0 + E[9 * j + 7] * y1 + E[9 * j + 8] * y2) / p[o + n + j]
+        if not math.isfinite(tau):
             return STATUS_FALLBACK
-        buf[BUF_TAU + j] = r[j]
-    for c in range(6):
-        buf[BUF_LAM + c] = r[n + c]
+        buf[BUF_TAU + j] = tau
+        for r in range(6):  # Q1ᵀ (b − B_S τ_S)
+            E[qb + r] -= tau * E[9 * j + r]
+    for c in range(5, -1, -1):  # R λ = Q1ᵀ (b − B_S τ_S)
+        acc = E[qb + c]
+        for d in range(c + 1, 6):
+            acc -= A[6 * c + d] * buf[BUF_LAM + d]
+        lam = acc / A[6 * c + c]
+        if not math.isfinite(lam):
+            return STATUS_FALLBACK
+        buf[BUF_LAM + c] = lam
     return STATUS_OK
+
+
+def _reflect(V, x, off):
+    """x[off:off + 9] ← Qᵀ x = H5 ... H0 x with the reflections in V."""
+    for k in range(6):
+        vv = 0.0
+        d = 0.0
+        for r in range(k, 9):
+            vv += V[9 * k + r] * V[9 * k + r]
+            d += V[9 * k + r] * x[off + r]
+        if vv == 0.0:
+            continue
+        d *= 2.0 / vv
+        for r in range(k, 9):
+            x[off + r] -= d * V[9 * k + r]
 
 
 def axial_force(buf):
@@ -89,4 +142,5 @@ def axial_force(buf):
 
 if AVAILABLE:
     axial_force = _jit(axial_force)
+    _reflect = _jit(_reflect)
     redundant_torques = _jit(redundant_torques)

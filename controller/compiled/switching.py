@@ -38,10 +38,12 @@ from controller.compiled.chain import (
     BUF_EVENTS,
     BUF_LAM,
     BUF_SET,
+    BUF_SWV,
     BUF_TAU,
     BUF_WORK,
     EVENT_SIZE,
     MAX_EVENTS,
+    MAX_SETS,
     STATUS_OK,
     _h0_terms,
     _jit,
@@ -65,21 +67,44 @@ _MAT = BUF_WORK + 63
 """Scratch: the 9 x 9 matrix (81), its right-hand side (9), two torque vectors (6 each)."""
 _RHS = _MAT + 81
 _TAU_A, _TAU_B = _RHS + 9, _RHS + 15
+_AT = _TAU_B + 6
+"""Ã of the set being measured (81)."""
+RESET_CALLS = 10000.0
+"""Calls after which a set's warm start V is reset to the identity (no drift of V)."""
 
 
-def inverse_condition(p, k, JT, A):
-    """c of set k (σ_min / σ_max of Ã) with Φ_qᵀ = JT; A: 81 floats of scratch."""
+def inverse_condition(p, k, JT, A, buf):
+    """c of set k (σ_min / σ_max of Ã) with Φ_qᵀ = JT; A: 81 floats of scratch.
+
+    One-sided Jacobi on B = Ã V, V the right singular vectors of the set's previous call
+    (the identity at the first call and every RESET_CALLS calls): B's columns are nearly
+    orthogonal already, so one or two sweeps finish (the singular values are those of Ã, V
+    being orthogonal, to round-off: 1e-15 relative, against LAPACK in the tests)."""
     o = int(p[_OMETH]) + 3 + SET_SIZE * k
     ell = p[_A1] + p[_A2]
+    T = buf[_AT:_AT + 81]
     for r in range(9):
         rs = 1.0 if (r == 6 or r == 7) else 1.0 / ell
         for c in range(3):
-            A[9 * r + c] = 0.0
+            T[9 * r + c] = 0.0
         for c in range(6):
             cs = ell if (c == 2 or c == 5) else 1.0
-            A[9 * r + 3 + c] = JT[6 * r + c] * rs * cs
+            T[9 * r + 3 + c] = JT[6 * r + c] * rs * cs
     for c in range(3):
-        A[9 * int(p[o + c]) + c] = 1.0  # (1/ℓ) · 1 · ℓ: a joint row, a torque column
+        T[9 * int(p[o + c]) + c] = 1.0  # (1/ℓ) · 1 · ℓ: a joint row, a torque column
+    V = buf[BUF_SWV + 81 * k:BUF_SWV + 81 * (k + 1)]
+    fi = BUF_SWV + 81 * MAX_SETS + k
+    if buf[fi] == 0.0 or buf[fi] >= RESET_CALLS:
+        for i in range(81):
+            V[i] = 1.0 if i % 10 == 0 else 0.0
+        buf[fi] = 0.0
+    buf[fi] += 1.0
+    for r in range(9):  # A = T V
+        for c in range(9):
+            acc = 0.0
+            for m in range(9):
+                acc += T[9 * r + m] * V[9 * m + c]
+            A[9 * r + c] = acc
     for _sweep in range(60):
         rotated = False
         for i in range(8):
@@ -101,6 +126,9 @@ def inverse_condition(p, k, JT, A):
                     x, y = A[9 * r + i], A[9 * r + j]
                     A[9 * r + i] = cs * x - sn * y
                     A[9 * r + j] = sn * x + cs * y
+                    x, y = V[9 * r + i], V[9 * r + j]
+                    V[9 * r + i] = cs * x - sn * y
+                    V[9 * r + j] = sn * x + cs * y
         if not rotated:
             break
     smin, smax = math.inf, 0.0
@@ -181,7 +209,7 @@ def _switch(t, p, buf, b, JT, act, c_act, skip):
     for k in range(1, ns):
         if k == skip:
             continue
-        c = inverse_condition(p, k, JT, A)
+        c = inverse_condition(p, k, JT, A, buf)
         if best < 0 or c >= c_best:
             best, c_best = k, c
     if best < 0 or c_best < c_on:
@@ -199,13 +227,13 @@ def switch_law(t, p, buf):
     c_off, c_on = p[om + 1], p[om + 2]
     act = int(buf[BUF_SET])
     A = buf[_MAT:_MAT + 81]
-    c_act = inverse_condition(p, act, JT, A)
+    c_act = inverse_condition(p, act, JT, A, buf)
     st, c = STATUS_OK, c_act
     if act == 0:
         if c_act < c_off:
             st, c = _switch(t, p, buf, b, JT, 0, c_act, -1)
     else:
-        c_nom = inverse_condition(p, 0, JT, A)
+        c_nom = inverse_condition(p, 0, JT, A, buf)
         if c_nom > c_on:
             st, c = _record(t, p, buf, b, JT, act, 0, c_act, c_nom), c_nom
         elif c_act < c_off:

@@ -352,6 +352,28 @@ def test_passages_are_cached_by_what_they_depend_on():
     assert p3.max_deviation_m == pytest.approx(0.015, rel=1e-3)
 
 
+def test_lqr_gains_are_cached_by_what_they_depend_on(monkeypatch):
+    """The second law of the same scenario loads τ* and K (identical, no Riccati solve); the
+    plant (not the law's model) does not enter the key; the weights do."""
+    import controller.methods.lqr as lqr_mod
+
+    sc = scenario('control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT)
+    a = make_law(sc)
+    calls = []
+    monkeypatch.setattr(lqr_mod, "riccati_gains",
+                        lambda *x, **k: calls.append(1) or riccati_gains(*x, **k))  # fmt: skip
+    b = make_law(sc)
+    assert calls == []  # from the cache
+    np.testing.assert_array_equal(a.K, b.K)
+    np.testing.assert_array_equal(a.tau_ref, b.tau_ref)
+    make_law(scenario('control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT,
+                      "plant.m3=0.66"))  # fmt: skip
+    assert calls == []  # another plant, the same law
+    c = make_law(scenario('control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT,
+                          "control.lqr_weights=[100.0, 1.0, 1.0]"))  # fmt: skip
+    assert calls == [1] and not np.allclose(c.K, a.K, rtol=1e-3)
+
+
 def test_plan_reports_the_passage_it_follows(tmp_path, capsys):
     from experiments.cli import main
 

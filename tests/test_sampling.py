@@ -78,7 +78,7 @@ def test_result_columns_from_kernel_rows_equal_the_law_outputs():
     from controller.compiled import fast
     from controller.methods import make_law
     from controller.scenario import load_scenario
-    from experiments.sim.simulate import _LazyOutputs, _law_columns
+    from experiments.sim.simulate import _law_columns, _LazyOutputs
 
     for spec in ([], ['control.method="switch"']):
         scn = load_scenario("", "t", [*spec, "trajectory.duration=3.2"])

@@ -9,7 +9,8 @@ dynamics at the singularity.
 set) or "consistent" (controller/methods/consistent.py, L1-L2-R1): x*(t) = (θR*, θ̇R*) and its
 torques τ*(t), which are finite because the reference is consistent (the passage's own
 torques in an optimal window; elsewhere the reference law's torques at the reference state,
-where its PD terms vanish), tabulated every ``GRID_S``.
+where its PD terms vanish), tabulated every ``GRID_S``; with the gains below cached like
+the passages (:func:`_cache_path`), so that a study pays them once per law, not per run.
 
 **Model**: the chain's forward dynamics in θR (controller/reduced.py),
 ẋ = f(x, τ) = (θ̇R, M_r⁻¹ (B_r τ − h_r)), regular at every ASC. Linearised on the reference,
@@ -44,6 +45,12 @@ does not end a run).
 """
 
 from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 
@@ -115,6 +122,43 @@ def riccati_gains(t: np.ndarray, A: np.ndarray, B: np.ndarray, Q: np.ndarray, R:
     return K, P
 
 
+def _cache_path(scenario: Scenario, S) -> Path:
+    """Where the reference torques and gains of this law are kept: the optimal passages' cache
+    folder (controller.methods.optimal.cache_dir) /../lqr, keyed by a SHA-256 of everything
+    they depend on (the model, the motion, the control keys, the motors' limits, the grid and
+    the controller's source, controller.compiled.cache.source_hash). A robustness study
+    reuses them across its plants, whose law is the same."""
+    from controller.compiled.cache import KERNEL_HASH
+    from controller.methods.optimal import cache_dir
+    from controller.realtime.clock import motor_limits
+
+    data = {"system": asdict(scenario.system), "trajectory": asdict(scenario.trajectory),
+            "control": asdict(scenario.control), "set": S.name, "grid": GRID_S,
+            "limits": [float(x) for x in motor_limits(scenario, S.joints)[:3]],
+            "source": KERNEL_HASH}  # fmt: skip
+    key = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+    return cache_dir().parent / "lqr" / f"{key}.npz"
+
+
+def _load(path: Path, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    try:
+        z = np.load(path, allow_pickle=False)
+        tau, K = z["tau_ref"], z["K"]
+    except (OSError, KeyError, ValueError):
+        return None
+    return (tau, K) if tau.shape == (n, 3) and K.shape == (n, 3, 6) else None
+
+
+def _store(path: Path, tau: np.ndarray, K: np.ndarray) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp-{os.getpid()}.npz")
+        np.savez(tmp, tau_ref=tau, K=K)
+        os.replace(tmp, path)
+    except OSError:  # an unwritable cache only costs the computation next time
+        pass
+
+
 class LqrLaw(ASCLaw):
     """τ = τ*(t) − K(t) (x − x*(t)) on a consistent reference (module text)."""
 
@@ -143,13 +187,19 @@ class LqrLaw(ASCLaw):
         self.t_grid = np.linspace(0.0, T, n)
         q, dq, _ = self.plan.joints(self.t_grid)
         self.x_ref = np.concatenate([q[:, 3:6], dq[:, 3:6]], axis=1)
-        self.tau_ref = np.array([self._reference_torque(float(t), self.x_ref[i])
-                                 for i, t in enumerate(self.t_grid)])  # fmt: skip
         qt, qv, r = c.lqr_weights
         self.Q = np.diag([qt] * 3 + [qv] * 3)
         self.Rw = r * np.eye(3)
-        A, B = linearise(self.sys, self.S, self.sigma_L, self.x_ref, self.tau_ref)
-        self.K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
+        path = _cache_path(scenario, self.S)
+        cached = _load(path, n)
+        if cached is not None:
+            self.tau_ref, self.K = cached
+        else:
+            self.tau_ref = np.array([self._reference_torque(float(t), self.x_ref[i])
+                                     for i, t in enumerate(self.t_grid)])  # fmt: skip
+            A, B = linearise(self.sys, self.S, self.sigma_L, self.x_ref, self.tau_ref)
+            self.K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
+            _store(path, self.tau_ref, self.K)
         self.asc_verdict = False
         from controller.compiled import fast
 

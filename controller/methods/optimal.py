@@ -432,16 +432,21 @@ def reference_forces(scenario: Scenario, S: ActuationSet, p: Passage,
     ts = np.asarray(ts, dtype=float)
     f, s = np.empty(len(ts)), np.empty(len(ts))
     B = selection_matrix(S)
-    for i, t in enumerate(ts):
-        th, v, _, u = p.sample(float(t))
-        q, dq, _ = right_arm_to_chain(sys, th, v, np.zeros(3), sigma_L)
-        Phi = constraint_jacobian(sys, q)
-        K = np.block([[mass_matrix(sys, q), -Phi.T], [Phi, np.zeros((6, 6))]])
-        rhs = np.r_[B @ u - bias(sys, q, dq), -constraint_bias(sys, q, dq)]
-        lam = np.linalg.solve(K, rhs)[9:]
-        f[i] = float(force_direction(sys, S, q) @ lam)
-        s[i] = (sys.a2 * sys.a3 * math.sin(th[2]) if S == PAPER_SET
-                else Consistency(sys, S, q).s)  # fmt: skip
+    th, v, _, u = (np.array(x) for x in zip(*(p.sample(float(t)) for t in ts), strict=True))
+    q, dq, _ = right_arm_to_chain(sys, th, v, np.zeros_like(th), sigma_L)  # vectorised
+    Phi = constraint_jacobian(sys, q)
+    n = len(ts)
+    K = np.zeros((n, 15, 15))
+    K[:, :9, :9] = mass_matrix(sys, q)
+    K[:, :9, 9:] = -np.swapaxes(Phi, -1, -2)
+    K[:, 9:, :9] = Phi
+    rhs = np.concatenate([u @ B.T - bias(sys, q, dq), -constraint_bias(sys, q, dq)], axis=-1)
+    lam = np.linalg.solve(K, rhs[..., None])[..., 0][:, 9:]
+    f[:] = np.einsum("ni,ni->n", force_direction(sys, S, q), lam)
+    if S == PAPER_SET:
+        s[:] = sys.a2 * sys.a3 * np.sin(th[:, 2])
+    else:
+        s[:] = [Consistency(sys, S, qi).s for qi in q]
     return f, s
 
 

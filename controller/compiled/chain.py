@@ -348,6 +348,15 @@ def _solve(A, r, n):
         r[c] = acc / A[n * c + c]
 
 
+def _solve_sym3(n00, n01, n02, n11, n12, n22, g0, g1, g2):
+    """x of N x = g for a symmetric 3 x 3 N (its upper triangle), by the adjugate."""
+    m00, m01, m02 = n11 * n22 - n12 * n12, n02 * n12 - n01 * n22, n01 * n12 - n02 * n11
+    m11, m12, m22 = n00 * n22 - n02 * n02, n02 * n01 - n00 * n12, n00 * n11 - n01 * n01
+    dn = n00 * m00 + n01 * m01 + n02 * m02
+    return ((m00 * g0 + m01 * g1 + m02 * g2) / dn, (m01 * g0 + m11 * g1 + m12 * g2) / dn,
+            (m02 * g0 + m12 * g1 + m22 * g2) / dn)  # fmt: skip
+
+
 def _jpos_jt(p, JT, j):
     """(x, y) of joint j (0..5 = L1..R3) read off Φ_qᵀ (its rows of joints 1 and 2 of each arm
     hold the wrist relative to the base and to the elbow: no trigonometry), m."""
@@ -396,3 +405,4 @@ if AVAILABLE:
     _h0_terms = _jit(_h0_terms)
     _paper_route = _jit(_paper_route)
     _solve = _jit(_solve)
+    _solve_sym3 = _jit(_solve_sym3)

@@ -139,6 +139,7 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     _paper_route,
     _rows_jac,
     _solve,
+    _solve_sym3,
     _wrap,
     numba,
 )
@@ -264,12 +265,7 @@ def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
         g0 = a00 * r0 + a10 * r1 + a20 * r2 + ux * f
         g1 = a01 * r0 + a11 * r1 + a21 * r2 + uy * f
         g2 = a02 * r0 + a12 * r1 + a22 * r2
-        m00, m01, m02 = n11 * n22 - n12 * n12, n02 * n12 - n01 * n22, n01 * n12 - n02 * n11
-        m11, m12, m22 = n00 * n22 - n02 * n02, n02 * n01 - n00 * n12, n00 * n11 - n01 * n01
-        dn = n00 * m00 + n01 * m01 + n02 * m02
-        lx = (m00 * g0 + m01 * g1 + m02 * g2) / dn
-        ly = (m01 * g0 + m11 * g1 + m12 * g2) / dn
-        lm = (m02 * g0 + m12 * g1 + m22 * g2) / dn
+        lx, ly, lm = _solve_sym3(n00, n01, n02, n11, n12, n22, g0, g1, g2)
     else:  # the plain solve A λR = r (s ≠ 0 here: f is finite)
         lx = (j00 * r0 + j01 * r1 + j02 * r2) / s
         ly = (j10 * r0 + j11 * r1 + j12 * r2) / s

@@ -37,6 +37,7 @@ from controller.compiled.chain import (
     STATUS_OK,
     _jit,
     _rows_jac,
+    _solve_sym3,
 )
 
 __all__ = ["redundant_torques", "axial_force"]
@@ -94,12 +95,7 @@ def redundant_torques(p, buf):
         n11 += wi * c1 * c1
         n12 += wi * c1 * c2
         n22 += wi * c2 * c2
-    m00, m01, m02 = n11 * n22 - n12 * n12, n02 * n12 - n01 * n22, n01 * n12 - n02 * n11
-    m11, m12, m22 = n00 * n22 - n02 * n02, n02 * n01 - n00 * n12, n00 * n11 - n01 * n01
-    dn = n00 * m00 + n01 * m01 + n02 * m02
-    y0 = (m00 * r0 + m01 * r1 + m02 * r2) / dn
-    y1 = (m01 * r0 + m11 * r1 + m12 * r2) / dn
-    y2 = (m02 * r0 + m12 * r1 + m22 * r2) / dn
+    y0, y1, y2 = _solve_sym3(n00, n01, n02, n11, n12, n22, r0, r1, r2)
     for j in range(n):
         tau = (E[9 * j + 6] * y0 + E[9 * j + 7] * y1 + E[9 * j + 8] * y2) / p[o + n + j]
         if not math.isfinite(tau):

@@ -18,8 +18,12 @@ SHORT = ["trajectory.duration=3.6"]  # the ASC at 3.038 s and the window after i
 @pytest.mark.parametrize("extra", [
     [], ['control.window="state"'], ['control.actuated=["L1","R1","R2"]'],
     ["system.m1=0.6", "system.I3=0.012", "control.F0_max=80", "control.weights=[2, 0.5, 1]"],
-    ['control.method="none"'], ["control.F0_max=20"],
-], ids=["paper", "state-window", "L1-R1-R2", "masses-gains", "none-fails", "out-of-reach"])
+    ['control.method="none"'], ["control.F0_max=20"], ['control.method="consistent"'],
+    ['control.method="switch"'], ['control.method="redundant"',
+                                  'control.actuated=["L1","L2","R1","R2"]'],
+    ['control.method="lqr"'],
+], ids=["paper", "state-window", "L1-R1-R2", "masses-gains", "none-fails", "out-of-reach",
+        "consistent", "switch", "redundant", "lqr"])  # fmt: skip
 def test_compiled_planner_equals_the_python_loop(extra):
     sc = load_scenario("", "test", [*SHORT, *extra])
     from controller.methods import make_law
@@ -42,3 +46,7 @@ def test_compiled_planner_equals_the_python_loop(extra):
     for j, v in sb["max_abs_torque_Nm"].items():
         assert sa["max_abs_torque_Nm"][j] == pytest.approx(v, rel=1e-9)
     assert sa["max_path_deviation_m"] == pytest.approx(sb["max_path_deviation_m"], rel=1e-9)
+    ea, eb = (r.extra_summary.get("switch_events", []) for r in (a, b))
+    assert [(e["to"], e["t_s"]) for e in ea] == [(e["to"], e["t_s"]) for e in eb]
+    if "switch" in str(extra):
+        assert ea and np.array_equal(a.extra["active_set"], b.extra["active_set"])

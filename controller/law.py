@@ -298,8 +298,9 @@ class ASCLaw:
     def _reference_set(self, t: float, thR, dthR, alpha) -> LawOutput:
         """evaluate_reference for a 3-joint set other than L12-R1, by another route: the 9x9
         solve of controller.actuation for f(α) = g · λ, which is affine in α at a fixed state;
-        its slopes k_i = f(α + e_i) − f(α); eq. 58' as f_b = f / (1 + (f / 2F*)²) (a
-        subclass's bounded_force with H = s f, s of internal_force.Consistency); eq. 56' as
+        its slopes k_i = f(α + e_i) − f(α); the bound as the law's bounded_force with H = s f,
+        s of internal_force.Consistency (eq. 58' depends on f alone: f / (1 + (f / 2F*)²);
+        the damped force of "optimal" sees s); eq. 56' as
         α̂ = Ŵ⁻¹ k (f_b − f) / (kᵀ Ŵ⁻¹ k) (the same deviation: K = s k, E = s (f_b − f)).
         Singular exactly at an ASC (raises ActuationError there)."""
         sys, S = self.sys, self.S
@@ -314,11 +315,8 @@ class ASCLaw:
         active = self._is_active(t, state[0])
         if active:
             k = np.array([solve(alpha + np.eye(3)[i])[2] - f_raw for i in range(3)])
-            if type(self).bounded_force is ASCLaw.bounded_force:
-                f = f_raw / (1.0 + (f_raw / (2.0 * self.F0_bound)) ** 2)
-            else:  # another rule (methods "consistent", "optimal") sees (H, s) = (s f, s)
-                s = Consistency(sys, S, state[0]).s
-                f = self.bounded_force(f_raw * s, s)
+            s = Consistency(sys, S, state[0]).s  # the law's bound of (H, s) = (s f, s)
+            f = self.bounded_force(f_raw * s, s)
             wk = self._winv * k
             alpha_hat = wk * ((f - f_raw) / float(wk @ k))
             tau, lam, _, state = solve(alpha + alpha_hat)

@@ -15,18 +15,16 @@ import zlib
 
 import numpy as np
 import pytest
+from kernel_checks import close, outcome, outputs_close
 
 from controller.compiled import fast, scalar
 from controller.dynamics import bias, mass_matrix
-from controller.errors import TestbedError
 from controller.internal_force import Consistency
 from controller.methods import make_law
 from controller.scenario import load_scenario
 from experiments.sim.simulate import run_mujoco
 
 pytestmark = pytest.mark.skipif(not fast.AVAILABLE, reason="numba not installed")
-
-RTOL = 1e-10
 
 SHORT = ["trajectory.duration=4.0"]
 """The paper motion up to 4 s: its ASC at 3.038 s and the methods' windows around it."""
@@ -62,19 +60,6 @@ def laws():
     return {k: make_law(load_scenario("", k, v)) for k, v in CASES.items()}
 
 
-def _close(a, b, scale=None) -> None:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    s = np.abs(b).max() if scale is None else scale
-    assert np.abs(a - b).max() <= RTOL * max(s, 1e-300), (a, b)
-
-
-def _outcome(fn, *args):
-    try:
-        return fn(*args), None
-    except TestbedError as exc:
-        return None, exc
-
-
 def _times(law, rng) -> np.ndarray:
     T = law.scenario.trajectory.duration
     ts = [rng.uniform(0.0, T, 40 if law.windows else 140), [0.0, T]]
@@ -98,8 +83,8 @@ def test_compiled_method_equals_its_python_law(laws, name):
         for noise in (0.005, 0.05):
             thR = qs[3:6] + rng.normal(0.0, noise, 3)
             dthR = dqs[3:6] + rng.normal(0.0, 5 * noise, 3)
-            ref, ref_exc = _outcome(law.evaluate_reference, t, thR, dthR)
-            got, got_exc = _outcome(fl.evaluate, t, thR, dthR)
+            ref, ref_exc = outcome(law.evaluate_reference, t, thR, dthR)
+            got, got_exc = outcome(fl.evaluate, t, thR, dthR)
             if ref_exc is not None:
                 counts["raised"] += 1
                 assert type(got_exc) is type(ref_exc), (t, ref_exc, got_exc)
@@ -108,16 +93,9 @@ def test_compiled_method_equals_its_python_law(laws, name):
             assert fl.status(t, thR, dthR) == fast.STATUS_OK, t
             counts["ok"] += 1
             counts["inside"] += ref.in_window
-            assert got.in_window == ref.in_window
-            for field in ("tau", "lam", "alpha", "q", "dq", "ddq"):
-                _close(getattr(got, field), getattr(ref, field))
-            ah_scale = max(np.abs(ref.alpha_hat).max(), np.abs(ref.alpha).max())
-            _close(got.alpha_hat, ref.alpha_hat, scale=ah_scale)
-            lam_scale = np.abs(ref.lam).max()
-            _close(got.F0, ref.F0, scale=max(abs(ref.F0), lam_scale))
-            _close(got.F0_raw, ref.F0_raw, scale=max(abs(ref.F0_raw), lam_scale))
+            outputs_close(got, ref)
             py = law.evaluate(t, thR, dthR)  # the scalar Python law too
-            _close(got.tau, py.tau)
+            close(got.tau, py.tau)
     print(name, counts)
     assert counts["ok"] > 150 and (counts["inside"] > 50 or not law.windows)
 
@@ -137,15 +115,15 @@ def test_compiled_switching_equals_the_python_law(name):
     for t in np.linspace(0.0, T, 1500):
         qs, dqs, _ = py.plan.joints(np.asarray(t))
         thR, dthR = qs[3:6] + rng.normal(0, 0.003, 3), dqs[3:6] + rng.normal(0, 0.01, 3)
-        a, a_exc = _outcome(py.evaluate, t, thR, dthR)
-        b, b_exc = _outcome(fl.evaluate, t, thR, dthR)
+        a, a_exc = outcome(py.evaluate, t, thR, dthR)
+        b, b_exc = outcome(fl.evaluate, t, thR, dthR)
         if a_exc is not None:
             assert type(b_exc) is type(a_exc) and str(b_exc) == str(a_exc)
             continue
         assert b_exc is None, b_exc
         assert (b.active, b.conditioning) == (a.active, pytest.approx(a.conditioning, rel=1e-10))
         for field in ("tau", "lam", "q", "ddq"):
-            _close(getattr(b, field), getattr(a, field))
+            close(getattr(b, field), getattr(a, field))
         assert b.F0 == pytest.approx(a.F0, rel=1e-10, abs=1e-10 * np.abs(a.lam).max())
         n += 1
     fl.sync()
@@ -173,7 +151,7 @@ def test_kernel_scale_of_the_general_force_is_the_consistency_s(laws):
     for t in rng.uniform(a, b, 40):
         qs, dqs, _ = law.plan.joints(np.asarray(t))
         thR, dthR = qs[3:6] + rng.normal(0, 0.002, 3), dqs[3:6] + rng.normal(0, 0.02, 3)
-        out, exc = _outcome(fl.evaluate, t, thR, dthR)
+        out, exc = outcome(fl.evaluate, t, thR, dthR)
         if exc is not None:  # arm L is folded near its reach on this passage
             continue
         alpha = out.alpha

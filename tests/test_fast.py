@@ -14,10 +14,10 @@ import zlib
 
 import numpy as np
 import pytest
+from kernel_checks import close, outcome, outputs_close
 
 from controller.actuation import NONREDUNDANT_SETS
 from controller.compiled import fast
-from controller.errors import TestbedError
 from controller.law import ASCLaw, threshold_windows
 from controller.params import ControlParams, Scenario, SystemParams, TrajectoryParams
 from controller.scenario import load_scenario
@@ -25,8 +25,6 @@ from experiments.sim.model import MEASURED_SIM
 from experiments.sim.simulate import run_mujoco
 
 pytestmark = pytest.mark.skipif(not fast.AVAILABLE, reason="numba not installed")
-
-RTOL = 1e-10
 
 SCENARIOS = {
     "paper": Scenario(),
@@ -41,28 +39,12 @@ SCENARIOS = {
 }
 
 
-def _close(a, b, scale=None) -> None:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if not np.all(np.isfinite(b)):  # F0 of eq. 57 exactly at sin θ3R = 0 (±inf)
-        np.testing.assert_array_equal(a, b)
-        return
-    s = np.abs(b).max() if scale is None else scale
-    assert np.abs(a - b).max() <= RTOL * max(s, 1e-300), (a, b)
-
-
 def _times(law: ASCLaw, rng) -> np.ndarray:
     T = law.scenario.trajectory.duration
     ts = [rng.uniform(0.0, T, 80), [0.0, T]]
     for a, b in law.windows:  # inside, at the closed edges, just outside
         ts += [rng.uniform(a, b, 30), [a, b, a - 1e-6, b + 1e-6]]
     return np.concatenate(ts)
-
-
-def _outcome(fn, *args):
-    try:
-        return fn(*args), None
-    except TestbedError as exc:
-        return None, exc
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
@@ -81,12 +63,12 @@ def test_kernel_matches_the_vectorised_reference(name):
             if rng.uniform() < 0.15:
                 thR[2] = 0.0  # exactly at the ASC sin θ3R = 0
                 counts["asc"] += 1
-            ref, ref_exc = _outcome(law.evaluate_reference, t, thR, dthR)
-            got, got_exc = _outcome(fl.evaluate, t, thR, dthR)
+            ref, ref_exc = outcome(law.evaluate_reference, t, thR, dthR)
+            got, got_exc = outcome(fl.evaluate, t, thR, dthR)
             if ref_exc is not None:
                 counts["raised"] += 1
                 assert type(got_exc) is type(ref_exc), (t, ref_exc, got_exc)
-                _, py_exc = _outcome(law.evaluate, t, thR, dthR)
+                _, py_exc = outcome(law.evaluate, t, thR, dthR)
                 assert str(got_exc) == str(py_exc)  # the message run_mujoco reports
                 assert fl.status(t, thR, dthR) != fast.STATUS_OK
                 continue
@@ -94,15 +76,7 @@ def test_kernel_matches_the_vectorised_reference(name):
             assert fl.status(t, thR, dthR) == fast.STATUS_OK
             counts["ok"] += 1
             counts["inside"] += ref.in_window
-            assert got.in_window == ref.in_window
-            for field in ("tau", "lam", "alpha", "q", "dq", "ddq"):
-                _close(getattr(got, field), getattr(ref, field))
-            # α̂ is a correction of α (eq. 56: E0 = a2 a3 F0 z - H0 cancels where F0 ≈ F0_raw)
-            ah_scale = max(np.abs(ref.alpha_hat).max(), np.abs(ref.alpha).max())
-            _close(got.alpha_hat, ref.alpha_hat, scale=ah_scale)
-            lam_scale = np.abs(ref.lam).max()
-            _close(got.F0, ref.F0, scale=max(abs(ref.F0), lam_scale))
-            _close(got.F0_raw, ref.F0_raw, scale=max(abs(ref.F0_raw), lam_scale))
+            outputs_close(got, ref)
             worst[0] = max(worst[0], np.abs(got.tau - ref.tau).max() / np.abs(ref.tau).max())
     print(name, counts, f"worst tau rel {worst[0]:.2e}")
     assert counts["ok"] > 100 and counts["raised"] > 5 and counts["asc"] > 10
@@ -130,29 +104,29 @@ def test_kernel_covers_every_set(S):
             qs, dqs, _ = law.plan.joints(np.asarray(t))
             thR, dthR = qs[3:6] + rng.normal(0.0, 0.01, 3), dqs[3:6] + rng.normal(0.0, 0.1, 3)
             law.reset()
-            py, py_exc = _outcome(law.evaluate, t, thR, dthR)
+            py, py_exc = outcome(law.evaluate, t, thR, dthR)
             law.reset()
             fl.buf[fast.BUF_ACTIVE] = 0.0
-            got, got_exc = _outcome(fl.evaluate, t, thR, dthR)
+            got, got_exc = outcome(fl.evaluate, t, thR, dthR)
             if py_exc is not None:
                 counts["raised"] += 1
                 assert str(got_exc) == str(py_exc)
                 continue
             law.reset()
-            ref, ref_exc = _outcome(law.evaluate_reference, t, thR, dthR)
+            ref, ref_exc = outcome(law.evaluate_reference, t, thR, dthR)
             assert got_exc is None and ref_exc is None, (got_exc, ref_exc)
             counts["ok"] += 1
             counts["inside"] += py.in_window
             assert got.in_window == py.in_window == ref.in_window
             for field in ("tau", "lam", "q", "dq", "ddq"):
-                _close(getattr(got, field), getattr(py, field))
+                close(getattr(got, field), getattr(py, field))
                 a, b = getattr(got, field), getattr(ref, field)
                 assert np.abs(a - b).max() <= 1e-7 * np.abs(b).max(), field
             lam_scale = np.abs(py.lam).max()
-            _close(got.F0, py.F0, scale=max(abs(py.F0), lam_scale))
+            close(got.F0, py.F0, scale=max(abs(py.F0), lam_scale))
             assert abs(got.F0 - ref.F0) <= 1e-7 * max(abs(ref.F0), lam_scale)
             ah_scale = max(np.abs(py.alpha_hat).max(), np.abs(py.alpha).max())
-            _close(got.alpha_hat, py.alpha_hat, scale=ah_scale)
+            close(got.alpha_hat, py.alpha_hat, scale=ah_scale)
     assert counts["ok"] >= 25, counts
     crosses = bool(threshold_windows(load_scenario("", S, [f"control.actuated={act}"])))
     assert (counts["inside"] > 5) == crosses, counts

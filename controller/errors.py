@@ -12,6 +12,8 @@ __all__ = [
     "KinematicsError",
     "ActuationError",
     "SimulationError",
+    "ControllerError",
+    "ControllerLoadError",
 ]
 
 
@@ -45,3 +47,13 @@ class ActuationError(TestbedError):
 
 class SimulationError(TestbedError):
     """A closed-loop run diverged, produced NaN or left the workspace."""
+
+
+class ControllerError(TestbedError):
+    """A user controller misbehaved during a run (wrong output, NaN, an exception in step,
+    no answer in time, a crash). The run records it as its error; a study goes on."""
+
+
+class ControllerLoadError(TestbedError):
+    """A controller named by control.controller cannot be loaded (missing module, symbol,
+    library, wrong ABI version, a create that failed): bad input, exit status 2."""

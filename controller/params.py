@@ -168,6 +168,20 @@ class ControlParams:
     lqr_reference: str = "optimal"
     """Method "lqr": the consistent reference it tracks: "optimal" (any 3-joint set) or
     "consistent" (L1-L2-R1)."""
+    controller: str | None = None
+    """A controller of your own instead of control.method (docs/your-controller.md):
+    "package.module:Class" or "path/to/file.py:Class" (Python), "path/to/libx.so" (C, the
+    ABI of asc_testbed/include/asc_controller.h), "tcp://127.0.0.1:PORT" or "ipc://PATH"
+    (another process in lockstep over ZeroMQ). Relative paths are taken from the scenario
+    file's folder. The scenario runs the code it names, like a pytest plugin."""
+    params: tuple[tuple[str, object], ...] = ()
+    """[control.params]: the controller's own table, handed to it in its spec (numbers,
+    strings, booleans, lists); sweeps can grid its keys as control.params.NAME."""
+    privileged: bool = False
+    """A user controller also observes the true joint state (q_true, dq_true), not only the
+    sensors' reading."""
+    timeout_s: float = 10.0
+    """A controller in another process must answer each tick within this time, s."""
     lqr_weights: tuple[float, float, float] = (25.0, 0.5, 1.0)
     """Method "lqr": (q_θ, q_θ̇, r) of Q = diag(q_θ I, q_θ̇ I), R = r I in the cost
     ∫ (δxᵀ Q δx + δτᵀ R δτ) dt, δx = (θR, θ̇R) - reference, δτ in N m; units (N m/rad)²,
@@ -236,6 +250,11 @@ class SensorParams:
     measured angles at the control rate."""
     velocity_filter_hz: float = 0.0
     """Cut-off of a first-order low-pass on the measured rates, Hz; 0 = none."""
+    wrist_force_noise_N: float = 0.0
+    """Standard deviation of Gaussian noise on each force component of the two wrist
+    force/torque readings a user controller sees (controller/contract.py), N."""
+    wrist_moment_noise_Nm: float = 0.0
+    """Standard deviation of Gaussian noise on the two wrist moment readings, N m."""
     seed: int = 0
     """Seed of the noise (numpy PCG64): the same draws in every executor."""
 

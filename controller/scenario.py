@@ -12,6 +12,7 @@ import math
 import tomllib
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, fields, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -253,6 +254,46 @@ def _int_positive(where: str, v: Any) -> int:
     return v
 
 
+@_rule('"module:Class", "path/file.py:Class", "path/libx.so", "tcp://HOST:PORT", "ipc://PATH"')
+def _controller_ref(where: str, v: Any) -> str | None:
+    if v is None or v == "":
+        return None
+    if not isinstance(v, str):
+        raise ScenarioError(f"{where} must be a string naming a controller, got {v!r}")
+    from controller.contract import controller_kind
+
+    try:
+        controller_kind(v)
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    return v
+
+
+_PARAM_TYPES = (int, float, str, bool)
+
+
+@_rule("a table of numbers, strings, booleans or lists of them")
+def _params_table(where: str, v: Any) -> tuple[tuple[str, Any], ...]:
+    if isinstance(v, (list, tuple)) and all(
+        isinstance(x, (list, tuple)) and len(x) == 2 and isinstance(x[0], str) for x in v
+    ):
+        v = dict(v)
+    if not isinstance(v, dict):
+        raise ScenarioError(f"{where} must be a table ([control.params]), got {v!r}")
+    out = []
+    for k, x in v.items():
+        if isinstance(x, list):
+            if not all(isinstance(y, _PARAM_TYPES) for y in x):
+                raise ScenarioError(f"{where}: {k} must hold numbers, strings or booleans")
+            x = tuple(x)
+        elif not isinstance(x, _PARAM_TYPES):
+            raise ScenarioError(
+                f"{where}: {k} = {x!r} must be a number, string, boolean or a list of them"
+            )
+        out.append((str(k), x))
+    return tuple(sorted(out))
+
+
 _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
     "system": {
         **{k: _positive for k in ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3")},
@@ -288,6 +329,10 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "epsilon_off": _unit_open,
         "rate_hz": _nonneg,
         "delay_s": _nonneg,
+        "controller": _controller_ref,
+        "params": _params_table,
+        "privileged": _bool,
+        "timeout_s": _positive,
     },
     "sim": {
         "timestep": _positive,
@@ -313,6 +358,8 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "velocity_noise_rad_s": _nonneg,
         "velocity": _choice(("exact", "difference")),
         "velocity_filter_hz": _nonneg,
+        "wrist_force_noise_N": _nonneg,
+        "wrist_moment_noise_Nm": _nonneg,
         "seed": _int_nonneg,
     },
     "checks": {
@@ -392,6 +439,11 @@ def load_scenario(
         section, key, value = parse_override(ov)
         if section not in _SECTIONS:
             raise ScenarioError(f"--set {ov}: unknown section [{section}]")
+        if section == "control" and key.startswith("params."):
+            table = raw.setdefault(section, {}).get("params", {})
+            table = dict(table) if isinstance(table, dict) else {}
+            table[key.split(".", 1)[1]] = value
+            key, value = "params", table
         _check_key(f"--set {ov}", section, key)
         raw.setdefault(section, {})[key] = value
         origin[section, key] = f"--set {ov.strip()}: [{section}] {key}"
@@ -404,11 +456,27 @@ def load_scenario(
             values[key] = _CONVERTERS[section][key](where, value)
         parts[section] = cls(**values) if values else cls()
     scn = Scenario(**parts)
+    scn = _resolve_controller_path(scn, source, given)
     _check_consistency(scn, source, given)
     scn = _normalise_torque_limit(scn, source, given)
     _check_realtime(scn, source, given)
     _check_plant(scn, source, given)
     _check_workspace(scn, source, given)
+    return scn
+
+
+def _resolve_controller_path(scn: Scenario, source: str, given) -> Scenario:
+    """A relative file in control.controller given by a scenario file is taken from that
+    file's folder (from the working directory when given with --set)."""
+    ref = scn.control.controller
+    origin = given.get(("control", "controller"))
+    if ref is None or origin is None or origin.startswith("--set"):
+        return scn
+    from controller.contract import controller_kind, with_base_dir
+
+    if controller_kind(ref) in ("python-file", "c") and Path(origin).is_file():
+        ref = with_base_dir(ref, Path(origin).resolve().parent)
+        return replace(scn, control=replace(scn.control, controller=ref))
     return scn
 
 
@@ -503,14 +571,16 @@ def _check_realtime(scn: Scenario, source: str, given: dict[tuple[str, str], str
                 f"{src}: [control] delay_s = {c.delay_s:g} s is not a multiple of the timestep "
                 f"{dt:g} s"
             )
-        if c.rate_hz == 0.0:
+        if c.rate_hz == 0.0 and c.controller is None:
             raise ScenarioError(
                 f"{src}: [control] delay_s = {c.delay_s:g} s needs a control rate "
                 "(control.rate_hz > 0): a continuous law has no tick to delay"
             )
-    if scn.sensors != SensorParams(seed=scn.sensors.seed) and c.rate_hz == 0.0:
+    if (scn.sensors != SensorParams(seed=scn.sensors.seed) and c.rate_hz == 0.0
+            and c.controller is None):  # a user controller ticks every step at rate 0
         keys = [f"sensors.{k}" for k in ("encoder_counts", "position_noise_rad",
-                "velocity_noise_rad_s", "velocity", "velocity_filter_hz", "seed")]  # fmt: skip
+                "velocity_noise_rad_s", "velocity", "velocity_filter_hz",
+                "wrist_force_noise_N", "wrist_moment_noise_Nm", "seed")]  # fmt: skip
         src = _sources(source, given, *keys, "control.rate_hz")
         raise ScenarioError(
             f"{src}: [sensors] need a control rate (control.rate_hz > 0): the sensors are "

@@ -27,6 +27,7 @@ from controller.params import SensorParams
 
 __all__ = [
     "P_SIZE", "S_SIZE", "sensor_params", "noise_table", "sensor_reset", "measure", "exact",
+    "measure_joints", "joint_noise_table", "wrench_noise_table",
 ]
 
 P_DELTA, P_DIFF, P_ALPHA, P_RATE, P_EXACT = range(5)
@@ -36,8 +37,11 @@ S_SIZE = 7
 
 
 def exact(sensors: SensorParams) -> bool:
-    """True if the sensors return the true state (the default)."""
-    return sensors == SensorParams(seed=sensors.seed)
+    """True if the joint sensors return the true state (the default; the wrist readings'
+    noise does not enter)."""
+    return sensors == SensorParams(seed=sensors.seed,
+                                   wrist_force_noise_N=sensors.wrist_force_noise_N,
+                                   wrist_moment_noise_Nm=sensors.wrist_moment_noise_Nm)
 
 
 def sensor_params(sensors: SensorParams, rate_hz: float) -> np.ndarray:
@@ -95,3 +99,57 @@ def measure(k, th0, th1, th2, d0, d1, d2, p, st, noise, out):
 
 if AVAILABLE:
     measure = _jit(measure)
+
+
+def measure_joints(k, q, dq, p, st, noise, out_q, out_dq):
+    """The reading at tick k of n joints' true angles q and rates dq (the rule of
+    :func:`measure` for any number of joints): noise has 2n columns (angles, then rates), st
+    3n + 1 entries (previous angle readings, filtered rates, started flag)."""
+    n = q.shape[0]
+    if p[P_EXACT] != 0.0:
+        for i in range(n):
+            out_q[i] = q[i]
+            out_dq[i] = dq[i]
+        return
+    delta = p[P_DELTA]
+    row = min(k, noise.shape[0] - 1)
+    started = st[2 * n] != 0.0
+    for i in range(n):
+        x = q[i] + noise[row, i]
+        m = delta * math.floor(x / delta + 0.5) if delta > 0.0 else x
+        if p[P_DIFF] != 0.0 and started:
+            v = (m - st[i]) * p[P_RATE] + noise[row, n + i]
+        else:
+            v = dq[i] + noise[row, n + i]
+        if started:
+            v = st[n + i] + p[P_ALPHA] * (v - st[n + i])
+        st[i] = m
+        st[n + i] = v
+        out_q[i] = m
+        out_dq[i] = v
+    st[2 * n] = 1.0
+
+
+def joint_noise_table(sensors: SensorParams, n_ticks: int, n: int) -> np.ndarray:
+    """(n_ticks, 2n): the noise of every tick for n joints, angles (rad) then rates (rad/s)."""
+    sd = np.array([sensors.position_noise_rad] * n + [sensors.velocity_noise_rad_s] * n)
+    if not np.any(sd > 0.0):
+        return np.zeros((n_ticks, 2 * n))
+    rng = np.random.Generator(np.random.PCG64(sensors.seed))
+    return rng.standard_normal((n_ticks, 2 * n)) * sd
+
+
+def wrench_noise_table(sensors: SensorParams, n_ticks: int) -> np.ndarray:
+    """(n_ticks, 6): the noise of the two wrist force/torque readings (fx, fy, mz at B, then
+    at D), N and N m, from its own PCG64 stream (seed, 1) so that it does not shift the
+    joints' draws."""
+    sd = np.array([sensors.wrist_force_noise_N] * 2 + [sensors.wrist_moment_noise_Nm])
+    sd = np.concatenate([sd, sd])
+    if not np.any(sd > 0.0):
+        return np.zeros((n_ticks, 6))
+    rng = np.random.Generator(np.random.PCG64([sensors.seed, 1]))
+    return rng.standard_normal((n_ticks, 6)) * sd
+
+
+if AVAILABLE:
+    measure_joints = _jit(measure_joints)

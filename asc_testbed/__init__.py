@@ -1,0 +1,77 @@
+"""asc-testbed's public API: judge your own controller on the two-arm closed chain.
+
+    import asc_testbed as asc
+
+    class MyLaw:
+        def __init__(self, spec): ...          # asc.ControllerSpec, once per run
+        def reset(self, seed): ...             # before the run
+        def step(self, obs): return torques    # asc.Observation, every tick
+
+    result = asc.run(asc.load_scenario("my.toml"), controller=MyLaw)
+    print(result.summary()["max_abs_torque_Nm"])
+
+Import this package, not the testbed's internal modules (``controller``, ``experiments``),
+whose names may collide with your own files. The contract: docs/your-controller.md.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from controller.contract import ABI_VERSION, Controller, ControllerSpec, Observation
+from controller.errors import ControllerError, ControllerLoadError, ScenarioError, TestbedError
+from controller.result import RunResult
+
+try:
+    __version__ = version("asc-testbed")
+except PackageNotFoundError:  # pragma: no cover - running from a plain checkout
+    __version__ = "0+unknown"
+
+__all__ = [
+    "ABI_VERSION", "Controller", "ControllerSpec", "Observation", "RunResult",
+    "ControllerError", "ControllerLoadError", "ScenarioError", "TestbedError",
+    "load_scenario", "run", "plan", "include_dir", "__version__",
+]
+
+
+def load_scenario(path=None, overrides=()):
+    """The resolved scenario of a TOML file (None: the paper's defaults) with
+    ``section.key=value`` overrides, as the command line reads it."""
+    from pathlib import Path
+
+    from controller.scenario import load_scenario as _load
+
+    if path is None:
+        return _load(None, overrides=tuple(overrides))
+    p = Path(path)
+    return _load(p.read_text(), source=str(p), overrides=tuple(overrides))
+
+
+def run(scenario, controller=None, record_dt: float = 0.001) -> RunResult:
+    """One MuJoCo run of a controller (an instance, a class called with the spec, or None
+    for the scenario's control.controller or built-in control.method), judged by MuJoCo."""
+    from experiments.sim.contract_run import run_contract
+
+    if controller is None and scenario.control.controller is None:
+        from experiments.sim.simulate import run_mujoco
+
+        return run_mujoco(scenario, record_dt=record_dt)
+    return run_contract(scenario, controller=controller, record_dt=record_dt)
+
+
+def plan(scenario, controller=None, record_dt: float = 0.001) -> RunResult:
+    """The same closed loop on the analytic model (no MuJoCo)."""
+    from experiments.sim.analytic_plant import run_analytic
+
+    if controller is None and scenario.control.controller is None:
+        from controller.planner import simulate
+
+        return simulate(scenario)
+    return run_analytic(scenario, controller=controller, record_dt=record_dt)
+
+
+def include_dir() -> str:
+    """The folder of the C header asc_controller.h (for -I)."""
+    from pathlib import Path
+
+    return str(Path(__file__).resolve().parent / "include")

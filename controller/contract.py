@@ -1,4 +1,4 @@
-"""The controller contract: what a controller is given once, what it sees at a tick, what it returns.
+"""The controller contract: what a controller is given once, sees at a tick, and returns.
 
 A controller is created once per run from a :class:`ControllerSpec`, then ``reset(seed)``
 is called before the run and ``step(observation)`` at every tick of the controller clock

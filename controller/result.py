@@ -57,6 +57,9 @@ class RunResult:
     joints: tuple[str, ...] | None = None
     """The joints of the tau columns; None: control.actuated. Method "switch" gives the
     union of its candidate sets (zero torque on the joints passive at a sample)."""
+    files: dict[str, bytes] = field(default_factory=dict)
+    """Further files of the run folder by name (e.g. controller_traceback.txt: the traceback
+    of an exception inside a user controller)."""
     peaks: dict[str, object] = field(default_factory=dict)
     """Peaks and crossings over every step and law call (controller.verdict), which replace
     the sampled peaks in the summary; empty: the summary falls back to the samples."""

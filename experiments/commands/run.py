@@ -50,17 +50,17 @@ def add_run_parser(sub) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Analytic run of the law (no MuJoCo): the run folder in --out."""
-    from controller.planner import simulate
     from experiments.output.folders import check_out_dir, write_outputs
+    from experiments.sim.dispatch import is_user_controller, run_scenario
 
     scn = scenario_from_args(args)
     check_out_dir(args.out)
     video = prepare_video(args)
-    if not scn.ideal:
+    if not scn.ideal and not is_user_controller(scn):
         print("note: plan integrates the law's own model ([system]), continuous and with the "
               "exact state; [plant], control.rate_hz, control.delay_s and [sensors] apply to "
               "MuJoCo runs (asc-testbed run)", file=sys.stderr)  # fmt: skip
-    result = simulate(scn)
+    result = run_scenario(scn, "analytic")
     out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     print(summary_line(result.summary(), out))
     _print_passages(result.summary())
@@ -85,12 +85,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     scn = scenario_from_args(args)
     check_out_dir(args.out)
     video = prepare_video(args)  # before mujoco is imported: it picks its GL backend then
-    from experiments.sim.simulate import run_mujoco
+    from experiments.sim.dispatch import is_user_controller, run_scenario
 
-    result = run_mujoco(scn, progress=not args.quiet)
+    result = run_scenario(scn, "mujoco", progress=not args.quiet)
     out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     s = result.summary()
     print(summary_line(s, out))
+    if is_user_controller(scn):
+        print(f"  controller {s['controller']}: {s['controller_ticks']} ticks of "
+              f"{s['control_period_s'] * 1e3:g} ms; weld violation max "
+              f"{_num(s['max_weld_violation_m']):.3g} m")  # fmt: skip
+        return _status(result)
     print(
         f"  weld violation max {_num(s['max_weld_violation_m']):.3g} m, "
         f"{_num(s['max_weld_violation_rad']):.3g} rad; wrist force rel. error (outside the "
@@ -123,6 +128,9 @@ def summary_line(s: dict, out: Path) -> str:
     win = s["window_s"]
     win_txt = f"[{win[0]:.3f}, {win[1]:.3f}] s" if win else "none"
     asc = ", ".join(f"{t:.3f}" for t in s["t_asc_s"]) or "none"
+    crossed = s.get("asc_crossings")
+    if crossed is not None:
+        asc += " (crossed " + (", ".join(f"{c['t_s']:.3f}" for c in crossed) or "none") + ")"
     f0 = s["max_abs_F0_N"]
     dev = s["max_path_deviation_m"]
     return (

@@ -68,13 +68,13 @@ def run_one(spec: RunSpec, root: str, record: bool = True, video: bool = False) 
     bug) is reported in the error only, with no folder, so that the next start retries it.
     """
     from experiments.output.folders import read_summary, write_outputs
-    from experiments.sim.simulate import run_mujoco
+    from experiments.sim.dispatch import run_scenario
 
     final = Path(root) / spec.name
     tmp = Path(root) / f".{spec.name}.tmp-{os.getpid()}"
     try:
         shutil.rmtree(tmp, ignore_errors=True)
-        result = run_mujoco(spec.scenario)
+        result = run_scenario(spec.scenario)
         props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
         write_outputs(result, tmp, record=record, properties=props, name=spec.name, video=video)
         if final.exists():

@@ -87,8 +87,9 @@ def git_commit() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def provenance() -> dict[str, object]:
-    """Versions that a result depends on."""
+def provenance(scenario=None) -> dict[str, object]:
+    """Versions that a result depends on; with a scenario whose control.controller is set,
+    the controller's reference, kind and the sha256 of its files."""
     from importlib.metadata import PackageNotFoundError, version
 
     def ver(name: str) -> str | None:
@@ -103,7 +104,20 @@ def provenance() -> dict[str, object]:
         "mujoco": ver("mujoco"),
         "numpy": ver("numpy"),
         "python": platform.python_version(),
+        **(_controller_provenance(scenario) if scenario is not None else {}),
     }
+
+
+def _controller_provenance(scenario) -> dict[str, object]:
+    ref = scenario.control.controller
+    if ref is None:
+        return {}
+    from controller.contract import controller_kind
+    from experiments.plugins.base import controller_files, file_hash
+
+    files = controller_files(scenario)
+    return {"controller": {"ref": ref, "kind": controller_kind(ref),
+                           "files": [str(f) for f in files], "sha256": file_hash(files)}}
 
 
 def _atomic(path: Path, data: bytes) -> None:
@@ -187,10 +201,10 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
     write_csv(tmp, result.columns())
     os.replace(tmp, out / "timeseries.csv")
     _atomic(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
-    for name, data in (extra_files or {}).items():
+    for name, data in {**result.files, **(extra_files or {})}.items():
         _atomic(out / name, data)
     tmp = out / f".provenance.json.tmp-{os.getpid()}"
-    write_json(tmp, provenance())
+    write_json(tmp, provenance(result.scenario))
     os.replace(tmp, out / "provenance.json")
     tmp = out / f".summary.json.tmp-{os.getpid()}"
     write_json(tmp, result.summary())

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+
 import mujoco
 import numpy as np
 
@@ -163,9 +164,12 @@ def drive(plant, sup: Supplier, timing: dict[str, float] | None = None) -> RunRe
         plant.advance(tau, diag)
     wall1 = time.perf_counter()
     result = plant.result(sup.name, sup.diagnostics)
+    if sup.traceback:
+        result.files["controller_traceback.txt"] = sup.traceback.encode()
     if timing is not None:
         timing.update(wall_s=wall1 - wall0, sample_s=plant.sample_s,
-                      result_s=time.perf_counter() - wall1, steps=float(plant.steps_done))  # fmt: skip
+                      result_s=time.perf_counter() - wall1,
+                      steps=float(plant.steps_done))  # fmt: skip
     return result
 
 

@@ -92,7 +92,9 @@ class PythonSupplier(Supplier):
             self.obj.reset(int(seed))
         except Exception as exc:  # noqa: BLE001 - the user's code: any exception
             self.traceback = traceback.format_exc()
-            raise ControllerError(f"{self.name}: reset raised {type(exc).__name__}: {exc}") from None
+            raise ControllerError(
+                f"{self.name}: reset raised {type(exc).__name__}: {exc}"
+            ) from None
 
     def step(self, obs: np.ndarray, tau: np.ndarray, diag: np.ndarray) -> None:
         o = Observation.from_array(obs, self.spec)

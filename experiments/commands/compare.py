@@ -47,6 +47,7 @@ __all__ = [
     "COLUMNS",
     "method_overrides",
     "method_scenarios",
+    "parse_controllers",
     "table_row",
     "compare",
     "format_table",
@@ -73,10 +74,12 @@ of its [checks] (controller/checks.py). Peaks are over every step and law call."
 
 
 def method_overrides(
-    base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None
+    base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None,
+    controllers: dict[str, str] | None = None,
 ) -> tuple[dict[str, list[str]], dict[str, str]]:
     """The --set overrides that turn base into each method's scenario, and the methods left
-    out with the reason."""
+    out with the reason; controllers (name -> control.controller reference) are rows of their
+    own beside the methods, on the nominal set."""
     nominal = ActuationSet(tuple(base.control.actuated))
     if nominal.redundant:
         raise ScenarioError(
@@ -102,15 +105,46 @@ def method_overrides(
                 raise ScenarioError(f"--redundant-set {R.name}: needs 4-6 joints")
             sets.append(f"control.actuated={list(R.joints)!r}".replace("'", '"'))
         out[m] = sets
+    for name, ref in (controllers or {}).items():
+        if name in out or name in METHODS:
+            raise ScenarioError(f"--controller {name}: the name of a built-in method; choose "
+                                "another")  # fmt: skip
+        if not name.replace("-", "_").isidentifier():
+            raise ScenarioError(f"--controller {name}={ref}: the name must be a plain word")
+        out[name] = [f"control.controller={_quote(ref)}"]
     return out, skipped
 
 
+def _quote(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def parse_controllers(items: list[str] | None) -> dict[str, str]:
+    """--controller NAME=REF options as a mapping; relative files made absolute (from the
+    working directory)."""
+    from controller.contract import controller_kind, with_base_dir
+
+    out: dict[str, str] = {}
+    for item in items or []:
+        name, eq, ref = item.partition("=")
+        if not eq or not name.strip() or not ref.strip():
+            raise ScenarioError(f"--controller {item!r}: expected NAME=REF, e.g. "
+                                "mine=my_law.py:MyLaw")  # fmt: skip
+        try:
+            controller_kind(ref.strip())
+        except ValueError as exc:
+            raise ScenarioError(f"--controller {item}: {exc}") from None
+        out[name.strip()] = with_base_dir(ref.strip(), Path.cwd())
+    return out
+
+
 def method_scenarios(
-    base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None
+    base: Scenario, methods=METHODS, redundant_set: ActuationSet | None = None,
+    controllers: dict[str, str] | None = None,
 ) -> tuple[dict[str, Scenario], dict[str, str]]:
-    """The scenario of each method (validated by load_scenario), and the methods left out
-    with the reason."""
-    sets, skipped = method_overrides(base, methods, redundant_set)
+    """The scenario of each method and controller (validated by load_scenario), and the
+    methods left out with the reason."""
+    sets, skipped = method_overrides(base, methods, redundant_set, controllers)
     text = scenario_to_toml(base)
     return {m: load_scenario(text, f"compare ({m})", s) for m, s in sets.items()}, skipped
 
@@ -143,6 +177,7 @@ def compare(
     progress: bool = False,
     t_end: float | None = None,
     video: bool = False,
+    controllers: dict[str, str] | None = None,
 ) -> tuple[list[dict[str, object]], dict[str, RunResult], dict[str, str]]:
     """Run every method in MuJoCo, write the folders, the table and the figure.
 
@@ -151,16 +186,16 @@ def compare(
     """
     from experiments.output.compare_figure import write_figure
     from experiments.output.folders import write_json, write_outputs
-    from experiments.sim.simulate import run_mujoco
+    from experiments.sim.dispatch import run_scenario
 
     out = Path(out)
-    scenarios, skipped = method_scenarios(base, methods, redundant_set)
+    scenarios, skipped = method_scenarios(base, methods, redundant_set, controllers)
     from experiments.output.progress import Progress
 
     rows, results, details = [], {}, []
     bar = Progress(len(scenarios), "compare", enabled=progress)
     for m, scn in scenarios.items():
-        result = run_mujoco(scn, t_end=t_end)
+        result = run_scenario(scn, t_end=t_end)
         props = {"method": m, "actuated": result.actuation.name}
         write_outputs(result, out / m, record=record, properties=props, name=m, video=video)
         results[m] = result
@@ -220,6 +255,9 @@ def add_compare_parser(sub) -> None:
     p.add_argument("--redundant-set", metavar="SET",
                    help="joints of method redundant, e.g. L1-L2-R1-R2 (default: nominal set "
                    "+ the best-conditioned extra joint)")  # fmt: skip
+    p.add_argument("--controller", action="append", metavar="NAME=REF",
+                   help="a controller of your own beside the methods (a row NAME; REF as "
+                   "control.controller; repeatable)")  # fmt: skip
     p.add_argument("--no-record", action="store_true", help="no rerun recordings")
     from experiments.commands.common import add_video_args
 
@@ -234,7 +272,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     base = scenario_from_args(args)
     methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
-    if not methods:
+    controllers = parse_controllers(args.controller)
+    if not methods and not controllers:
         raise TestbedError("--methods: no method given")
     red = None
     if args.redundant_set:
@@ -250,7 +289,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     video = prepare_video(args)
     rows, results, skipped = compare(
         base, out, methods, red, record=not args.no_record, progress=not args.quiet,
-        video=video,
+        video=video, controllers=controllers,
     )
     print(format_table(rows))
     for m, r in results.items():

@@ -66,7 +66,8 @@ DEFAULT = {
 (continuous, 1 kHz), 60 runs of the paper motion."""
 
 SYSTEM_KEYS = ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3", "g", "I3")
-_KEYS = {"scenario", "set", "methods", "levels", "parameters", "samples", "seed", "grid"}
+_KEYS = {"scenario", "set", "methods", "controllers", "levels", "parameters", "samples",
+         "seed", "grid"}
 
 RUN_COLUMNS = ("name", "method", "level", "sample")
 """First columns of runs.csv; then the grid keys, plant.<parameter>, completed, error,
@@ -178,7 +179,23 @@ def build_robustness(body: dict, base_text: str | None, base_source: str,
     for k, v in grid.items():
         if not isinstance(v, list) or not v:
             raise ScenarioError(f"{source}: [robustness.grid] {k!r} must be a non-empty list")
-    by_method, skipped = method_overrides(base, tuple(methods))
+    controllers = body.get("controllers", {})
+    if not isinstance(controllers, dict) or not all(
+        isinstance(v, str) for v in controllers.values()
+    ):
+        raise ScenarioError(f"{source}: [robustness.controllers] must be a table of "
+                            "name = \"control.controller reference\"")  # fmt: skip
+    from controller.contract import controller_kind, with_base_dir
+
+    refs = {}
+    for name, ref in controllers.items():
+        try:
+            controller_kind(ref)
+        except ValueError as exc:
+            raise ScenarioError(f"{source}: [robustness.controllers] {name}: {exc}") from None
+        src = Path(source)
+        refs[name] = with_base_dir(ref, src.resolve().parent if src.is_file() else Path.cwd())
+    by_method, skipped = method_overrides(base, tuple(methods), controllers=refs)
     text = scenario_to_toml(base)
     keys = list(grid)
     n = (len(by_method) * sum(1 if lv == 0 else samples for lv in levels)

@@ -59,6 +59,30 @@ def is_complete(spec: RunSpec, folder: Path, record: bool) -> bool:
     return not record or (folder / RECORDING).is_file()
 
 
+def _check_controller_unchanged(spec: RunSpec, folder: Path) -> None:
+    """Refuse to reuse a complete run whose controller file changed since it was written
+    (provenance.json's sha256 against the file now)."""
+    if spec.scenario.control.controller is None:
+        return
+    import json
+
+    from experiments.plugins.base import controller_files, file_hash
+
+    try:
+        prov = json.loads((folder / "provenance.json").read_text())
+    except (OSError, ValueError):
+        return
+    then = (prov.get("controller") or {}).get("sha256")
+    files = controller_files(spec.scenario)
+    now = file_hash(files)
+    if then is not None and now is not None and then != now:
+        raise TestbedError(
+            f"{folder}: the controller {', '.join(str(f) for f in files)} changed since this "
+            f"run was written (sha256 {then[:12]}... then, {now[:12]}... now); run the study "
+            "again with --force, or into a new folder"
+        )
+
+
 def run_one(spec: RunSpec, root: str, record: bool = True, video: bool = False) -> dict[str, Any]:
     """Run one member of a study in MuJoCo and write its folder atomically.
 
@@ -235,6 +259,7 @@ def execute(
     todo = []
     for i, spec in enumerate(specs):
         if not force and is_complete(spec, root / spec.name, record):
+            _check_controller_unchanged(spec, root / spec.name)
             results[i] = {"name": spec.name, "summary": read_summary(root / spec.name),
                           "error": None}  # fmt: skip
         else:

@@ -62,6 +62,9 @@ def add_exec_args(p: argparse.ArgumentParser, max_runs: bool = True) -> None:
     p.set_defaults(resumable=True)  # a study engine command: an interruption can be resumed
     p.add_argument("--workers", type=int, help="processes (default: one per core)")
     p.add_argument("--force", action="store_true", help="redo runs that are complete")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="run again the runs that failed or whose worker died (default: kept "
+                   "as results)")  # fmt: skip
     p.add_argument("--quiet", action="store_true",
                    help="no progress (a bar on a terminal, else a line every 10 s)")
     if max_runs:

@@ -318,7 +318,7 @@ class RobustnessOutcome:
 def run_robustness(
     study: RobustnessSpec, out: Path, *, workers: int | None = None,
     scheduler: str | None = None, force: bool = False, record: bool = True,
-    figures: bool = True, progress: bool = True,
+    figures: bool = True, progress: bool = True, retry_failed: bool = False,
 ) -> RobustnessOutcome:  # fmt: skip
     """Run the study into out (resumable); write runs.csv, robustness.csv, robustness.png."""
     from experiments.commands.study import execute, study_folder
@@ -329,7 +329,8 @@ def run_robustness(
     runnable = [s for s in study.runs if s.error is None]
     with study_folder(out, root):
         ex = execute(runnable, root, workers=workers, scheduler=scheduler, force=force,
-                     record=record, progress=progress, desc="robustness")  # fmt: skip
+                     record=record, progress=progress, desc="robustness",
+                     retry_failed=retry_failed)  # fmt: skip
         by_name = {r["name"]: r for r in ex.results}
         rows = []
         for spec in study.runs:
@@ -446,7 +447,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     check_out_dir(args.out)
     res = run_robustness(study, Path(args.out), workers=args.workers, scheduler=args.scheduler,
                          force=args.force, record=not args.no_record,
-                         figures=not args.no_figures, progress=not args.quiet)  # fmt: skip
+                         figures=not args.no_figures, progress=not args.quiet,
+                         retry_failed=args.retry_failed)  # fmt: skip
     print(format_table(res.summary, study.grid_keys))
     for m, why in study.skipped.items():
         print(f"  {m}: left out: {why}")

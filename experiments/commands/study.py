@@ -161,6 +161,17 @@ def check_scheduler(address: str) -> None:
         )
 
 
+def _native_code(spec: RunSpec) -> bool:
+    """True if the run loads a C library (it runs in a worker process even with one worker,
+    so that a crash costs one run, not the study)."""
+    ref = spec.scenario.control.controller
+    if ref is None:
+        return False
+    from controller.contract import controller_kind
+
+    return controller_kind(ref) == "c"
+
+
 def _executor_serial(todo, root, record, done, video) -> None:
     for i, spec in todo:
         done(i, run_one(spec, str(root), record, video))
@@ -174,21 +185,147 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _worker_main(conn) -> None:
+    """A pool worker: run the (index, spec, root, record, video) tasks it is sent, one at a
+    time, and send back (index, result); None ends it."""
+    _worker_init()
+    while True:
+        task = conn.recv()
+        if task is None:
+            return
+        i, spec, root, record, video = task
+        conn.send((i, run_one(spec, root, record, video)))
+
+
+def death_reason(spec: RunSpec, exitcode: int | None) -> str:
+    """The error of a run whose worker process died: "controller crashed: signal 11
+    (SIGSEGV)" for a C controller, else "worker died: signal 9 (SIGKILL)"."""
+    import signal
+
+    if exitcode is not None and exitcode < 0:
+        try:
+            sig = f"signal {-exitcode} ({signal.Signals(-exitcode).name})"
+        except ValueError:
+            sig = f"signal {-exitcode}"
+    else:
+        sig = f"exit status {exitcode}"
+    ref = spec.scenario.control.controller
+    if ref is not None:
+        from controller.contract import controller_kind
+
+        if controller_kind(ref) == "c":
+            return f"controller crashed: {sig}"
+    return f"worker died: {sig}"
+
+
 def _executor_pool(todo, root, record, done, workers: int, video) -> None:
+    """A pool of spawned worker processes that survives the death of any of them: the run
+    the dead worker held is recorded as failed (:func:`death_reason`, a marker the next start
+    honours, :func:`record_failure`), a new worker takes its place, the study goes on."""
+    from multiprocessing.connection import wait
+
     ctx = multiprocessing.get_context("spawn")
-    ex = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    queue = list(todo)
+    pool: dict = {}  # sentinel -> [process, connection, (i, spec) or None]
+
+    def start() -> None:
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        proc.start()
+        child.close()
+        pool[proc.sentinel] = [proc, parent, None]
+
+    def feed(entry) -> None:
+        if queue and entry[2] is None:
+            i, spec = queue.pop(0)
+            entry[2] = (i, spec)
+            entry[1].send((i, spec, str(root), record, video))
+
     try:
-        futs = {ex.submit(run_one, spec, str(root), record, video): i for i, spec in todo}
-        for fut in cf.as_completed(futs):
-            done(futs[fut], fut.result())
+        for _ in range(min(workers, len(queue))):
+            start()
+        for entry in list(pool.values()):
+            feed(entry)
+        while any(e[2] is not None for e in pool.values()):
+            conns = {e[1]: s for s, e in pool.items() if e[2] is not None}
+            ready = wait([*conns, *(s for s, e in pool.items() if e[2] is not None)])
+            for r in ready:
+                if r in conns:  # a result (read before looking at deaths)
+                    entry = pool[conns[r]]
+                    try:
+                        i, res = r.recv()
+                    except (EOFError, OSError):
+                        continue  # the worker died while answering: its sentinel says so
+                    entry[2] = None
+                    done(i, res)
+                    feed(entry)
+            for sentinel in [s for s in ready if s in pool]:
+                entry = pool[sentinel]
+                proc = entry[0]
+                proc.join(timeout=5)
+                if proc.is_alive() or entry[2] is None and proc.exitcode == 0:
+                    continue
+                del pool[sentinel]
+                entry[1].close()
+                if entry[2] is not None:
+                    i, spec = entry[2]
+                    reason = death_reason(spec, proc.exitcode)
+                    record_failure(spec, Path(root), reason)
+                    done(i, {"name": spec.name, "summary": None, "error": reason})
+                if queue:
+                    start()
+                    feed(list(pool.values())[-1])
     except BaseException:
         # interrupted (SIGTERM/SIGINT) or failed: stop the runs in flight now; their
         # .NAME.tmp-PID folders are removed at the next start
-        for p in list(getattr(ex, "_processes", {}).values()):  # no public API for this
-            p.terminate()
-        ex.shutdown(wait=True, cancel_futures=True)
+        for proc, _, _ in pool.values():
+            proc.terminate()
+        for proc, _, _ in pool.values():
+            proc.join(timeout=5)
         raise
-    ex.shutdown(wait=True)
+    for proc, conn, _ in pool.values():
+        try:
+            conn.send(None)
+        except OSError:
+            pass
+    for proc, conn, _ in pool.values():
+        proc.join(timeout=10)
+        conn.close()
+
+
+FAILED_SUFFIX = ".failed.json"
+
+
+def failure_marker(root: Path, name: str) -> Path:
+    """The marker of a run whose worker died: ROOT/.NAME.failed.json (a hidden file, never
+    a run folder)."""
+    return Path(root) / f".{name}{FAILED_SUFFIX}"
+
+
+def record_failure(spec: RunSpec, root: Path, reason: str) -> None:
+    """Remember that the run's worker died (reason, and the scenario it ran), atomically."""
+    import json
+
+    from experiments.output.folders import atomic_write
+
+    body = {"name": spec.name, "error": reason, "scenario": scenario_to_toml(spec.scenario)}
+    try:
+        atomic_write(failure_marker(root, spec.name), json.dumps(body, indent=1).encode())
+    except OSError:
+        pass  # the study's table still reports the failure
+
+
+def recorded_failure(spec: RunSpec, root: Path) -> str | None:
+    """The reason of a recorded worker death of exactly this run, or None."""
+    import json
+
+    try:
+        body = json.loads(failure_marker(root, spec.name).read_text())
+    except (OSError, ValueError):
+        return None
+    if body.get("scenario") != scenario_to_toml(spec.scenario):
+        return None
+    return str(body.get("error"))
 
 
 def _executor_dask(todo, root, record, done, scheduler: str, video) -> None:
@@ -206,12 +343,22 @@ def _executor_dask(todo, root, record, done, scheduler: str, video) -> None:
         specs = [spec for _, spec in todo]
         futs = client.map(
             run_one, specs, [str(root)] * len(specs), [record] * len(specs),
-            [video] * len(specs), pure=False,
+            [video] * len(specs), pure=False, retries=0,
         )
         index = {f.key: i for f, (i, _) in zip(futs, todo, strict=True)}
+        by_index = dict(todo)
         try:
             for fut in as_completed(futs):
-                done(index[fut.key], fut.result())
+                i = index[fut.key]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker: the worker died
+                    spec = by_index[i]
+                    reason = death_reason(spec, None).split(":")[0] + (
+                        f": {type(exc).__name__} (the Dask worker running it died)")
+                    record_failure(spec, root, reason)
+                    res = {"name": spec.name, "summary": None, "error": reason}
+                done(i, res)
         except BaseException:
             client.cancel(futs)
             raise
@@ -242,12 +389,15 @@ def execute(
     video: bool = False,
     desc: str = "runs",
     status: Callable[[dict], bool] | None = None,
+    retry_failed: bool = False,
 ) -> Execution:
     """Run every spec not complete under root (call inside :func:`study_folder`).
 
     Args:
         status: whether a result counts as ok for the progress display (default: the run
             completed).
+        retry_failed: run again the runs whose worker died and those that did not complete
+            (default: they are results, kept).
     """
     from experiments.output.folders import read_summary
 
@@ -258,10 +408,17 @@ def execute(
     results: list[dict | None] = [None] * len(specs)
     todo = []
     for i, spec in enumerate(specs):
-        if not force and is_complete(spec, root / spec.name, record):
+        died = None if force or retry_failed else recorded_failure(spec, root)
+        if died is not None:
+            results[i] = {"name": spec.name, "summary": None,
+                          "error": f"{died} (recorded; --retry-failed runs it again)"}  # fmt: skip
+        elif not force and is_complete(spec, root / spec.name, record):
             _check_controller_unchanged(spec, root / spec.name)
-            results[i] = {"name": spec.name, "summary": read_summary(root / spec.name),
-                          "error": None}  # fmt: skip
+            summary = read_summary(root / spec.name)
+            if retry_failed and not (summary or {}).get("completed", True):
+                todo.append((i, spec))
+                continue
+            results[i] = {"name": spec.name, "summary": summary, "error": None}
         else:
             todo.append((i, spec))
     ok = status or (lambda r: bool(r["summary"] and r["summary"].get("completed")))
@@ -278,10 +435,10 @@ def execute(
             pass
         elif scheduler:
             _executor_dask(todo, root, record, done, scheduler, video)
-        elif n <= 1 or len(todo) == 1:
+        elif (n <= 1 or len(todo) == 1) and not any(_native_code(s) for _, s in todo):
             _executor_serial(todo, root, record, done, video)
         else:
-            _executor_pool(todo, root, record, done, min(n, len(todo)), video)
+            _executor_pool(todo, root, record, done, max(1, min(n, len(todo))), video)
     finally:
         bar.close()
     final = [r for r in results if r is not None]

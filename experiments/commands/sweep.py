@@ -110,6 +110,7 @@ def run_sweep(
     figures: bool = True,
     progress: bool = True,
     video: bool = False,
+    retry_failed: bool = False,
 ) -> SweepOutcome:
     """Run every member of the sweep that is not complete in out; write out/sweep.csv.
 
@@ -127,7 +128,8 @@ def run_sweep(
     out = Path(out)
     with study_folder(out):
         ex = execute(sweep.runs, out, workers=workers, scheduler=scheduler, force=force,
-                     record=record, progress=progress, video=video, desc="sweep")  # fmt: skip
+                     record=record, progress=progress, video=video, desc="sweep",
+                     retry_failed=retry_failed)  # fmt: skip
         rows = [_row(spec, r["summary"], r["error"]) for spec, r in
                 zip(sweep.runs, ex.results, strict=True)]  # fmt: skip
         _write_csv(out / "sweep.csv", rows)
@@ -256,6 +258,7 @@ def cmd_sweep(args) -> int:
         figures=not args.no_figures,
         progress=not args.quiet,
         video=video,
+        retry_failed=args.retry_failed,
     )
     print(format_table(res.rows))
     skipped = len(res.rows) - len(res.ran)

@@ -18,7 +18,6 @@ resolved scenario (``force=True`` redoes all). A lock stops two studies on one f
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import fcntl
 import multiprocessing
 import os
@@ -283,7 +282,7 @@ def _executor_pool(todo, root, record, done, workers: int, video) -> None:
         for proc, _, _ in pool.values():
             proc.join(timeout=5)
         raise
-    for proc, conn, _ in pool.values():
+    for _, conn, _ in pool.values():
         try:
             conn.send(None)
         except OSError:

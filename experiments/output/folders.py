@@ -19,7 +19,8 @@ from controller.result import RunResult
 from controller.scenario import scenario_to_toml
 
 __all__ = [
-    "write_run", "write_outputs", "check_out_dir", "read_text", "write_rows_csv", "provenance",
+    "write_run", "write_outputs", "atomic_write", "check_out_dir", "read_text",
+    "write_rows_csv", "provenance",
     "write_json", "read_summary",
 ]
 
@@ -120,10 +121,20 @@ def _controller_provenance(scenario) -> dict[str, object]:
                            "files": [str(f) for f in files], "sha256": file_hash(files)}}
 
 
-def _atomic(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write data to path through a temporary name and an atomic rename; the temporary file
+    is removed if the write fails (a full disk leaves nothing behind)."""
+    path = Path(path)
     tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+_atomic = atomic_write
 
 
 def _cell(v: object) -> str:

@@ -219,8 +219,11 @@ def _send_series(rec, result: RunResult) -> None:
         rec.log(entity, rr.SeriesPoints(names=[name], colors=[color], markers=["diamond"],
                                         marker_sizes=[6.0]), static=True)  # fmt: skip
 
+    user = "controller" in result.extra_summary  # a controller of the contract
     lam = {n: result.lam[:, i] for i, n in enumerate(LAMBDA_NAMES)}
-    for src, cols in (("analytic", lam), ("mujoco", _mujoco_lambda(result))):
+    sources = (("mujoco", _mujoco_lambda(result) or lam),) if user else (
+        ("analytic", lam), ("mujoco", _mujoco_lambda(result)))
+    for src, cols in sources:
         if cols is None:
             continue
         for arm in ("L", "R"):
@@ -235,8 +238,12 @@ def _send_series(rec, result: RunResult) -> None:
                 [f"λm {arm} {src} (N m)"],
             )
 
+    if user:
+        _send_controller(rec, result, scalars)
     raw = np.asarray(result.F0_raw, dtype=float)
     fin = np.isfinite(raw)
+    if user:  # the judge's F0 from the wrist sensors: one series
+        fin[:] = False
     scalars(
         "F0/raw",
         raw[fin],
@@ -244,13 +251,14 @@ def _send_series(rec, result: RunResult) -> None:
         index=[time_column(t[fin])],
         colors=[C_RAW],
     )
-    if (~fin).any():  # holes in the plotted line where eq. 57 is not finite
+    if (~fin).any() and not user:  # holes in the plotted line where eq. 57 is not finite
         rec.send_columns(
             "F0/raw",
             indexes=[time_column(t[~fin])],
             columns=rr.Clear.columns(is_recursive=np.zeros(int((~fin).sum()), dtype=bool)),
         )
-    scalars("F0/applied", result.F0, ["F0 applied, eq. 58 (N)"], colors=[C_APPLIED], width=[2.0])
+    scalars("F0/applied", result.F0, ["F0 of the actuated set from MuJoCo's wrist sensors (N)"
+            if user else "F0 applied, eq. 58 (N)"], colors=[C_APPLIED], width=[2.0])  # fmt: skip
     F_ref, bounded = f0_reference(result)
     if bounded and t.size:
         scalars("F0/limit", np.array([[F_ref, -F_ref]] * 2), [f"+F0* = {F_ref:g} N",
@@ -284,6 +292,19 @@ def _send_series(rec, result: RunResult) -> None:
     scalars("energy", e, ["energy ∫Σ|τω|dt (J)"], index=[time_column(te)])
     rec.log("summary", rr.TextDocument(summary_markdown(s), media_type="text/markdown"),
             static=True)  # fmt: skip
+
+
+def _send_controller(rec, result: RunResult, scalars) -> None:
+    """A user controller's commanded torques (before the motors' clip) and its own
+    diagnostics (controller/<name>), beside the applied torques."""
+    joints = result.actuation.joints
+    cmd = [result.extra.get(f"tau_cmd_{j}") for j in joints]
+    if all(c is not None for c in cmd):
+        scalars("torques/commanded", np.column_stack(cmd),
+                [f"τ {j} commanded (N m)" for j in joints])  # fmt: skip
+    for key in sorted(k for k in result.extra if k.startswith("diag_")):
+        name = key[len("diag_"):]
+        scalars(f"controller/{name}", result.extra[key], [f"{name} (controller's own)"])
 
 
 def summary_markdown(s: dict) -> str:
@@ -475,6 +496,8 @@ def _blueprint(result: RunResult):
                     ts("deviation", "path deviation |P − P*| (mm)"),
                     rrb.TextDocumentView(origin="summary", name="run summary"),
                     ts("energy", "energy so far (J)"),
+                    *([ts("controller", "controller's diagnostics (its own claims)")]
+                      if "controller" in result.extra_summary else []),
                 ),
                 row_shares=[3, 2],
             ),

@@ -226,8 +226,8 @@ def open_controller(scenario: Scenario, spec: ControllerSpec, obj: Any = None) -
     """
     if obj is not None:
         name = getattr(type(obj), "__qualname__", "controller")
-        if isinstance(obj, type):
-            name = obj.__qualname__
+        if isinstance(obj, type) or (callable(obj) and not hasattr(obj, "step")):
+            name = getattr(obj, "__qualname__", name)  # a class or factory: called with spec
             obj = _create(obj, spec, name)
         return PythonSupplier(obj, spec, name)
     ref = scenario.control.controller

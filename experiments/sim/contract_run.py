@@ -66,39 +66,36 @@ def judge_pair(joints: tuple[str, ...]) -> tuple[str, str]:
     return passive[0], passive[1]
 
 
-def judge_force(sens, sadr, site_xmat, sid_d, xanchor, j_to, j_from) -> float:
-    """F0 of the actuated set from MuJoCo's sensors: the force λR that the object side exerts
-    on arm R at D (minus the D force sensor's reading, world frame) along the unit vector u
-    from joint j_from to joint j_to (their anchors), N. For L1-L2-R1 (passive R3, R2) u runs
-    along link 2R and this is the paper's F0 of eqs. 47-48."""
-    fx = fy = 0.0
-    for c in range(3):
-        v = sens[sadr + c]
-        fx -= site_xmat[sid_d, c] * v
-        fy -= site_xmat[sid_d, 3 + c] * v
-    dx = xanchor[j_to, 0] - xanchor[j_from, 0]
-    dy = xanchor[j_to, 1] - xanchor[j_from, 1]
+def judge_force(sens, d_force, d_xaxis, p_to, p_from) -> float:
+    """F0 of the actuated set from MuJoCo's sensors of one forward pass: the force λR that
+    the object side exerts on arm R at D (minus the D force sensor's reading, turned to the
+    world by the D frame's x axis) along the unit vector u from the position of joint
+    p_from to that of p_to (framepos sensors), N. For L1-L2-R1 (passive R3, R2) u runs along
+    link 2R and this is the paper's F0 of eqs. 47-48. Arguments: sensordata and the
+    addresses of the D force, the D x axis and the two joint positions."""
+    c, s_ = sens[d_xaxis], sens[d_xaxis + 1]
+    f0, f1 = sens[d_force], sens[d_force + 1]
+    fx = -(c * f0 - s_ * f1)
+    fy = -(s_ * f0 + c * f1)
+    dx = sens[p_to] - sens[p_from]
+    dy = sens[p_to + 1] - sens[p_from + 1]
     n = math.sqrt(dx * dx + dy * dy)
     if n < 1e-12:
         return 0.0
     return (fx * dx + fy * dy) / n
 
 
-def wrist_reading(sens, sadr6, site_xmat, sid_b, sid_d, noise_row, out) -> None:
+def wrist_reading(sens, adr, noise_row, out) -> None:
     """The observation's wrench (fx, fy, mz at B, then at D; the paper's λ, world frame) from
-    the force and torque sensors, plus one row of noise."""
+    the force and torque sensors and the wrist frames' x axes of one forward pass, plus one
+    row of noise. adr: the addresses of B force, B torque, D force, D torque, B x axis, D x
+    axis in sensordata. The frames turn about z only (a planar chain)."""
     for j in range(2):
-        sid = sid_b if j == 0 else sid_d
-        f0 = sens[sadr6[2 * j]]
-        f1 = sens[sadr6[2 * j] + 1]
-        f2 = sens[sadr6[2 * j] + 2]
-        t0 = sens[sadr6[2 * j + 1]]
-        t1 = sens[sadr6[2 * j + 1] + 1]
-        t2 = sens[sadr6[2 * j + 1] + 2]
-        R = site_xmat[sid]
-        out[3 * j] = -(R[0] * f0 + R[1] * f1 + R[2] * f2) + noise_row[3 * j]
-        out[3 * j + 1] = -(R[3] * f0 + R[4] * f1 + R[5] * f2) + noise_row[3 * j + 1]
-        out[3 * j + 2] = -(R[6] * t0 + R[7] * t1 + R[8] * t2) + noise_row[3 * j + 2]
+        f, t, x = adr[2 * j], adr[2 * j + 1], adr[4 + j]
+        c, s_ = sens[x], sens[x + 1]
+        out[3 * j] = -(c * sens[f] - s_ * sens[f + 1]) + noise_row[3 * j]
+        out[3 * j + 1] = -(s_ * sens[f] + c * sens[f + 1]) + noise_row[3 * j + 1]
+        out[3 * j + 2] = -sens[t + 2] + noise_row[3 * j + 2]
 
 
 if AVAILABLE:
@@ -211,10 +208,10 @@ class MujocoPlant:
         self.act = np.array([model.actuator(j).id for j in joints], dtype=np.int64)
         self.lim = motor_limits(scenario, joints)
         names = [f"{s}_{k}" for s in WRIST_SITES for k in ("force", "torque")]
+        names += [f"{s}_xaxis" for s in WRIST_SITES]
         self.sadr6 = np.array([int(model.sensor(n).adr[0]) for n in names], dtype=np.int64)
-        self.sid_b, self.sid_d = (int(model.site(s).id) for s in WRIST_SITES)
         to, frm = judge_pair(joints)
-        self.j_to, self.j_from = (int(model.joint(j).id) for j in (to, frm))
+        self.p_to, self.p_from = (int(model.sensor(f"{j}_pos").adr[0]) for j in (to, frm))
         self.sp = sensor_params(scenario.sensors, 1.0 / spec.period_s)
         self.jnoise = joint_noise_table(scenario.sensors, self.n_ticks, self.nj)
         self.wnoise = wrench_noise_table(scenario.sensors, self.n_ticks)
@@ -280,8 +277,7 @@ class MujocoPlant:
         np.take(d.qvel, self.jv, out=self.dq_true)
         measure_joints(i, self.q_true, self.dq_true, self.sp, self.sst, self.jnoise,
                        self.q_meas, self.dq_meas)  # fmt: skip
-        wrist_reading(d.sensordata, self.sadr6, d.site_xmat, self.sid_b, self.sid_d,
-                      self.wnoise[i], self.wrench)  # fmt: skip
+        wrist_reading(d.sensordata, self.sadr6, self.wnoise[i], self.wrench)
         obs[0], obs[1] = float(i), i * self.spec.period_s
         obs[slc["q"]] = self.q_meas
         obs[slc["dq"]] = self.dq_meas
@@ -310,7 +306,8 @@ class MujocoPlant:
             self.tick_diag[i] = diag
         model, data = self.model, self.data
         qpos, qvel, ctrl, sens = data.qpos, data.qvel, data.ctrl, data.sensordata
-        site_xmat, xanchor, warn = data.site_xmat, data.xanchor, data.warning.number
+        warn = data.warning.number
+        jargs = (self.sadr6[2], self.sadr6[5], self.p_to, self.p_from)
         mp, mwin, mst = self.mon.params, self.mon.win, self.mon.state
         stop = min((i + 1) * self.D, self.n_steps + 1)
         k = self.k
@@ -325,8 +322,7 @@ class MujocoPlant:
                 mujoco.mj_forward(model, data)
                 ts = time.perf_counter()
                 j = self.samples.record()
-                self.sample_f0[j] = judge_force(sens, self.sadr6[2], site_xmat, self.sid_d,
-                                                xanchor, self.j_to, self.j_from)  # fmt: skip
+                self.sample_f0[j] = judge_force(sens, *jargs)
                 self.sample_s += time.perf_counter() - ts
                 if last:
                     k += 1
@@ -340,8 +336,7 @@ class MujocoPlant:
                 mujoco.mj_step(model, data)
             k += 1
             # the step's own forward pass left the sensors of the state it started from
-            f = abs(judge_force(sens, self.sadr6[2], site_xmat, self.sid_d, xanchor,
-                                self.j_to, self.j_from))  # fmt: skip
+            f = abs(judge_force(sens, *jargs))
             if f > self.f_peak and math.isfinite(f):
                 self.f_peak = f
             code = step_verdict(data.time, qpos, qvel, warn, self.qadr_arr, WORKSPACE_LIMIT_M,

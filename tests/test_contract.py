@@ -219,7 +219,8 @@ def _write(tmp_path, body: str) -> str:
     ("class C:\n  def __init__(self, s): pass\n  def reset(self, seed): pass\n"
      "  def step(self, o): return [1.0, 2.0]\n", "returned 2 torques of shape (2,), expected 3"),
     ("class C:\n  def __init__(self, s): pass\n  def reset(self, seed): pass\n"
-     "  def step(self, o): return [1.0, float('nan'), 0.0]\n", "non-finite torque (nan at index 1)"),
+     "  def step(self, o): return [1.0, float('nan'), 0.0]\n",
+     "non-finite torque (nan at index 1)"),
     ("class C:\n  def __init__(self, s): pass\n  def reset(self, seed): pass\n"
      "  def step(self, o): return 1 / 0\n", "step raised ZeroDivisionError: division by zero"),
     ("class C:\n  def __init__(self, s): pass\n  def reset(self, seed): pass\n"
@@ -272,7 +273,8 @@ def test_cli_bad_controller_exit_2_and_step_error_exit_1(tmp_path):
     assert not out.exists()
     p = subprocess.run([*CLI, "run", "--set", f"control.controller={path}:C", "--set",
                         "control.rate_hz=1000", "--set", "trajectory.duration=0.2", "--out",
-                        str(out), "--quiet", "--no-record"], capture_output=True, text=True)  # fmt: skip
+                        str(out), "--quiet", "--no-record"],
+                       capture_output=True, text=True)  # fmt: skip
     assert p.returncode == 1, p.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["completed"] is False and "step raised KeyError: 'gain' (tick 5" in s["error"]

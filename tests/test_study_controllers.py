@@ -1,0 +1,139 @@
+"""User controllers in the studies: a sweep over control.params, compare beside the built-in
+methods, robustness on the same plants, a worker that dies, a controller file that changes."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+CLI = [sys.executable, "-m", "experiments.cli"]
+
+PD = """
+import os, signal
+import numpy as np
+
+class PD:
+    def __init__(self, spec):
+        self.spec = spec
+        self.idx = [spec.joints.index(j) for j in spec.actuated]
+        self.kp = float(spec.params.get("kp", 3.0))
+        self.flag = spec.params.get("kill_flag", "")
+
+    def reset(self, seed):
+        pass
+
+    def step(self, obs):
+        if self.flag and obs.tick == 50 and self.kp == 2.0 and os.path.exists(self.flag):
+            os.kill(os.getpid(), signal.SIGKILL)      # what the OOM killer does
+        p = self.spec.plan(obs.t)
+        e = p["q"][self.idx] - obs.q[self.idx]
+        return self.kp * e + 0.3 * (p["dq"][self.idx] - obs.dq[self.idx])
+"""
+
+
+@pytest.fixture()
+def pd_file(tmp_path):
+    f = tmp_path / "pd_law.py"
+    f.write_text(textwrap.dedent(PD))
+    return f
+
+
+def _sweep(tmp_path, pd_file, flag):
+    body = f"""
+        [sweep]
+        F0_max = [50.0]
+        set = ["control.controller=\\"{pd_file}:PD\\"", "control.rate_hz=1000",
+               "trajectory.duration=0.2", "control.params.kill_flag=\\"{flag}\\""]
+        [sweep.grid]
+        "control.params.kp" = [1.0, 2.0, 3.0]
+        """
+    f = tmp_path / "sweep.toml"
+    f.write_text(textwrap.dedent(body))
+    return f
+
+
+def _run(args):
+    return subprocess.run([*CLI, *args], capture_output=True, text=True)
+
+
+def test_dead_worker_costs_one_run_and_resume_keeps_it(tmp_path, pd_file):
+    flag = tmp_path / "kill"
+    flag.write_text("1")
+    sw = _sweep(tmp_path, pd_file, flag)
+    out = tmp_path / "out"
+    args = ["sweep", str(sw), "--out", str(out), "--workers", "2", "--no-record",
+            "--no-figures", "--quiet"]  # fmt: skip
+    p = _run(args)
+    assert p.returncode == 1, p.stderr
+    rows = {r["name"]: r for r in csv.DictReader((out / "sweep.csv").open())}
+    dead = [n for n in rows if "kp_2" in n]
+    assert len(rows) == 3 and len(dead) == 1
+    assert rows[dead[0]]["error"] == "worker died: signal 9 (SIGKILL)"
+    assert all(rows[n]["completed"] == "true" for n in rows if n not in dead)
+    assert not (out / dead[0]).exists()  # no folder that looks like a result
+    assert not list(out.glob(".*.tmp-*"))
+    # a resume keeps the recorded failure; --retry-failed runs it again
+    p = _run(args)
+    assert p.returncode == 1 and "(0 run now, 3 complete already)" in p.stdout
+    flag.unlink()
+    p = _run([*args, "--retry-failed"])
+    assert p.returncode == 0, p.stdout + p.stderr
+    rows = {r["name"]: r for r in csv.DictReader((out / "sweep.csv").open())}
+    assert rows[dead[0]]["completed"] == "true"
+
+
+def test_changed_controller_file_refuses_resume(tmp_path, pd_file):
+    sw = _sweep(tmp_path, pd_file, "")
+    out = tmp_path / "out"
+    args = ["sweep", str(sw), "--out", str(out), "--workers", "1", "--no-record",
+            "--no-figures", "--quiet"]  # fmt: skip
+    assert _run(args).returncode == 0
+    pd_file.write_text(pd_file.read_text() + "\n# tuned\n")
+    p = _run(args)
+    assert p.returncode == 2
+    assert p.stderr.startswith("error: ") and "changed since this run was written" in p.stderr
+    assert _run([*args, "--force"]).returncode == 0
+
+
+def test_compare_and_robustness_take_controllers(tmp_path, pd_file):
+    out = tmp_path / "cmp"
+    p = _run(["compare", "--methods", "paper", "--controller", f"mine={pd_file}:PD", "--set",
+              "trajectory.duration=0.3", "--set", "control.rate_hz=1000", "--out", str(out),
+              "--no-record", "--quiet"])  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    rows = {r["method"]: r for r in csv.DictReader((out / "compare.csv").open())}
+    assert set(rows) == {"paper", "mine"} and rows["mine"]["completed"] == "true"
+    s = json.loads((out / "mine" / "summary.json").read_text())
+    assert s["controller"].endswith("pd_law.py:PD") and s["controller_ticks"] == 301
+    assert float(rows["mine"]["max_abs_torque_Nm"]) == pytest.approx(
+        max(s["max_abs_torque_Nm"].values()), rel=1e-12)
+    p = _run(["compare", "--methods", "paper", "--controller", "paper=x.py:C", "--out",
+              str(tmp_path / "c2")])  # fmt: skip
+    assert p.returncode == 2 and "the name of a built-in method" in p.stderr
+    study = tmp_path / "rob.toml"
+    study.write_text(textwrap.dedent(f"""
+        [robustness]
+        methods = ["paper"]
+        samples = 2
+        levels = [0.1]
+        set = ["trajectory.duration=0.2", "control.rate_hz=1000"]
+        [robustness.controllers]
+        mine = "{pd_file.name}:PD"
+        """))
+    out = tmp_path / "rob"
+    p = _run(["robustness", str(study), "--out", str(out), "--workers", "2", "--no-record",
+              "--no-figures", "--quiet"])  # fmt: skip
+    assert p.returncode in (0, 1), p.stderr
+    runs = list(csv.DictReader((out / "runs.csv").open()))
+    mine = [r for r in runs if r["method"] == "mine"]
+    paper = [r for r in runs if r["method"] == "paper"]
+    assert len(mine) == len(paper) == 2
+    # the same drawn plants for the controller as for the method
+    for a, b in zip(sorted(mine, key=lambda r: r["sample"]),
+                    sorted(paper, key=lambda r: r["sample"]), strict=True):
+        assert a["plant.m3"] == b["plant.m3"] and a["plant.m1"] == b["plant.m1"]

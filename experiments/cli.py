@@ -11,6 +11,8 @@
     asc-testbed robustness [ROBUSTNESS.toml] [--set ...] --out DIR [--workers N]
     asc-testbed sets [SCENARIO.toml] [--set ...] --out DIR [--methods paper] [--redundant]
     asc-testbed map  [SCENARIO.toml] [--set ...] [--actuated SET | --all] --out DIR
+    asc-testbed new-controller DIR [--lang python|c]
+    asc-testbed build-controller FILE.c [-o LIB.so]
 
 Bad input exits with status 2 and one line ``error: ...``; a run that does not complete
 writes its summary with completed = false and exits with status 1.
@@ -32,6 +34,7 @@ from experiments.commands.asc import add_asc_parser
 from experiments.commands.bench import add_bench_parser
 from experiments.commands.compare import add_compare_parser
 from experiments.commands.maps import add_map_parser
+from experiments.commands.new_controller import add_new_controller_parser
 from experiments.commands.reproduce import add_reproduce_parser
 from experiments.commands.robustness import add_robustness_parser
 from experiments.commands.run import add_plan_parser, add_run_parser
@@ -44,7 +47,7 @@ __all__ = ["main", "build_parser"]
 COMMANDS = (
     add_plan_parser, add_run_parser, add_asc_parser, add_sweep_parser, add_reproduce_parser,
     add_view_parser, add_bench_parser, add_compare_parser, add_robustness_parser,
-    add_sets_parser, add_map_parser,
+    add_sets_parser, add_map_parser, add_new_controller_parser,
 )
 """The subcommands, in the order of the help text."""
 

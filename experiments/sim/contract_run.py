@@ -272,7 +272,9 @@ class MujocoPlant:
 
     def observe(self) -> np.ndarray:
         """The flat observation of the current tick (a view, valid until the next call)."""
-        d, i, slc, obs = self.data, self.k // self.D, self.slc, self.obs
+        # after the motion's end (a Gymnasium env's last observation) the last tick's row
+        d, slc, obs = self.data, self.slc, self.obs
+        i = min(self.k // self.D, self.n_ticks - 1)
         np.take(d.qpos, self.jq, out=self.q_true)
         np.take(d.qvel, self.jv, out=self.dq_true)
         measure_joints(i, self.q_true, self.dq_true, self.sp, self.sst, self.jnoise,

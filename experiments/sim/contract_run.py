@@ -146,6 +146,8 @@ def drive(plant, sup: Supplier, timing: dict[str, float] | None = None) -> RunRe
     tau = np.zeros(plant.spec.n_actuated)
     diag = np.full(len(sup.diagnostics), np.nan)
     plant.reset(len(sup.diagnostics))
+    if "active" in sup.diagnostics:  # the crossings' "covered": where it said it was active
+        plant.active_index = sup.diagnostics.index("active")
     wall0 = time.perf_counter()
     try:
         sup.reset(plant.spec.seed)
@@ -248,6 +250,9 @@ class MujocoPlant:
                                     self.vadr, 0, self.act)  # fmt: skip
         self.sample_f0 = np.zeros(self.n_steps // self.every + 2)
         self.mon.step(data.time, data.qpos, self.qadr_arr)
+        self.active_index: int | None = None
+        """The controller's "active" diagnostic (its index), which marks a crossing as
+        covered (information, not a verdict: crossing an ASC never fails a user controller)."""
 
     @property
     def done(self) -> bool:
@@ -311,6 +316,9 @@ class MujocoPlant:
         warn = data.warning.number
         jargs = (self.sadr6[2], self.sadr6[5], self.p_to, self.p_from)
         mp, mwin, mst = self.mon.params, self.mon.win, self.mon.state
+        ai = self.active_index
+        active = bool(ai is not None and diag is not None and diag[ai] == diag[ai]
+                      and diag[ai] != 0.0)  # fmt: skip
         stop = min((i + 1) * self.D, self.n_steps + 1)
         k = self.k
         while k < stop:
@@ -342,7 +350,7 @@ class MujocoPlant:
             if f > self.f_peak and math.isfinite(f):
                 self.f_peak = f
             code = step_verdict(data.time, qpos, qvel, warn, self.qadr_arr, WORKSPACE_LIMIT_M,
-                                mp, mwin, mst, False)  # fmt: skip
+                                mp, mwin, mst, active)  # fmt: skip
             if code != CHECK_OK and code != CHECK_ASC:
                 self.error = _health(code, data, [], warn)
                 break

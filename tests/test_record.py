@@ -308,8 +308,8 @@ def test_view_dry_run_and_errors(result, tmp_path, capsys):
     (sweep / "w1" / "timeseries.csv").write_text("t\n0\n")
     assert view([sweep], dry_run=True) == 0
     out = capsys.readouterr().out.split()
-    assert out[1:3] == ["-m", "rerun"]
-    assert out[3:] == [str(sweep / "w1" / RECORDING_NAME), str(sweep / "w2" / RECORDING_NAME)]
+    assert out[1:5] == ["-m", "rerun", "--bind", "127.0.0.1"]  # the loopback only
+    assert out[5:] == [str(sweep / "w1" / RECORDING_NAME), str(sweep / "w2" / RECORDING_NAME)]
     assert find_recordings([sweep / "w2"]) == [sweep / "w2" / RECORDING_NAME]
     # a sweep's overlay opens first, then the runs; a file stands for itself
     write_recording(result, sweep / "sweep.rrd", PROPS)

@@ -81,3 +81,35 @@ def test_every_recording_loads_in_the_viewer(recordings, tmp_path):
          script], capture_output=True, text=True, timeout=600, env=env,
     )  # fmt: skip
     assert p.returncode == 0, f"viewer problems or failure:\n{p.stdout}\n{p.stderr[-3000:]}"
+
+
+def test_view_listens_on_the_loopback_only(recordings):
+    """`asc-testbed view` starts rerun's viewer with its server on 127.0.0.1 (rerun's own
+    default is 0.0.0.0): every listening socket on its port is a loopback address."""
+    import socket
+    import time
+
+    import psutil
+
+    from experiments.commands.view import view_command
+
+    with socket.socket() as s:  # a free port, so that no other viewer answers for ours
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    cmd = view_command([recordings["run"]])
+    cmd.insert(3, f"--port={port}")
+    proc = subprocess.Popen(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", *cmd],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
+    try:
+        found = []
+        deadline = time.monotonic() + 60
+        while not found and time.monotonic() < deadline:
+            found = [c.laddr.ip for c in psutil.net_connections("inet")
+                     if c.status == psutil.CONN_LISTEN and c.laddr.port == port]  # fmt: skip
+            time.sleep(0.5)
+        assert found, f"the viewer did not listen on port {port} within 60 s"
+        assert set(found) == {"127.0.0.1"}, found
+    finally:
+        os.killpg(proc.pid, 9)
+        proc.wait(timeout=30)

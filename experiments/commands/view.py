@@ -52,17 +52,31 @@ def find_recordings(paths: Sequence[Path]) -> list[Path]:
     return list(dict.fromkeys(found))
 
 
-def view_command(paths: Sequence[Path]) -> list[str]:
-    """The command that opens the rerun viewer on the recordings found in paths."""
-    return [sys.executable, "-m", "rerun", *(str(f) for f in find_recordings(paths))]
+DEFAULT_BIND = "127.0.0.1"
+"""The address the viewer's server listens on: the loopback only (rerun's own default is
+0.0.0.0, every interface, which would let anyone on the network read the recording)."""
 
 
-def view(paths: list[Path], dry_run: bool = False) -> int:
+def view_command(paths: Sequence[Path], bind: str = DEFAULT_BIND) -> list[str]:
+    """The command that opens the rerun viewer on the recordings found in paths, its server
+    bound to bind."""
+    return [sys.executable, "-m", "rerun", "--bind", bind,
+            *(str(f) for f in find_recordings(paths))]  # fmt: skip
+
+
+def view(paths: list[Path], dry_run: bool = False, bind: str = DEFAULT_BIND) -> int:
     """Open the rerun viewer on the recordings found in paths.
 
     With dry_run the command is printed and not run. Returns the viewer's exit status.
     """
-    cmd = view_command(paths)
+    import ipaddress
+
+    try:
+        ipaddress.ip_address(bind)
+    except ValueError:
+        raise TestbedError(f"--bind {bind!r}: expected an IP address such as 127.0.0.1 or "
+                           "0.0.0.0") from None  # fmt: skip
+    cmd = view_command(paths, bind)
     if dry_run:
         print(" ".join(cmd))
         return 0
@@ -74,7 +88,7 @@ def view(paths: list[Path], dry_run: bool = False) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     """``asc-testbed view PATH... [--print]``."""
-    return view([Path(p) for p in args.paths], dry_run=args.print)
+    return view([Path(p) for p in args.paths], dry_run=args.print, bind=args.bind)
 
 
 def add_view_parser(sub) -> None:
@@ -82,4 +96,7 @@ def add_view_parser(sub) -> None:
     sv = sub.add_parser("view", help="open the rerun viewer on a run or a sweep folder")
     sv.add_argument("paths", nargs="+", help="run folder, sweep folder or .rrd file")
     sv.add_argument("--print", action="store_true", help="only print the viewer command")
+    sv.add_argument("--bind", default=DEFAULT_BIND, metavar="IP",
+                    help="address of the viewer's server (default 127.0.0.1, the loopback "
+                    "only; 0.0.0.0 listens on every interface)")  # fmt: skip
     sv.set_defaults(func=cmd_view)

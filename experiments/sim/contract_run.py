@@ -48,6 +48,7 @@ from controller.verdict import CALL_SIZE, Monitor, call_peaks, clip_and_count
 from experiments.plugins.base import Supplier, make_spec, open_controller
 from experiments.sim.model import QPOS_NAMES, build_model, home_state, set_state
 from experiments.sim.sampling import SampleBuffer
+from experiments.sim.simulate import _RUN_LOCK
 from experiments.sim.wrench import WRIST_SITES
 
 __all__ = ["run_contract", "judge_pair", "judge_force"]
@@ -230,7 +231,9 @@ class MujocoPlant:
         q0, dq0 = home_state(self.scenario)
         set_state(model, data, q0, dq0)
         data.time = 0.0
-        mujoco.mj_forward(model, data)  # the sensors of the start state (the first wrench)
+        with _RUN_LOCK:  # no other thread's control callback in this forward
+            mujoco.set_mjcb_control(None)
+            mujoco.mj_forward(model, data)  # the sensors of the start state (the first wrench)
         self.k = 0
         self.error: str | None = None
         self.sst = np.zeros(max(S_SIZE, 3 * self.nj + 1))
@@ -244,6 +247,7 @@ class MujocoPlant:
         self.stats = np.zeros(CALL_SIZE)
         self.f_peak = 0.0
         self.sample_s = 0.0
+        self.warnings: list[str] = []
         self.mon = Monitor(self.scenario.plant_system, self.scenario.trajectory,
                            ActuationSet(tuple(self.spec.actuated)), [], verdict=False)  # fmt: skip
         self.samples = SampleBuffer(model, data, self.n_steps // self.every + 2, self.qadr,
@@ -311,15 +315,27 @@ class MujocoPlant:
         self.tick_cmd[i] = tau_cmd
         if diag is not None and diag.size:
             self.tick_diag[i] = diag
-        model, data = self.model, self.data
-        qpos, qvel, ctrl, sens = data.qpos, data.qvel, data.ctrl, data.sensordata
-        warn = data.warning.number
+        warn = self.data.warning.number
         jargs = (self.sadr6[2], self.sadr6[5], self.p_to, self.p_from)
         mp, mwin, mst = self.mon.params, self.mon.win, self.mon.state
         ai = self.active_index
         active = bool(ai is not None and diag is not None and diag[ai] == diag[ai]
                       and diag[ai] != 0.0)  # fmt: skip
         stop = min((i + 1) * self.D, self.n_steps + 1)
+        # mjcb_control and MuJoCo's warning hook are process-global: a run of another thread
+        # (simulate.run_mujoco holds the lock for its whole run) never steps during ours
+        with _RUN_LOCK:
+            previous = mujoco.get_mju_user_warning()
+            mujoco.set_mju_user_warning(self.warnings.append)
+            mujoco.set_mjcb_control(None)
+            try:
+                self._steps(stop, R, jargs, mp, mwin, mst, active, warn)
+            finally:
+                mujoco.set_mju_user_warning(previous)
+
+    def _steps(self, stop, R, jargs, mp, mwin, mst, active, warn) -> None:
+        model, data = self.model, self.data
+        qpos, qvel, ctrl, sens = data.qpos, data.qvel, data.ctrl, data.sensordata
         k = self.k
         while k < stop:
             last = k == self.n_steps
@@ -352,7 +368,7 @@ class MujocoPlant:
             code = step_verdict(data.time, qpos, qvel, warn, self.qadr_arr, WORKSPACE_LIMIT_M,
                                 mp, mwin, mst, active)  # fmt: skip
             if code != CHECK_OK and code != CHECK_ASC:
-                self.error = _health(code, data, [], warn)
+                self.error = _health(code, data, self.warnings, warn)
                 break
         self.k = k
 

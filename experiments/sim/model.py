@@ -18,6 +18,7 @@ Run ``python -m experiments.sim.model`` to regenerate ``mjcf/two_arm_3r.xml`` fr
 from __future__ import annotations
 
 import argparse
+import threading
 from pathlib import Path
 
 import mujoco
@@ -372,9 +373,18 @@ def build_spec(scenario: Scenario | None = None) -> mujoco.MjSpec:
     return mujoco.MjSpec.from_string(to_xml(scenario))
 
 
+RUN_LOCK = threading.Lock()
+"""Held while MuJoCo's process-global hooks belong to one run (its control callback, its
+warning handler) and while a model compiles (MuJoCo's compiler reports through the same
+handlers): runs in threads of one process take turns instead of sharing them
+(tests/test_threads.py)."""
+
+
 def build_model(scenario: Scenario | None = None) -> mujoco.MjModel:
     """The compiled model of a scenario (default: the paper scenario)."""
-    return build_spec(scenario).compile()
+    spec = build_spec(scenario)
+    with RUN_LOCK:
+        return spec.compile()
 
 
 def _qpos_adr(model: mujoco.MjModel) -> np.ndarray:

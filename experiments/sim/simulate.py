@@ -72,7 +72,7 @@ from controller.verdict import (
     uncovered_error,
     update_call_peaks,
 )
-from experiments.sim.model import QPOS_NAMES, build_model, home_state, set_state
+from experiments.sim.model import QPOS_NAMES, RUN_LOCK, build_model, home_state, set_state
 from experiments.sim.native_control import native_context
 from experiments.sim.sampling import SampleBuffer
 
@@ -84,9 +84,10 @@ TorqueSource = Callable[[float, np.ndarray, np.ndarray], LawOutput]
 STARTUP_S = 0.01
 """Samples before this time are left out of wrist_force_max_rel_error (soft-weld start-up)."""
 
-_RUN_LOCK = threading.Lock()
+_RUN_LOCK = RUN_LOCK
 """Held while a run's control callback is installed: runs in threads of one process (e.g. a
-Dask worker with several threads) take turns instead of sharing the global callback."""
+Dask worker with several threads) take turns instead of sharing the global callback
+(experiments.sim.model.RUN_LOCK)."""
 
 _IN_KERNEL_BUFFER = object()
 """Marker in state["out"]: the sample's LawOutput is the compiled kernel's buffer."""

@@ -26,7 +26,6 @@ and F0 to the per-call peaks. A crossing outside every neighbourhood ends the ru
 from __future__ import annotations
 
 import sys
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace

@@ -488,3 +488,15 @@ def test_build_controller_errors(tmp_path):
     with pytest.raises(ControllerLoadError) as e:
         build_controller(tmp_path / "nothing.c")
     assert str(e.value) == f"build-controller: no file {tmp_path / 'nothing.c'}"
+
+
+def test_without_the_native_path_the_python_loop_runs(libs, monkeypatch):
+    from experiments.plugins import c_native
+    from experiments.sim.contract_run import run_contract
+
+    sc = _scenario(libs["diag"], t_end=0.03)
+    monkeypatch.setattr(c_native, "_mujoco_functions", lambda: None)
+    timing: dict[str, float] = {}
+    fallback = c_native.run_c_native(sc, timing=timing)
+    assert timing["native"] == 0.0
+    _assert_same_result(fallback, run_contract(sc))

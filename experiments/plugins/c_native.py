@@ -164,138 +164,150 @@ if AVAILABLE:
     _copy_sample = _jit(copy_sample)
 
 
-def _native_loop(ic, fa, tick_stop, now, period, qpos, qvel, ctrl, sens, site_xpos, site_xmat,
-                 jargs, warn, jq, jv, act, sadr6, lim, sp, sst, jnoise, wnoise, obs, q_true,
-                 dq_true, q_meas, dq_meas, wrench, tau, tau_app, diag, ring, tick_cmd, tick_diag,
-                 stats, fpk, s_t, s_q, s_dq, s_sens, s_xpos, s_xmat, s_ctrl, s_law, law_row,
-                 s_f0, qadr, vadr, sadr, sid, qadr_arr, limit, mp, mwin, mst):  # fmt: skip
-    """Ticks until tick_stop (exclusive), the run's end or a stop: MujocoPlant.observe, the
-    controller's step, MujocoPlant.advance (the same calls in the same order). now: a view
-    of mjData.time; jargs: judge_force's arguments after sensordata. Returns ST_*; the state
-    stays in ic (k, samples, code, tick) and fpk."""
-    k = ic[IC_K]
-    n_steps, D, L, every = ic[IC_NSTEPS], ic[IC_D], ic[IC_L], ic[IC_EVERY]
-    integ, nsamp = ic[IC_INTEG], ic[IC_NSAMP]
-    m_addr, d_addr = fa[FA_M], fa[FA_D]
-    nj, na, nd, n_obs = jq.shape[0], act.shape[0], diag.shape[0], obs.shape[0]
-    R = ring.shape[0]
-    o_dq, o_w, o_tau = 2 + nj, 2 + 2 * nj, 8 + 2 * nj
-    fpeak = fpk[0]
-    status = ST_CHUNK
-    while True:
-        if k > n_steps:
-            status = ST_DONE
-            break
-        i = k // D
-        if i >= tick_stop:
-            break
-        # -- observe (MujocoPlant.observe) --
-        for a in range(nj):
-            q_true[a] = qpos[jq[a]]
-            dq_true[a] = qvel[jv[a]]
-        measure_joints(i, q_true, dq_true, sp, sst, jnoise, q_meas, dq_meas)
-        wrist_reading(sens, sadr6, wnoise[i], wrench)
-        obs[0] = float(i)
-        obs[1] = i * period
-        for a in range(nj):
-            obs[2 + a] = q_meas[a]
-            obs[o_dq + a] = dq_meas[a]
-        for a in range(6):
-            obs[o_w + a] = wrench[a]
-        for m in range(na):
-            obs[o_tau + m] = ctrl[act[m]] if k else 0.0
-        if ic[IC_PRIV] != 0:
+def _make_loop(deps: int):
+    """The compiled loop's Python function, with deps (a hash of the sources of the compiled
+    functions it calls) in its closure: numba's cache key holds the closure's values but only
+    the bytecode of the function itself, so without deps an edit of, say, judge_force in
+    another file would leave a stale cached loop in place."""
+
+    def _native_loop(ic, fa, tick_stop, now, period, qpos, qvel, ctrl, sens, site_xpos,
+                     site_xmat, jargs, warn, jq, jv, act, sadr6, lim, sp, sst, jnoise, wnoise,
+                     obs, q_true, dq_true, q_meas, dq_meas, wrench, tau, tau_app, diag, ring,
+                     tick_cmd, tick_diag, stats, fpk, s_t, s_q, s_dq, s_sens, s_xpos, s_xmat,
+                     s_ctrl, s_law, law_row, s_f0, qadr, vadr, sadr, sid, qadr_arr, limit, mp,
+                     mwin, mst):  # fmt: skip
+        """Ticks until tick_stop (exclusive), the run's end or a stop: MujocoPlant.observe, the
+        controller's step, MujocoPlant.advance (the same calls in the same order). now: a view
+        of mjData.time; jargs: judge_force's arguments after sensordata. Returns ST_*; the state
+        stays in ic (k, samples, code, tick) and fpk."""
+        if deps == 0:  # never: deps only keys numba's cache (see _make_loop)
+            return ST_DONE
+        k = ic[IC_K]
+        n_steps, D, L, every = ic[IC_NSTEPS], ic[IC_D], ic[IC_L], ic[IC_EVERY]
+        integ, nsamp = ic[IC_INTEG], ic[IC_NSAMP]
+        m_addr, d_addr = fa[FA_M], fa[FA_D]
+        nj, na, nd, n_obs = jq.shape[0], act.shape[0], diag.shape[0], obs.shape[0]
+        R = ring.shape[0]
+        o_dq, o_w, o_tau = 2 + nj, 2 + 2 * nj, 8 + 2 * nj
+        fpeak = fpk[0]
+        status = ST_CHUNK
+        while True:
+            if k > n_steps:
+                status = ST_DONE
+                break
+            i = k // D
+            if i >= tick_stop:
+                break
+            # -- observe (MujocoPlant.observe) --
             for a in range(nj):
-                obs[o_tau + na + a] = q_true[a]
-                obs[o_tau + na + nj + a] = dq_true[a]
-        # -- the controller (CSupplier.step) --
-        for m in range(na):
-            tau[m] = math.nan
-        for e in range(nd):
-            diag[e] = math.nan
-        rc = _call_step(fa[FA_STEP], fa[FA_INST], obs.ctypes.data, n_obs, tau.ctypes.data, na,
-                        diag.ctypes.data, nd)  # fmt: skip
-        if rc != 0:
-            ic[IC_CODE], ic[IC_TICK] = rc, i
-            status = ST_CTRL_CODE
-            break
-        bad = False
-        for m in range(na):
-            if not math.isfinite(tau[m]):
-                bad = True
-        if bad:
-            ic[IC_TICK] = i
-            status = ST_CTRL_NONFINITE
-            break
-        # -- advance (MujocoPlant.advance): clip_and_count, peaks, ring --
-        for m in range(na):
-            a = abs(tau[m])
-            if a > stats[CMD + m]:
-                stats[CMD + m] = a
-            v = tau[m]
-            if a > lim[m]:
-                stats[SAT + m] += 1.0
-                v = lim[m] if v > lim[m] else -lim[m]
-            tau_app[m] = v
-        for m in range(na):
-            a = abs(tau_app[m])
-            if a > stats[m]:
-                stats[m] = a
-        stats[7] += 1.0
-        for m in range(na):
-            ring[i % R, m] = tau_app[m]
-            tick_cmd[i, m] = tau[m]
-        for e in range(nd):
-            tick_diag[i, e] = diag[e]
-        ai = ic[IC_ACTIVE]
-        active = ai >= 0 and diag[ai] == diag[ai] and diag[ai] != 0.0
-        stop = min((i + 1) * D, n_steps + 1)
-        failed = False
-        while k < stop:
-            last = k == n_steps
-            j = max(0, (k - L) // D) % R
+                q_true[a] = qpos[jq[a]]
+                dq_true[a] = qvel[jv[a]]
+            measure_joints(i, q_true, dq_true, sp, sst, jnoise, q_meas, dq_meas)
+            wrist_reading(sens, sadr6, wnoise[i], wrench)
+            obs[0] = float(i)
+            obs[1] = i * period
+            for a in range(nj):
+                obs[2 + a] = q_meas[a]
+                obs[o_dq + a] = dq_meas[a]
+            for a in range(6):
+                obs[o_w + a] = wrench[a]
             for m in range(na):
-                ctrl[act[m]] = ring[j, m]
-            if k % every == 0 or last:
-                split = integ != INTEG_NONE and not last
-                if split:
-                    _call_md(fa[FA_CHECKPOS], m_addr, d_addr)
-                    _call_md(fa[FA_CHECKVEL], m_addr, d_addr)
-                _call_md(fa[FA_FORWARD], m_addr, d_addr)
-                s_t[nsamp] = now[0]
-                _copy_sample(nsamp, qpos, qvel, sens, site_xpos, site_xmat, ctrl, qadr, vadr,
-                             sadr, sid, act, s_q, s_dq, s_sens, s_xpos, s_xmat, s_ctrl, law_row,
-                             s_law)  # fmt: skip
-                s_f0[nsamp] = judge_force(sens, *jargs)
-                nsamp += 1
-                if last:
-                    k += 1
-                    break
-                if split:
-                    _call_md(fa[FA_CHECKACC], m_addr, d_addr)
-                    if integ == INTEG_RK4:
-                        _call_mdi(fa[FA_INTEGRATE], m_addr, d_addr, 4)
+                obs[o_tau + m] = ctrl[act[m]] if k else 0.0
+            if ic[IC_PRIV] != 0:
+                for a in range(nj):
+                    obs[o_tau + na + a] = q_true[a]
+                    obs[o_tau + na + nj + a] = dq_true[a]
+            # -- the controller (CSupplier.step) --
+            for m in range(na):
+                tau[m] = math.nan
+            for e in range(nd):
+                diag[e] = math.nan
+            rc = _call_step(fa[FA_STEP], fa[FA_INST], obs.ctypes.data, n_obs, tau.ctypes.data, na,
+                            diag.ctypes.data, nd)  # fmt: skip
+            if rc != 0:
+                ic[IC_CODE], ic[IC_TICK] = rc, i
+                status = ST_CTRL_CODE
+                break
+            bad = False
+            for m in range(na):
+                if not math.isfinite(tau[m]):
+                    bad = True
+            if bad:
+                ic[IC_TICK] = i
+                status = ST_CTRL_NONFINITE
+                break
+            # -- advance (MujocoPlant.advance): clip_and_count, peaks, ring --
+            for m in range(na):
+                a = abs(tau[m])
+                if a > stats[CMD + m]:
+                    stats[CMD + m] = a
+                v = tau[m]
+                if a > lim[m]:
+                    stats[SAT + m] += 1.0
+                    v = lim[m] if v > lim[m] else -lim[m]
+                tau_app[m] = v
+            for m in range(na):
+                a = abs(tau_app[m])
+                if a > stats[m]:
+                    stats[m] = a
+            stats[7] += 1.0
+            for m in range(na):
+                ring[i % R, m] = tau_app[m]
+                tick_cmd[i, m] = tau[m]
+            for e in range(nd):
+                tick_diag[i, e] = diag[e]
+            ai = ic[IC_ACTIVE]
+            active = ai >= 0 and diag[ai] == diag[ai] and diag[ai] != 0.0
+            stop = min((i + 1) * D, n_steps + 1)
+            failed = False
+            while k < stop:
+                last = k == n_steps
+                j = max(0, (k - L) // D) % R
+                for m in range(na):
+                    ctrl[act[m]] = ring[j, m]
+                if k % every == 0 or last:
+                    split = integ != INTEG_NONE and not last
+                    if split:
+                        _call_md(fa[FA_CHECKPOS], m_addr, d_addr)
+                        _call_md(fa[FA_CHECKVEL], m_addr, d_addr)
+                    _call_md(fa[FA_FORWARD], m_addr, d_addr)
+                    s_t[nsamp] = now[0]
+                    _copy_sample(nsamp, qpos, qvel, sens, site_xpos, site_xmat, ctrl, qadr, vadr,
+                                 sadr, sid, act, s_q, s_dq, s_sens, s_xpos, s_xmat, s_ctrl, law_row,
+                                 s_law)  # fmt: skip
+                    s_f0[nsamp] = judge_force(sens, *jargs)
+                    nsamp += 1
+                    if last:
+                        k += 1
+                        break
+                    if split:
+                        _call_md(fa[FA_CHECKACC], m_addr, d_addr)
+                        if integ == INTEG_RK4:
+                            _call_mdi(fa[FA_INTEGRATE], m_addr, d_addr, 4)
+                        else:
+                            _call_md(fa[FA_INTEGRATE], m_addr, d_addr)
                     else:
-                        _call_md(fa[FA_INTEGRATE], m_addr, d_addr)
+                        _call_md(fa[FA_MJSTEP], m_addr, d_addr)
                 else:
                     _call_md(fa[FA_MJSTEP], m_addr, d_addr)
-            else:
-                _call_md(fa[FA_MJSTEP], m_addr, d_addr)
-            k += 1
-            f = abs(judge_force(sens, *jargs))
-            if f > fpeak and math.isfinite(f):
-                fpeak = f
-            code = step_verdict(now[0], qpos, qvel, warn, qadr_arr, limit, mp, mwin, mst, active)
-            if code != CHECK_OK and code != CHECK_ASC:
-                ic[IC_CODE] = code
-                failed = True
+                k += 1
+                f = abs(judge_force(sens, *jargs))
+                if f > fpeak and math.isfinite(f):
+                    fpeak = f
+                code = step_verdict(now[0], qpos, qvel, warn, qadr_arr, limit, mp, mwin, mst,
+                                    active)  # fmt: skip
+                if code != CHECK_OK and code != CHECK_ASC:
+                    ic[IC_CODE] = code
+                    failed = True
+                    break
+            if failed:
+                status = ST_PLANT
                 break
-        if failed:
-            status = ST_PLANT
-            break
-    ic[IC_K], ic[IC_NSAMP] = k, nsamp
-    fpk[0] = fpeak
-    return status
+        ic[IC_K], ic[IC_NSAMP] = k, nsamp
+        fpk[0] = fpeak
+        return status
+
+    return _native_loop
 
 
 judge_force = cr.judge_force
@@ -316,10 +328,27 @@ def _run_lock():
     return lock if lock is not None else contextlib.nullcontext()
 
 
+def _dependency_hash() -> int:
+    """A nonzero int from the sources of the compiled functions the loop calls."""
+    import hashlib
+    import inspect
+
+    from controller.compiled import fast, monitor
+    from controller.realtime import sensors
+
+    funcs = (sensors.measure_joints, cr.wrist_reading, cr.judge_force, monitor.step_verdict,
+             monitor.monitor_step, monitor.passive_sine, monitor._point, monitor.covered,
+             monitor._wrap, fast.state_check, _copy_sample)  # fmt: skip
+    h = hashlib.sha256()
+    for f in funcs:
+        h.update(inspect.getsource(getattr(f, "py_func", f)).encode())
+    return int(h.hexdigest()[:15], 16) | 1
+
+
 def _build():
     global _loop
     if _loop is None and AVAILABLE:
-        _loop = _jit(_native_loop)
+        _loop = _jit(_make_loop(_dependency_hash()))
     return _loop
 
 

@@ -28,6 +28,14 @@ of the plant (MujocoPlant's message). Errors inside MuJoCo (``mju_error``, a bro
 are not expected on the testbed's models; the bindings turn them into exceptions, here they
 would abort the process.
 
+As MujocoPlant.advance, each call of the loop holds simulate's ``_RUN_LOCK``, clears
+``mjcb_control`` and routes MuJoCo's warnings into the plant's list (the hook is a Python
+function; the compiled loop runs without the GIL and MuJoCo's trampoline takes it).
+
+Coupling: the loop mirrors MujocoPlant.observe/advance and drive line by line; a change
+there must be made here too (the bit-for-bit test fails until it is). Its numba cache is keyed
+by the sources of the compiled functions it calls (:func:`_make_loop`).
+
 Where the native path is unavailable (no numba, no libmujoco found, mjData.time's offset
 not found) :func:`run_c_native` falls back to :func:`run_contract` (the Python loop).
 """

@@ -14,7 +14,15 @@ __all__ = [
     "SimulationError",
     "ControllerError",
     "ControllerLoadError",
+    "EnvironmentProblem",
+    "environment_line",
+    "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_ENVIRONMENT",
 ]
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_ENVIRONMENT = 0, 1, 2, 3
+"""The exit statuses of every command (docs/errors.md): 0 ok; 1 a run did not complete or a
+check failed; 2 bad input; 3 the environment failed (a full disk, a read-only or vanished
+output folder); 128 + N after signal N (130 SIGINT, 143 SIGTERM)."""
 
 
 class TestbedError(Exception):
@@ -52,6 +60,17 @@ class SimulationError(TestbedError):
 class ControllerError(TestbedError):
     """A user controller misbehaved during a run (wrong output, NaN, an exception in step,
     no answer in time, a crash). The run records it as its error; a study goes on."""
+
+
+class EnvironmentProblem(TestbedError):
+    """The machine, not the input, stopped the work: a full disk, an output folder that is
+    read-only or vanished. Exit status 3; the complete runs of a study are kept."""
+
+
+def environment_line(exc: OSError) -> str:
+    """One line for an OSError of the environment: the path and the cause."""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"{where}{exc.strerror or exc}"
 
 
 class ControllerLoadError(TestbedError):

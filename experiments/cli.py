@@ -29,7 +29,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from controller.errors import TestbedError
+from controller.errors import (
+    EXIT_BAD_INPUT,
+    EXIT_ENVIRONMENT,
+    EnvironmentProblem,
+    TestbedError,
+    environment_line,
+)
 from experiments.commands.asc import add_asc_parser
 from experiments.commands.bench import add_bench_parser
 from experiments.commands.compare import add_compare_parser
@@ -93,7 +99,8 @@ def _interrupted_line(args: argparse.Namespace, argv: list[str], signum: int) ->
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Parse, dispatch, map errors to exit codes: 2 for bad input (one ``error:`` line),
+    """Parse, dispatch, map errors to exit codes (controller.errors.EXIT_*): 2 for bad input
+    (one ``error:`` line), 3 for the environment (a full disk, a read-only or vanished folder),
     128 + signal for SIGINT (130) and SIGTERM (143), after the study engine has stopped its
     workers (experiments/commands/study.py)."""
     import signal
@@ -109,13 +116,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Interrupted as exc:
         print(_interrupted_line(args, argv, exc.signum), file=sys.stderr)
         return 128 + exc.signum
+    except EnvironmentProblem as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     except TestbedError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:  # e.g. an output folder that cannot be written
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    except OSError as exc:  # a full disk, a read-only or vanished output folder
+        print(f"error: {environment_line(exc)}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     except KeyboardInterrupt:
         print(_interrupted_line(args, argv, signal.SIGINT), file=sys.stderr)
         return 130

@@ -107,6 +107,12 @@ def run_one(spec: RunSpec, root: str, record: bool = True, video: bool = False) 
     except TestbedError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         return {"name": spec.name, "summary": None, "error": str(exc)}
+    except OSError as exc:  # the environment: a full disk, a read-only or vanished folder
+        shutil.rmtree(tmp, ignore_errors=True)
+        from controller.errors import environment_line
+
+        return {"name": spec.name, "summary": None, "error": environment_line(exc),
+                "environment": True}  # fmt: skip
     except Exception as exc:  # noqa: BLE001 - a bug must not stop the other runs
         shutil.rmtree(tmp, ignore_errors=True)
         tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
@@ -424,6 +430,13 @@ def execute(
     bar = Progress(len(specs), desc, enabled=progress, initial=len(specs) - len(todo))
 
     def done(i: int, res: dict) -> None:
+        if res.get("environment"):  # every other run would fail alike: stop the study
+            from controller.errors import EnvironmentProblem
+
+            raise EnvironmentProblem(
+                f"{res['error']} (run {res['name']}); the complete runs in {root} are kept: "
+                "free the space or fix the folder and start the same command again"
+            )
         results[i] = res
         good = ok(res)
         bar.update(1, failed=not good, note=f"{res['name']}: {'ok' if good else 'FAILED'}")

@@ -6,6 +6,7 @@ file is complete, so an interrupted write never leaves a folder that looks like 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
@@ -21,7 +22,7 @@ from controller.scenario import scenario_to_toml
 __all__ = [
     "write_run", "write_outputs", "atomic_write", "check_out_dir", "read_text",
     "write_rows_csv", "provenance",
-    "write_json", "read_summary",
+    "write_json", "json_bytes", "read_summary",
 ]
 
 
@@ -29,8 +30,8 @@ def _fmt(v: float) -> str:
     return repr(float(v)) if np.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
 
 
-def write_json(path: Path, data: object) -> None:
-    """JSON with sorted-free stable layout, non-finite floats as strings."""
+def json_bytes(data: object) -> bytes:
+    """The bytes :func:`write_json` writes (stable layout, non-finite floats as strings)."""
 
     def clean(x):
         if isinstance(x, float) and not np.isfinite(x):
@@ -43,7 +44,12 @@ def write_json(path: Path, data: object) -> None:
             return clean(x.item())
         return x
 
-    path.write_text(json.dumps(clean(data), indent=2) + "\n")
+    return (json.dumps(clean(data), indent=2) + "\n").encode()
+
+
+def write_json(path: Path, data: object) -> None:
+    """JSON with sorted-free stable layout, non-finite floats as strings, atomically."""
+    atomic_write(Path(path), json_bytes(data))
 
 
 def read_summary(folder: Path) -> dict:
@@ -134,7 +140,7 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-_atomic = atomic_write
+
 
 
 def _cell(v: object) -> str:
@@ -160,7 +166,7 @@ def write_rows_csv(path: Path, rows: list[dict], columns: list[str]) -> None:
     w.writeheader()
     for r in rows:
         w.writerow({k: _cell(r.get(k)) for k in columns})
-    _atomic(Path(path), buf.getvalue().encode())
+    atomic_write(Path(path), buf.getvalue().encode())
 
 
 def read_text(path: Path | str, what: str) -> str:
@@ -209,17 +215,22 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
     tmp = out / f".timeseries.csv.tmp-{os.getpid()}"
-    write_csv(tmp, result.columns())
-    os.replace(tmp, out / "timeseries.csv")
-    _atomic(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
+    try:
+        write_csv(tmp, result.columns())
+        os.replace(tmp, out / "timeseries.csv")
+    except OSError as exc:  # pyarrow's errors name no file
+        tmp.unlink(missing_ok=True)
+        if exc.filename:
+            raise
+        raise OSError(exc.errno, exc.strerror or str(exc), str(out / "timeseries.csv")) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    atomic_write(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
     for name, data in {**result.files, **(extra_files or {})}.items():
-        _atomic(out / name, data)
-    tmp = out / f".provenance.json.tmp-{os.getpid()}"
-    write_json(tmp, provenance(result.scenario))
-    os.replace(tmp, out / "provenance.json")
-    tmp = out / f".summary.json.tmp-{os.getpid()}"
-    write_json(tmp, result.summary())
-    os.replace(tmp, out / "summary.json")
+        atomic_write(out / name, data)
+    atomic_write(out / "provenance.json", json_bytes(provenance(result.scenario)))
+    atomic_write(out / "summary.json", json_bytes(result.summary()))
     return out
 
 
@@ -242,17 +253,36 @@ def write_outputs(
         name: the recording's name in the viewer (default: the folder's name).
     """
     out = Path(out)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
-    if record:
-        from experiments.output.record import RECORDING_NAME, write_recording
+    written: list[Path] = []
+    try:
+        if record:
+            from experiments.output.record import RECORDING_NAME, write_recording
 
-        props = properties if properties is not None else {
-            "method": result.scenario.control.method, "actuated": result.actuation.name,
-        }  # fmt: skip
-        write_recording(result, out / RECORDING_NAME, props, recording_name=name)
-    if video:
-        from experiments.output.video import VIDEO_NAME, write_video
+            props = properties if properties is not None else {
+                "method": result.scenario.control.method, "actuated": result.actuation.name,
+            }  # fmt: skip
+            written.append(out / RECORDING_NAME)
+            write_recording(result, out / RECORDING_NAME, props, recording_name=name)
+        if video:
+            from experiments.output.video import VIDEO_NAME, write_video
 
-        write_video(result, out / VIDEO_NAME)
-    return write_run(result, out)
+            written.append(out / VIDEO_NAME)
+            write_video(result, out / VIDEO_NAME)
+        return write_run(result, out)
+    except BaseException:
+        # a full disk or a vanished folder: nothing of this run is left (no summary.json is
+        # ever written before the rest, so no half-written folder looks like a result)
+        names = ["timeseries.csv", "scenario.toml", "provenance.json", *result.files]
+        for p in [*written, *(out / n for n in names)]:
+            with contextlib.suppress(OSError):
+                p.unlink(missing_ok=True)
+        for p in out.glob(".*.tmp-*") if out.is_dir() else ():
+            with contextlib.suppress(OSError):
+                p.unlink()
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise

@@ -42,6 +42,7 @@ coordinates (y up); ``scene/world`` carries a static transform that flips y, bec
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import uuid
@@ -149,11 +150,38 @@ def write_recording(
         rec.flush()
         rec.disconnect()
         os.replace(tmp, path)
+    except RuntimeError as exc:  # rerun's writer thread died (a full disk, a vanished folder)
+        with contextlib.suppress(Exception):
+            rec.disconnect()
+        tmp.unlink(missing_ok=True)
+        raise _writer_failure(path, exc) from None
     except BaseException:
         rec.disconnect()
         tmp.unlink(missing_ok=True)
         raise
     return path
+
+
+def _writer_failure(path: Path, exc: Exception) -> OSError:
+    """The OSError behind a failed rerun file writer: no space, no folder, or no permission
+    (rerun reports them all as "File-writer thread shut down prematurely")."""
+    import errno
+    import shutil
+
+    folder = path.parent
+    if not folder.is_dir():
+        return OSError(errno.ENOENT, "the output folder vanished while the recording was "
+                       "written", str(folder))  # fmt: skip
+    if not os.access(folder, os.W_OK):
+        return OSError(errno.EACCES, "the output folder is not writable", str(folder))
+    try:
+        free = shutil.disk_usage(folder).free
+    except OSError:
+        free = 0
+    if free < 16 << 20:
+        return OSError(errno.ENOSPC, f"No space left on device ({free} bytes free; the rerun "
+                       "recording could not be written)", str(path))  # fmt: skip
+    return OSError(errno.EIO, f"the rerun recording writer failed: {exc}", str(path))
 
 
 # --- series -----------------------------------------------------------------------------

@@ -90,7 +90,8 @@ def test_full_disk_in_a_study_keeps_the_complete_runs(tmp_path, monkeypatch, cap
     assert code == 3 and len(err) == 1
     assert "No space left on device" in err[0] and "the complete runs in" in err[0]
     kept = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
-    assert kept == ["F0star_50__control.kp_1"]  # complete, kept; kp_2 left nothing; kp_3 not started
+    # complete, kept; kp_2 left nothing; kp_3 not started
+    assert kept == ["F0star_50__control.kp_1"]
     assert (out / "F0star_50__control.kp_1" / "summary.json").is_file()
     assert not list(out.glob(".*.tmp-*"))
     monkeypatch.setattr(folders, "atomic_write", real)
@@ -140,7 +141,8 @@ def test_real_tiny_and_read_only_file_systems(tmp_path):
             assert _leftovers(point) == []
         subprocess.run(["mount", "-o", "remount,ro", str(point)], check=True)
         p = subprocess.run([sys.executable, "-m", "experiments.cli", "run", "--out",
-                            str(point / "run"), *SHORT], capture_output=True, text=True)  # fmt: skip
+                            str(point / "run"), *SHORT],
+                           capture_output=True, text=True)  # fmt: skip
         assert p.returncode in (2, 3), p.stderr  # refused before the run, or at the write
         assert p.stderr.startswith("error: ") and p.stderr.count("\n") == 1
         assert "writable" in p.stderr or "Read-only file system" in p.stderr

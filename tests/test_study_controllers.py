@@ -137,3 +137,28 @@ def test_compare_and_robustness_take_controllers(tmp_path, pd_file):
     for a, b in zip(sorted(mine, key=lambda r: r["sample"]),
                     sorted(paper, key=lambda r: r["sample"]), strict=True):
         assert a["plant.m3"] == b["plant.m3"] and a["plant.m1"] == b["plant.m1"]
+
+
+def test_dead_dask_worker_costs_one_run(tmp_path, pd_file):
+    """On a Dask LocalCluster a worker killed by its run (SIGKILL) is restarted by its nanny;
+    after the scheduler's allowed-failures the task ends as KilledWorker: that run is
+    recorded as failed and the others complete."""
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    flag = tmp_path / "kill"
+    flag.write_text("1")
+    sw = _sweep(tmp_path, pd_file, flag)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=None,
+                                      host="127.0.0.1") as cluster:  # fmt: skip
+            out = tmp_path / "out"
+            p = _run(["sweep", str(sw), "--out", str(out), "--scheduler",
+                      cluster.scheduler_address, "--no-record", "--no-figures",
+                      "--quiet"])  # fmt: skip
+    assert p.returncode == 1, p.stdout + p.stderr
+    rows = {r["name"]: r for r in csv.DictReader((out / "sweep.csv").open())}
+    dead = [n for n in rows if "kp_2" in n]
+    assert len(dead) == 1 and rows[dead[0]]["error"].startswith("worker died: KilledWorker")
+    assert all(rows[n]["completed"] == "true" for n in rows if n not in dead)

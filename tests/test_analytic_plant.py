@@ -17,6 +17,7 @@ import pytest
 
 from controller.actuation import ActuationSet
 from controller.compiled.fast import FastLaw
+from controller.contract import Observation
 from controller.dynamics import bias, constraint_bias, constraint_jacobian, mass_matrix
 from controller.errors import ControllerLoadError, ScenarioError
 from controller.internal_force import force_direction
@@ -26,13 +27,14 @@ from controller.params import JOINTS
 from controller.planner import simulate
 from controller.reduced import forward_dynamics
 from controller.scenario import load_scenario
+from experiments.plugins.base import open_controller
 from experiments.sim.analytic_plant import (
     AnalyticPlant,
     accelerations,
     run_analytic,
     wrist_lambda,
 )
-from experiments.sim.contract_run import run_contract
+from experiments.sim.contract_run import drive, run_contract
 from experiments.sim.simulate import run_mujoco
 from tests.conftest import random_states
 
@@ -89,6 +91,8 @@ def paper_adapter(scenario, compiled=True):
     tests/test_fast.py, for the tests' time budget)."""
 
     class Paper:
+        diagnostics = ("active",)
+
         def __init__(self, spec):
             self.law = ASCLaw(scenario)
 
@@ -97,7 +101,8 @@ def paper_adapter(scenario, compiled=True):
             self.f = FastLaw(self.law).evaluate if compiled else self.law.evaluate
 
         def step(self, obs):
-            return self.f(obs.t, obs.q[3:6], obs.dq[3:6]).tau
+            out = self.f(obs.t, obs.q[3:6], obs.dq[3:6])
+            return out.tau, {"active": float(out.in_window)}
 
     return Paper
 
@@ -327,6 +332,8 @@ def test_paper_law_on_a_clock_matches_mujoco_builtin():
     assert abs(sa["max_abs_F0_N"] - sm["max_abs_F0_N"]) < 1e-3
     (ca,), (cm,) = sa["asc_crossings"], sm["asc_crossings"]
     assert abs(ca["t_s"] - cm["t_s"]) < 1e-4
+    assert ca["covered"] and cm["covered"]  # by the adapter's "active" diagnostic
+    np.testing.assert_array_equal(ra.in_window, rm.in_window)
     assert sa["completed"] and sa["asc_monitored_set"] == "L1-L2-R1"
 
 
@@ -497,3 +504,17 @@ def test_controller_file_runs(tmp_path):
                  " return np.zeros(self.n)\n")  # fmt: skip
     r = run_analytic(scn(f"control.controller={f}:C", "control.rate_hz=1000"), t_end=0.05)
     assert r.completed and r.summary()["controller"].endswith("ctl.py:C")
+
+
+def test_drive_runs_the_plant_unchanged_and_observes_after_the_end():
+    """contract_run.drive on an AnalyticPlant with a PythonSupplier (what run_analytic does);
+    afterwards (a Gymnasium env's last observation) the last tick's reading."""
+    s = scn("control.rate_hz=500", "control.privileged=true")
+    plant = AnalyticPlant(s, t_end=0.02)
+    sup = open_controller(s, plant.spec, PD)
+    r = drive(plant, sup)
+    assert r.completed and plant.done and plant.steps_done == 20
+    assert plant.time == pytest.approx(0.02)
+    obs = Observation.from_array(plant.observe(), plant.spec)
+    assert obs.tick == 10 and obs.t == pytest.approx(0.02)
+    np.testing.assert_allclose(obs.q_true, r.q[-1, :6], atol=1e-15)

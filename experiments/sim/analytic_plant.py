@@ -260,10 +260,12 @@ def observe_kernel(i, t, p, y, tau, act, damp, arm, buf, wk, lam, jq, q_true, dq
 
 
 def plant_steps(k, stop, n_steps, every, h, p, act, damp, arm, ring, L, D, y, j_to, j_from,
-                mp, mwin, mst, qadr, warn, buf, wk, tau, lam, yt, kk,
+                mp, mwin, mst, active, qadr, warn, buf, wk, tau, lam, yt, kk,
                 s_t, s_q, s_dq, s_tau, s_lam, s_f0, io):  # fmt: skip
     """Advance the plant from step k to step stop (module steps 2-3), sampling the states at
-    k % every == 0 and the last one (k = n_steps, which is sampled, not stepped).
+    k % every == 0 and the last one (k = n_steps, which is sampled, not stepped). active:
+    the controller's own "active" diagnostic of the tick, which marks an ASC crossing of
+    these steps as covered (information only).
 
     io (float64): [0] the step reached, [1] the number of samples, [2] the peak |F0|, [3]
     the time of a failure, s; y holds the state reached, yt[0:6] the state where arm L could
@@ -356,7 +358,7 @@ def plant_steps(k, stop, n_steps, every, h, p, act, damp, arm, ring, L, D, y, j_
             io[3] = t
             break
         v = step_verdict(t, buf[BUF_Q:BUF_Q + 9], buf[BUF_DQ:BUF_DQ + 9], warn, qadr,
-                         WORKSPACE_LIMIT_M, mp, mwin, mst, False)  # fmt: skip
+                         WORKSPACE_LIMIT_M, mp, mwin, mst, active)  # fmt: skip
         if v != CHECK_OK and v != CHECK_ASC:
             code = v
             io[3] = t
@@ -555,6 +557,10 @@ class AnalyticPlant:
         self.s_t, self.s_f0 = np.zeros(m), np.zeros(m)
         self.s_q, self.s_dq = np.zeros((m, 9)), np.zeros((m, 9))
         self.s_tau, self.s_lam = np.zeros((m, self.na)), np.zeros((m, 6))
+        self.active_index: int | None = None
+        """The controller's "active" diagnostic (its index; set by drive), which marks a
+        crossing as covered (information, not a verdict: crossing an ASC never fails a user
+        controller)."""
         if _chain(self.p, *self.y, 0.0, 0.0, 0.0, self.buf) != 0:
             self.error = self._chain_error(0.0, self.y)
             return
@@ -583,8 +589,9 @@ class AnalyticPlant:
         self.error = message
 
     def observe(self) -> np.ndarray:
-        """The flat observation of the current tick (a view, valid until the next call)."""
-        i = self.k // self.D
+        """The flat observation of the current tick (a view, valid until the next call;
+        after the motion's end, a Gymnasium env's last observation, the last tick's)."""
+        i = min(self.k // self.D, self.n_ticks - 1)
         if observe_kernel(i, i * self.spec.period_s, self.p, self.y, self.tau, self.act,
                           self.damp, self.arm, self.buf, self.wk, self.lam, self.jq,
                           self.q_true, self.dq_true, self.sp, self.sst, self.jnoise,
@@ -602,11 +609,15 @@ class AnalyticPlant:
                       self.tick_cmd)  # fmt: skip
         if diag is not None and diag.size:
             self.tick_diag[i] = diag
+        ai = self.active_index
+        active = bool(ai is not None and diag is not None and diag[ai] == diag[ai]
+                      and diag[ai] != 0.0)  # fmt: skip
         stop = min((i + 1) * self.D, self.n_steps + 1)
         mon = self.mon
         code = plant_steps(self.k, stop, self.n_steps, self.every, self.h, self.p, self.act,
                            self.damp, self.arm, self.ring, self.L, self.D, self.y, self.j_to,
-                           self.j_from, mon.params, mon.win, mon.state, self.qadr, self.warn,
+                           self.j_from, mon.params, mon.win, mon.state, active, self.qadr,
+                           self.warn,
                            self.buf, self.wk, self.tau, self.lam, self.yt, self.kk, self.s_t,
                            self.s_q, self.s_dq, self.s_tau, self.s_lam, self.s_f0,
                            self.io)  # fmt: skip

@@ -387,6 +387,21 @@ SECTIONS = tuple(_SECTIONS)
 """The scenario file's sections, in order."""
 
 
+def did_you_mean(word: str, options, section: str | None = None) -> str:
+    """' (did you mean X?)' for the closest of options, or '' (difflib, cutoff 0.6); with
+    section, the keys of other sections are searched too ('... [plant] m3?')."""
+    import difflib
+
+    hit = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    if hit:
+        return f" (did you mean {hit[0]!r}?)"
+    if section is not None:
+        for other, keys in _CONVERTERS.items():
+            if other != section and word in keys:
+                return f" (it is a key of [{other}])"
+    return ""
+
+
 def parse_override(text: str) -> tuple[str, str, Any]:
     """``section.key=value`` → (section, key, value); value in TOML syntax, else a bare string."""
     if "=" not in text or "." not in text.split("=", 1)[0]:
@@ -394,6 +409,12 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     name, raw = text.split("=", 1)
     section, key = name.strip().split(".", 1)
     raw = raw.strip()
+    if raw.startswith(("[", "{")) and raw.count("[") + raw.count("{") > raw.count("]") + \
+            raw.count("}"):
+        raise ScenarioError(
+            f"--set {text!r}: an unfinished list; the shell split it at a space: quote the "
+            f"whole option, --set '{name.strip()}=[...]'"
+        )
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
@@ -425,7 +446,8 @@ def load_scenario(
         for section, body in data.items():
             if section not in _SECTIONS:
                 raise ScenarioError(
-                    f"{source}: unknown section [{section}]; sections are "
+                    f"{source}: unknown section [{section}]{did_you_mean(section, _SECTIONS)}; "
+                    "sections are "
                     + ", ".join(f"[{s}]" for s in _SECTIONS)
                 )
             if not isinstance(body, dict):
@@ -438,7 +460,8 @@ def load_scenario(
     for ov in overrides:
         section, key, value = parse_override(ov)
         if section not in _SECTIONS:
-            raise ScenarioError(f"--set {ov}: unknown section [{section}]")
+            raise ScenarioError(f"--set {ov}: unknown section [{section}]"
+                                f"{did_you_mean(section, _SECTIONS)}")  # fmt: skip
         if section == "control" and key.startswith("params."):
             table = raw.setdefault(section, {}).get("params", {})
             table = dict(table) if isinstance(table, dict) else {}
@@ -483,7 +506,8 @@ def _resolve_controller_path(scn: Scenario, source: str, given) -> Scenario:
 def _check_key(source: str, section: str, key: str) -> None:
     if key not in _CONVERTERS[section]:
         raise ScenarioError(
-            f"{source}: unknown key {key!r} in [{section}]; keys are "
+            f"{source}: unknown key {key!r} in [{section}]"
+            f"{did_you_mean(key, _CONVERTERS[section], section)}; keys are "
             + ", ".join(_CONVERTERS[section])
         )
 

@@ -38,6 +38,7 @@ from controller.errors import (
 )
 from experiments.commands.asc import add_asc_parser
 from experiments.commands.bench import add_bench_parser
+from experiments.commands.build_controller import add_build_controller_parser
 from experiments.commands.compare import add_compare_parser
 from experiments.commands.maps import add_map_parser
 from experiments.commands.new_controller import add_new_controller_parser
@@ -53,7 +54,7 @@ __all__ = ["main", "build_parser"]
 COMMANDS = (
     add_plan_parser, add_run_parser, add_asc_parser, add_sweep_parser, add_reproduce_parser,
     add_view_parser, add_bench_parser, add_compare_parser, add_robustness_parser,
-    add_sets_parser, add_map_parser, add_new_controller_parser,
+    add_sets_parser, add_map_parser, add_new_controller_parser, add_build_controller_parser,
 )
 """The subcommands, in the order of the help text."""
 
@@ -67,10 +68,24 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line (also the source of docs/cli.md)."""
     p = _Parser(prog="asc-testbed", description=__doc__.split("\n\n")[0])
+    p.add_argument("--version", action="version", version=f"asc-testbed {_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for add in COMMANDS:
         add(sub)
+    for sp in sub.choices.values():  # -q/--quiet on every command
+        if not any("--quiet" in a.option_strings for a in sp._actions):
+            sp.add_argument("-q", "--quiet", action="store_true",
+                            help="no progress lines or notes (errors and results only)")  # fmt: skip
     return p
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("asc-testbed")
+    except PackageNotFoundError:
+        return "unknown"
 
 
 class Interrupted(KeyboardInterrupt):
@@ -116,6 +131,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Interrupted as exc:
         print(_interrupted_line(args, argv, exc.signum), file=sys.stderr)
         return 128 + exc.signum
+    except BrokenPipeError:  # the reader went away (| head): stop quietly, as cat does
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except EnvironmentProblem as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_ENVIRONMENT

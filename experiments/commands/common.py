@@ -38,6 +38,13 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     if args.scenario is not None:
         from experiments.output.folders import read_text
 
+        s = str(args.scenario)
+        if not Path(s).exists() and s.rstrip().endswith(("]", "}")) and args.set:
+            raise ScenarioError(
+                f"{s}: no such scenario file; it looks like the end of a list that the shell "
+                f"split off an --set at a space: quote the whole option, e.g. "
+                f"--set 'control.window=[2.7, 3.4]'"
+            )
         text = read_text(args.scenario, "scenario")
         source = str(Path(args.scenario))
     return load_scenario(text, source, args.set or [])
@@ -65,7 +72,7 @@ def add_exec_args(p: argparse.ArgumentParser, max_runs: bool = True) -> None:
     p.add_argument("--retry-failed", action="store_true",
                    help="run again the runs that failed or whose worker died (default: kept "
                    "as results)")  # fmt: skip
-    p.add_argument("--quiet", action="store_true",
+    p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress (a bar on a terminal, else a line every 10 s)")
     if max_runs:
         p.add_argument("--max-runs", type=int, default=MAX_RUNS, metavar="N",

@@ -194,8 +194,20 @@ def compare(
 
     rows, results, details = [], {}, []
     bar = Progress(len(scenarios), "compare", enabled=progress)
+    from experiments.commands.study import WorkerDied, _native_code, run_isolated
+    from experiments.commands.sweep_spec import RunSpec
+
     for m, scn in scenarios.items():
-        result = run_scenario(scn, t_end=t_end)
+        if _native_code(RunSpec(m, (), {}, scn)):  # a C library: a crash costs its row only
+            try:
+                result = run_isolated(scn, t_end)
+            except WorkerDied as exc:
+                rows.append(_dead_row(m, str(exc)))
+                details.append({**rows[-1], "error": str(exc)})
+                bar.update(1, failed=True, note=f"{m}: {exc}")
+                continue
+        else:
+            result = run_scenario(scn, t_end=t_end)
         props = {"method": m, "actuated": result.actuation.name}
         write_outputs(result, out / m, record=record, properties=props, name=m, video=video)
         results[m] = result
@@ -210,11 +222,19 @@ def compare(
     if record:
         from experiments.output.overlay import write_overlay
 
-        write_overlay([(m, out / m) for m in scenarios], out / "compare.rrd", title="compare",
+        write_overlay([(m, out / m) for m in results], out / "compare.rrd", title="compare",
                       F0_ref=base.control.F0_max, kind="compare")  # fmt: skip
     write_json(out / "compare.json", {"rows": details, "skipped": skipped})
     write_figure(results, out / "compare.png")
     return rows, results, skipped
+
+
+def _dead_row(method: str, reason: str) -> dict[str, object]:
+    """The row of a run whose process died: not completed, no numbers."""
+    nan = float("nan")
+    return {"method": method, "completed": False, "energy_J": nan, "max_abs_torque_Nm": nan,
+            "max_path_deviation_m": nan, "rms_path_deviation_m": nan, "max_abs_F0_N": nan,
+            "checks_passed": False, "error": reason}  # fmt: skip
 
 
 def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
@@ -262,7 +282,7 @@ def add_compare_parser(sub) -> None:
     from experiments.commands.common import add_video_args
 
     add_video_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=cmd_compare)
 
 
@@ -295,6 +315,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for m, r in results.items():
         if not r.completed:
             print(f"  {m}: not completed: {r.error}")
+    for row in rows:
+        if row["method"] not in results:
+            print(f"  {row['method']}: {row['error']}")
     for m, why in skipped.items():
         print(f"  {m}: left out: {why}")
     print(f"{out / 'compare.csv'}; figure {out / 'compare.png'}; run folders {out}/<method>/")

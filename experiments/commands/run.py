@@ -44,7 +44,7 @@ def add_run_parser(sub) -> None:
     p.add_argument("--out", required=True, help="output folder")
     add_record_args(p)
     add_video_args(p)
-    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_run)
 
 
@@ -56,7 +56,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scn = scenario_from_args(args)
     check_out_dir(args.out)
     video = prepare_video(args)
-    if not scn.ideal and not is_user_controller(scn):
+    if not scn.ideal and not is_user_controller(scn) and not args.quiet:
         print("note: plan integrates the law's own model ([system]), continuous and with the "
               "exact state; [plant], control.rate_hz, control.delay_s and [sensors] apply to "
               "MuJoCo runs (asc-testbed run)", file=sys.stderr)  # fmt: skip

@@ -177,6 +177,45 @@ def _native_code(spec: RunSpec) -> bool:
     return controller_kind(ref) == "c"
 
 
+class WorkerDied(Exception):
+    """The process that ran one run died (its reason is the message)."""
+
+
+def _isolated_main(conn, scenario, t_end) -> None:
+    _worker_init()
+    from experiments.sim.dispatch import run_scenario
+
+    try:
+        conn.send(("ok", run_scenario(scenario, t_end=t_end)))
+    except TestbedError as exc:
+        conn.send(("testbed", exc))
+
+
+def run_isolated(scenario, t_end: float | None = None):
+    """One MuJoCo run in a spawned process (a C controller's crash costs this run only).
+
+    Raises:
+        WorkerDied: the process died (message: :func:`death_reason`).
+        TestbedError: what the run raised (e.g. a controller that cannot be loaded).
+    """
+    ctx = multiprocessing.get_context("spawn")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_isolated_main, args=(child, scenario, t_end), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        kind, value = parent.recv()
+    except EOFError:
+        proc.join(timeout=10)
+        raise WorkerDied(death_reason(RunSpec("run", (), {}, scenario), proc.exitcode)) from None
+    finally:
+        parent.close()
+    proc.join(timeout=10)
+    if kind == "testbed":
+        raise value
+    return value
+
+
 def _executor_serial(todo, root, record, done, video) -> None:
     for i, spec in todo:
         done(i, run_one(spec, str(root), record, video))

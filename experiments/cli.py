@@ -75,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     for sp in sub.choices.values():  # -q/--quiet on every command
         if not any("--quiet" in a.option_strings for a in sp._actions):
             sp.add_argument("-q", "--quiet", action="store_true",
-                            help="no progress lines or notes (errors and results only)")  # fmt: skip
+                            help="no progress lines or notes (errors and results only)")
     return p
 
 

@@ -162,3 +162,66 @@ def test_dead_dask_worker_costs_one_run(tmp_path, pd_file):
     dead = [n for n in rows if "kp_2" in n]
     assert len(dead) == 1 and rows[dead[0]]["error"].startswith("worker died: KilledWorker")
     assert all(rows[n]["completed"] == "true" for n in rows if n not in dead)
+
+
+CRASH_C = r"""
+#include "asc_controller.h"
+#include <stdlib.h>
+typedef struct { int n; double crash; } c_t;
+ASC_EXPORT int asc_abi_version(void) { return ASC_ABI_VERSION; }
+ASC_EXPORT void* asc_create(const asc_spec* s, char* err, int len) {
+    c_t* c = calloc(1, sizeof(c_t));
+    c->n = s->n_actuated;
+    c->crash = asc_spec_param(s, "crash", 0.0);
+    return c;
+}
+ASC_EXPORT int asc_reset(void* p, uint64_t seed) { return 0; }
+ASC_EXPORT int asc_step(void* p, const double* obs, int n_obs, double* tau, int n_tau,
+                        double* diag, int n_diag) {
+    c_t* c = (c_t*)p;
+    if (c->crash == 1.0 && obs[0] == 20.0) { volatile int* z = NULL; *z = 1; }  /* SIGSEGV */
+    for (int m = 0; m < n_tau; m++) tau[m] = 0.0;
+    return 0;
+}
+ASC_EXPORT void asc_destroy(void* p) { free(p); }
+"""
+
+
+def test_crashing_c_controller_costs_one_run(tmp_path):
+    import shutil
+
+    if shutil.which("cc") is None:
+        pytest.skip("needs a C compiler (cc)")
+    from experiments.commands.build_controller import build_controller
+
+    src = tmp_path / "crash.c"
+    src.write_text(CRASH_C)
+    lib = build_controller(src)
+    sw = tmp_path / "sweep.toml"
+    sw.write_text(textwrap.dedent(f"""
+        [sweep]
+        F0_max = [50.0]
+        set = ["control.controller=\\"{lib}\\"", "control.rate_hz=1000",
+               "trajectory.duration=0.1"]
+        [sweep.grid]
+        "control.params.crash" = [0.0, 1.0, 2.0]
+        """))
+    out = tmp_path / "out"
+    # one worker: a C controller still runs in a worker process, so the study survives
+    p = _run(["sweep", str(sw), "--out", str(out), "--workers", "1", "--no-record",
+              "--no-figures", "--quiet"])  # fmt: skip
+    assert p.returncode == 1, p.stdout + p.stderr
+    rows = {r["name"]: r for r in csv.DictReader((out / "sweep.csv").open())}
+    bad = [n for n in rows if "crash_1" in n]
+    assert len(rows) == 3 and len(bad) == 1
+    assert rows[bad[0]]["error"] == "controller crashed: signal 11 (SIGSEGV)"
+    assert all(rows[n]["completed"] == "true" for n in rows if n not in bad)
+    # compare: the crashing controller's row, the others complete
+    p = _run(["compare", "--methods", "paper", "--controller", f"bad={lib}", "--set",
+              "control.params.crash=1", "--set", "trajectory.duration=0.1", "--set",
+              "control.rate_hz=1000", "--out", str(tmp_path / "cmp"), "--no-record",
+              "--quiet"])  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert "bad: controller crashed: signal 11 (SIGSEGV)" in p.stdout
+    rows = {r["method"]: r for r in csv.DictReader((tmp_path / "cmp" / "compare.csv").open())}
+    assert rows["paper"]["completed"] == "true" and rows["bad"]["completed"] == "false"

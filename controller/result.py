@@ -144,7 +144,8 @@ class RunResult:
     @property
     def simulator(self) -> str:
         """"mujoco" for a MuJoCo run, "analytic" for the planner."""
-        return "mujoco" if "simulator" in self.extra_summary else "analytic"
+        sim = str(self.extra_summary.get("simulator", ""))
+        return "mujoco" if sim.startswith("mujoco") else "analytic"
 
     def columns(self) -> dict[str, np.ndarray]:
         """The timeseries.csv columns, in order."""

@@ -317,6 +317,63 @@ def sweep_scaling(
     return out
 
 
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def controller_speeds(repeat: int = 1, duration: float | None = None) -> dict[str, object]:
+    """Controllers of the contract at 1 kHz on the paper scenario (RK4, 0.25 ms), each the
+    paper's law of examples/ with 2 samples recorded, over bare mj_step steps/s measured
+    beside it: the C library on the native path (built with cc into a temporary folder; None
+    without a compiler), the Python controller in the Python loop, and the ZeroMQ lockstep's
+    round trips per second (an echo client on ipc://)."""
+    from experiments.sim.contract_run import run_contract
+
+    scn = _paper_scenario(duration)
+    T = scn.trajectory.duration
+    k1 = replace(scn, control=replace(scn.control, rate_hz=1000.0))
+    law = ASCLaw(scn)
+    out: dict[str, object] = {}
+    with tempfile.TemporaryDirectory(prefix="asc-bench-c-") as tmp:
+        lib = None
+        try:
+            from experiments.commands.build_controller import build_controller
+
+            lib = build_controller(EXAMPLES / "paper-law-c" / "paper_law.c",
+                                   Path(tmp) / "libpaper_law.so", quiet=True)  # fmt: skip
+        except TestbedError as exc:
+            out["c_note"] = f"not measured: {exc}"
+        py = replace(k1, control=replace(k1.control, controller=str(
+            EXAMPLES / "paper-law-python" / "paper_law.py") + ":PaperLaw"))  # fmt: skip
+        c_rates, py_rates, bare = [], [], []
+        for _ in range(repeat):
+            bare.append(bare_steps_per_s(scn, law))
+            if lib is not None:
+                from experiments.plugins.c_native import run_c_native
+
+                cs = replace(k1, control=replace(k1.control, controller=str(lib)))
+                timing: dict[str, float] = {}
+                run_c_native(cs, record_dt=T, timing=timing)
+                c_rates.append(timing["steps"] / timing["wall_s"])
+                out["c_native"] = bool(timing.get("native", 0.0))
+            timing = {}
+            run_contract(py, record_dt=T, timing=timing)
+            py_rates.append(timing["steps"] / timing["wall_s"])
+    a = statistics.median(bare)
+    out["bare_steps_per_s"] = a
+    out["c_1khz_steps_per_s"] = statistics.median(c_rates) if c_rates else None
+    out["c_1khz_ratio"] = statistics.median(c_rates) / a if c_rates else None
+    out["python_1khz_steps_per_s"] = statistics.median(py_rates)
+    out["python_1khz_ratio"] = statistics.median(py_rates) / a
+    try:
+        from experiments.plugins.zmq_link import zmq_ticks_per_second
+
+        out["zmq_ticks_per_s"] = zmq_ticks_per_second()
+    except ImportError as exc:
+        out["zmq_ticks_per_s"] = None
+        out["zmq_note"] = f"not measured: {exc}"
+    return out
+
+
 def _stats(xs: list[float]) -> dict[str, float | None]:
     if not xs:
         return {"median": None, "min": None, "max": None}
@@ -397,6 +454,7 @@ def run_bench(
     monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
     methods = method_ratios(1 if repeat < 3 else 2, duration)
+    controllers = controller_speeds(1 if repeat < 3 else 2, duration)
     lf = [x["fraction"] for x in logs]
     e2e = [x["steps"] / x["run_wall_s"] / a_med for x in logs]
     report: dict[str, object] = {
@@ -421,6 +479,7 @@ def run_bench(
         "method_ratios": {m: v["ratio"] for m, v in methods.items()},
         "method_end_to_end_ratios": {m: v["end_to_end_ratio"] for m, v in methods.items()},
         "method_steps_per_s": methods,
+        "controllers": controllers,
         "end_to_end_ratio": statistics.median(e2e),
         "realtime_1khz_steps_per_s": khz,
         "realtime_1khz_ratio": khz / a_med,
@@ -491,6 +550,13 @@ def format_report(r: dict) -> str:
     lines.append(
         "methods, the whole run over bare: "
         + ", ".join(f"{m} {v:.3f}" for m, v in r["method_end_to_end_ratios"].items())
+    )
+    c = r["controllers"]
+    fmt = (lambda v, f: "-" if v is None else format(v, f))  # noqa: E731
+    lines.append(
+        f"controllers of the contract at 1 kHz, steps/s over bare: C (native) "
+        f"{fmt(c['c_1khz_ratio'], '.3f')}, Python {c['python_1khz_ratio']:.3f}; ZeroMQ "
+        f"lockstep {fmt(c['zmq_ticks_per_s'], ',.0f')} ticks/s"
     )
     lines.append(
         f"end to end (run with samples every 1 ms, result, run folder, recording) over bare: "

@@ -210,12 +210,11 @@ def test_a_malformed_scheduler_address_is_bad_input(tmp_path, capsys, address):
 
 
 def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path):
-    import fcntl
+    from filelock import FileLock
 
     out = tmp_path / "o"
     out.mkdir()
-    with open(out / ".study.lock", "w") as held:
-        fcntl.flock(held, fcntl.LOCK_EX)
+    with FileLock(out / ".study.lock"):  # held by another study
         f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
         r = subprocess.run(
             [sys.executable, "-m", "experiments.cli", "sweep", str(f), "--out", str(out),

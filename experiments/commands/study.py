@@ -18,7 +18,6 @@ resolved scenario (``force=True`` redoes all). A lock stops two studies on one f
 
 from __future__ import annotations
 
-import fcntl
 import multiprocessing
 import os
 import re
@@ -120,16 +119,26 @@ def run_one(spec: RunSpec, root: str, record: bool = True, video: bool = False) 
                 "error": f"internal error (not written, retried next time): {tb}"}  # fmt: skip
 
 
-def _lock(folder: Path):
-    f = open(folder / LOCK, "w")  # noqa: SIM115 - held for the study's lifetime
+class _HeldLock:
+    """The study folder's lock while the study runs (filelock: flock on POSIX, msvcrt on
+    Windows; chosen over fcntl so that the command line also starts on Windows)."""
+
+    def __init__(self, lock):
+        self.lock = lock
+
+    def close(self) -> None:
+        self.lock.release()
+
+
+def _lock(folder: Path) -> _HeldLock:
+    from filelock import FileLock, Timeout
+
+    lock = FileLock(folder / LOCK, timeout=0)
     try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        f.close()
+        lock.acquire()
+    except Timeout:
         raise TestbedError(f"{folder}: another study is writing into this folder") from None
-    f.write(f"{os.getpid()}\n")
-    f.flush()
-    return f
+    return _HeldLock(lock)
 
 
 def _clean_stale(folder: Path) -> None:

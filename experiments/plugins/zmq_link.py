@@ -33,7 +33,9 @@ from __future__ import annotations
 import collections
 import ipaddress
 import json
+import math
 import os
+import struct
 import subprocess
 import sys
 import threading
@@ -53,6 +55,9 @@ __all__ = ["ZmqSupplier", "LinkOptions", "link_options", "bind_endpoint", "hello
            "zmq_ticks_per_second", "STARTUP_S"]  # fmt: skip
 
 F8 = np.dtype("<f8")
+"""The wire's float: IEEE 754 float64, little-endian."""
+_NATIVE_F8 = sys.byteorder == "little"
+"""The simulator's float64 arrays are the wire's bytes as they are."""
 STARTUP_S = 30.0
 """The least time the hello waits for a launched process (its imports, a JIT), s; the wait
 ends at once if the process exits."""
@@ -343,26 +348,37 @@ class ZmqSupplier(Supplier):
             ControllerError: no answer in time, the launched process died, an error reply, an
                 answer of several frames that is not an error.
         """
-        sock, deadline = self._sock, time.perf_counter() + timeout
+        deadline = time.perf_counter() + timeout
         self._state = "waiting"
+        self._send(frames, deadline, what, timeout)
+        reply = self._recv(deadline, what, timeout)
+        self._state = "ready"
+        if len(reply) > 1:
+            self._refuse(reply, what)
+        return reply[0]
+
+    def _send(self, frames: list, deadline: float, what: str, timeout: float) -> None:
+        sock = self._sock
         while True:
             try:
                 if len(frames) == 1:
                     sock.send(frames[0], copy=True)
                 else:
                     sock.send_multipart(frames, copy=True)
-                break
-            except zmq.Again:
+                return
+            except zmq.Again:  # no client connected (yet, or any more)
                 self._wait_check(deadline, what, timeout, connected=False)
+
+    def _recv(self, deadline: float, what: str, timeout: float) -> list[bytes]:
         while True:
             try:
-                reply = sock.recv_multipart()
-                break
-            except zmq.Again:
+                return self._sock.recv_multipart()
+            except zmq.Again:  # CHUNK_S without an answer
                 self._wait_check(deadline, what, timeout, connected=True)
-        self._state = "ready"
-        if len(reply) == 1:
-            return reply[0]
+
+    def _refuse(self, reply: list[bytes], what: str) -> None:
+        """ControllerError for an answer of several frames: an error reply's message, else
+        malformed."""
         if reply[0] == b"error":
             msg = reply[1].decode("utf-8", errors="replace").strip()
             if len(reply) >= 3:
@@ -411,6 +427,7 @@ class ZmqSupplier(Supplier):
         self.diagnostics = tuple(names)
         self._n_reply = self.na + len(names)
         self._n_bytes = 8 * self._n_reply
+        self._unpack = struct.Struct(f"<{self._n_reply}d").unpack
 
     # -- the Supplier interface -------------------------------------------------------------
     def reset(self, seed: int) -> None:
@@ -422,23 +439,42 @@ class ZmqSupplier(Supplier):
             )
 
     def step(self, obs: np.ndarray, tau: np.ndarray, diag: np.ndarray) -> None:
-        tick = int(obs[0])
-        reply = self._exchange([obs.astype(F8, copy=False)], f"tick {tick}", self.timeout)
-        if len(reply) != self._n_bytes:
-            size = len(reply)
-            got = f"{size // 8} numbers ({size} bytes)" if size % 8 == 0 else f"{size} bytes"
-            raise ControllerError(
-                f"controller at {self.endpoint}: the answer to tick {tick} holds {got}, "
-                f"expected {self.na} torques + {len(self.diagnostics)} diagnostics = "
-                f"{self._n_reply} float64 ({self._n_bytes} bytes)"
-            )
-        values = np.frombuffer(reply, dtype=F8)
-        t = values[: self.na]
-        if not np.isfinite(t).all():  # the message of the contract's check
-            check_torques(t, self.na, f"controller at {self.endpoint}", tick, float(obs[1]))
-        tau[:] = t
-        if diag.size:
-            diag[:] = values[self.na:]
+        sock, t0 = self._sock, time.perf_counter()
+        frame = obs if _NATIVE_F8 and obs.dtype == F8 and obs.flags.c_contiguous else (
+            np.ascontiguousarray(obs, dtype=F8))
+        self._state = "waiting"
+        try:  # the fast path: a connected client that answers within CHUNK_S
+            sock.send(frame, copy=True)
+        except zmq.Again:
+            self._send([frame], t0 + self.timeout, f"tick {int(obs[0])}", self.timeout)
+        try:
+            reply = sock.recv_multipart()
+        except zmq.Again:
+            reply = self._recv(t0 + self.timeout, f"tick {int(obs[0])}", self.timeout)
+        self._state = "ready"
+        if len(reply) != 1 or len(reply[0]) != self._n_bytes:
+            self._bad_answer(reply, int(obs[0]))
+        values = self._unpack(reply[0])
+        na = self.na
+        if not all(map(math.isfinite, values[:na])):  # the message of the contract's check
+            check_torques(values[:na], na, f"controller at {self.endpoint}", int(obs[0]),
+                          float(obs[1]))  # fmt: skip
+        tau[:] = values[:na]
+        if len(values) > na:
+            diag[:] = values[na:]
+
+    def _bad_answer(self, reply: list[bytes], tick: int) -> None:
+        """ControllerError for an answer to a step that is not n_reply float64."""
+        what = f"tick {tick}"
+        if len(reply) > 1:
+            self._refuse(reply, what)
+        size = len(reply[0])
+        got = f"{size // 8} numbers ({size} bytes)" if size % 8 == 0 else f"{size} bytes"
+        raise ControllerError(
+            f"controller at {self.endpoint}: the answer to {what} holds {got}, expected "
+            f"{self.na} torques + {len(self.diagnostics)} diagnostics = {self._n_reply} float64 "
+            f"({self._n_bytes} bytes)"
+        )
 
     def close(self) -> None:
         """Say close (if the link is in step), close the socket (linger 0) and the context,

@@ -20,17 +20,17 @@ and pyzmq only (and the contract's types of :mod:`controller.contract`).
 The wire protocol (docs/your-controller.md, "Another process over ZeroMQ"; every number
 little-endian, every float IEEE 754 float64). Requests of the testbed, replies of the client:
 
-========  =============================================  =====================================
+========  =============================================  ===================================
 request   frames                                         answer (one frame)
-========  =============================================  =====================================
-hello     3: ``b"hello"``; the spec (JSON, UTF-8); the    JSON ``{"abi": 1, "diagnostics":
-          plan table (plan_rows x len(plan_columns)       [names]}``
+========  =============================================  ===================================
+hello     3: ``b"hello"``; the spec (JSON, UTF-8); the   JSON ``{"abi": 1, "diagnostics":
+          plan table (plan_rows x len(plan_columns)      [names]}``
           float64, row-major; empty if plan_rows = 0)
-reset     2: ``b"reset"``; the seed (int64, 8 bytes)      ``b"ok"``
-step      1: the observation (n_obs float64)              the torques, then the diagnostics
+reset     2: ``b"reset"``; the seed (int64, 8 bytes)     ``b"ok"``
+step      1: the observation (n_obs float64)             the torques, then the diagnostics
                                                          ((n_actuated + n_diag) float64)
-close     1: ``b"close"``                                 ``b"ok"``; the run is over
-========  =============================================  =====================================
+close     1: ``b"close"``                                ``b"ok"``; the run is over
+========  =============================================  ===================================
 
 A request of one frame is a step unless it is the five bytes ``b"close"`` (a step has at
 least 8 n_obs >= 80 bytes). Any request may instead be answered with two or three frames:
@@ -178,6 +178,8 @@ def _pack_step(out: Any, names: tuple[str, ...]) -> bytes:
     if isinstance(out, tuple) and len(out) == 2 and isinstance(out[1], dict):
         out, values = out
     tau = np.asarray(out, dtype=F8).ravel()
+    if not names:
+        return tau.tobytes()
     diag = np.empty(len(names), dtype=F8)
     for k, name in enumerate(names):
         try:
@@ -208,10 +210,15 @@ class _Session:
             if kind == b"step":
                 obs = self.observation(frames[0])
                 try:
-                    return [_pack_step(self.obj.step(obs), self.names)]
+                    out = self.obj.step(obs)
                 except Exception as exc:  # noqa: BLE001 - the user's code
-                    return _error(f"step raised {type(exc).__name__}: {exc}",
-                                  traceback.format_exc())  # fmt: skip
+                    return _error(f"step raised {type(exc).__name__}: {exc} (tick {obs.tick}, "
+                                  f"t = {obs.t:.4f} s)", traceback.format_exc())  # fmt: skip
+                try:
+                    return [_pack_step(out, self.names)]
+                except (TypeError, ValueError):
+                    return _error(f"step returned {type(out).__name__}, not numbers (tick "
+                                  f"{obs.tick}, t = {obs.t:.4f} s)")  # fmt: skip
             if kind == b"reset":
                 seed = int(np.frombuffer(frames[1], dtype="<i8")[0])
                 try:

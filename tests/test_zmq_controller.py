@@ -85,6 +85,8 @@ class Bad(PD):
             os._exit(3)
         if MODE == "raise":
             raise ValueError("boom at the third tick")
+        if MODE == "text":
+            return "three torques"
         return out
 
 
@@ -245,7 +247,9 @@ def test_a_client_that_never_answers_times_out_within_timeout_s(files):
               "diagnostics = 4 float64 (32 bytes)"),
     ("nan", "step returned a non-finite torque (nan at index 1) at tick 3, t = 0.0030 s"),
     ("exit", "the launched client (python"),
-    ("raise", "failed tick 3: step raised ValueError: boom at the third tick"),
+    ("raise", "failed tick 3: step raised ValueError: boom at the third tick (tick 3, t = "
+              "0.0030 s)"),
+    ("text", "failed tick 3: step returned str, not numbers (tick 3, t = 0.0030 s)"),
     ("stall", "did not answer tick 3 within 0.5 s"),
 ])  # fmt: skip
 def test_a_misbehaving_client_fails_the_run_with_one_line(files, mode, expected):
@@ -256,7 +260,11 @@ def test_a_misbehaving_client_fails_the_run_with_one_line(files, mode, expected)
     assert expected in r.error, r.error
     assert r.error.endswith("(MuJoCo run stopped at t = 0.0030 s)")
     assert r.summary()["controller_ticks"] == 3  # ticks 0, 1, 2 answered
-    if mode == "exit":
+    tb = r.files.get("controller_traceback.txt", b"").decode()
+    if mode == "raise":  # the client's traceback, sent in the error reply
+        assert 'raise ValueError("boom at the third tick")' in tb, tb
+    if mode == "exit":  # the client's stderr
+        assert tb.strip() == "the client gives up here", tb
         assert (f"the launched client ({Path(sys.executable).name} client.py) exited with "
                 "status 3 before answering tick 3; its last line on stderr: the client gives up "
                 "here (MuJoCo") in r.error

@@ -54,8 +54,8 @@
 
   <worldbody>
     <!-- base plates behind the two shoulders (visual) -->
-    <geom name="L_base" class="visual_base" pos="0.0 0 -0.03"/>
-    <body name="L_link1" pos="0.0 0 0" childclass="two_arm_3r">
+    <geom name="L_base" class="visual_base" pos="0 0 -0.03"/>
+    <body name="L_link1" pos="0 0 0" childclass="two_arm_3r">
       <joint name="L1"/>
       <inertial pos="0.125 0 0" mass="0.5" diaginertia="1e-12 1e-12 1e-12"/>
       <geom class="visual_joint"/>
@@ -72,7 +72,7 @@
           <joint name="L3"/>
           <site name="B"/>
           <site name="P_L" pos="0.2 0 0"/>
-          <inertial pos="0.2 0 0" mass="0.19999999999999998" diaginertia="0.0026666666666666674 0.0026666666666666674 0.0026666666666666674"/>
+          <inertial pos="0.2 0 0" mass="0.2" diaginertia="0.00266666666666667 0.00266666666666667 0.00266666666666667"/>
           <geom class="visual_wrist"/>
           <geom class="visual_hand" fromto="0 0 0 0.2 0 0"/>
         </body>
@@ -96,7 +96,7 @@
           <joint name="R3"/>
           <site name="D"/>
           <site name="P_R" pos="0.2 0 0" quat="0 0 0 1"/>
-          <inertial pos="0.2 0 0" mass="0.19999999999999998" diaginertia="0.0026666666666666674 0.0026666666666666674 0.0026666666666666674"/>
+          <inertial pos="0.2 0 0" mass="0.2" diaginertia="0.00266666666666667 0.00266666666666667 0.00266666666666667"/>
           <geom class="visual_wrist"/>
           <geom class="visual_hand" fromto="0 0 0 0.2 0 0"/>
         </body>
@@ -107,20 +107,20 @@
       <joint name="obj_y" class="object_slide" axis="0 1 0"/>
       <joint name="obj_theta"/>
       <site name="P"/>
-      <inertial pos="0 0 0" mass="0.19999999999999998" diaginertia="0.0026666666666666674 0.0026666666666666674 0.0026666666666666674"/>
+      <inertial pos="0 0 0" mass="0.2" diaginertia="0.00266666666666667 0.00266666666666667 0.00266666666666667"/>
       <geom class="visual_object" size="0.2 0.015 0.015"/>
     </body>
   </worldbody>
 
   <equality>
     <!-- Rigid grasps: each hand frame welded to the object frame at P.
-         solref: timeconst 0.0005 s = 2 timestep (refsafe floor: 2 timestep), dampratio 1.0.
+         solref: timeconst 0.0005 s = 2 timestep (refsafe floor: 2 timestep), dampratio 1.
          solimp: dmin = dmax = 0.9999 (MuJoCo's maximum is 0.9999) at any violation.
          The steady violation is R f / k with R = (1 - d) / d diagApprox and k ~ 1 / timeconst^2,
          so d is as close to 1 and k as large as RK4 keeps accurate: measured in
          experiments/studies/weld_study.py, table in mjcf/README.md. -->
-    <weld name="weld_L" site1="P_L" site2="P" solref="0.0005 1.0" solimp="0.9999 0.9999 0.001"/>
-    <weld name="weld_R" site1="P_R" site2="P" solref="0.0005 1.0" solimp="0.9999 0.9999 0.001"/>
+    <weld name="weld_L" site1="P_L" site2="P" solref="0.0005 1" solimp="0.9999 0.9999 0.001"/>
+    <weld name="weld_R" site1="P_R" site2="P" solref="0.0005 1" solimp="0.9999 0.9999 0.001"/>
   </equality>
 
   <actuator>
@@ -150,7 +150,7 @@
   </sensor>
 
   <keyframe>
-    <!-- Paper start: pose 0.1582 0.0498 0.0, velocity 0.0416 0.0208 0.05, elbows 1.0 1.0. -->
+    <!-- Paper start: pose 0.1582 0.0498 0, velocity 0.0416 0.0208 0.05, elbows 1 1. -->
     <key name="home" qpos="1.6634711179314365 2.9554596084143374 1.664254580833813 1.8765563838508914 2.496638285592932 -1.2316020158540302 0.1582 0.0498 0.0"
          qvel="-0.3163312317864015 0.12979997619336192 0.23653125559303956 -0.2853578387936453 0.14522009685896678 0.1901377419346785 0.0416 0.0208 0.05"/>
   </keyframe>

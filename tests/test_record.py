@@ -169,10 +169,19 @@ def test_entities_and_row_counts(result, rrd):
         "/energy",
         "/scene/world/arms",
         "/scene/world/joints",
-        "/scene/world/path_actual",
         "/scene/world/object_planned",
     }  # 0.3 s: no ASC planned or crossed, so no markers; no [checks] limits
-    assert entities == expected  # no MuJoCo entities for an analytic run
+    trail = {e for e in entities if e.startswith("/scene/world/path_actual/")}
+    assert entities - trail == expected  # no MuJoCo entities for an analytic run
+    k = scene_indices(result.t, 50.0)
+    assert len(trail) == -(-len(k) // 50)  # one entity per 50 scene frames
+    # the chunks' last strips, joined, are the whole travelled path of P (latest-at at the end)
+    pts = []
+    for e in sorted(trail):
+        _, strips = _temporal(rrd, e, "LineStrips2D:strips")
+        last = np.array(strips[-1][0])
+        pts.append(last if not pts else last[1:])
+    np.testing.assert_allclose(np.concatenate(pts), result.q[k, 6:8], rtol=0, atol=1e-7)
     for e in ("/wrist/L/force/analytic", "/F0/raw", "/F0/applied", "/deviation/P", "/torques"):
         t, _ = _temporal(rrd, e, "Scalars:scalars")
         assert len(t) == n, e

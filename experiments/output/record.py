@@ -150,11 +150,13 @@ def write_recording(
         rec.flush()
         rec.disconnect()
         os.replace(tmp, path)
-    except RuntimeError as exc:  # rerun's writer thread died (a full disk, a vanished folder)
+    except RuntimeError as exc:
         with contextlib.suppress(Exception):
             rec.disconnect()
         tmp.unlink(missing_ok=True)
-        raise _writer_failure(path, exc) from None
+        if "File-writer" in str(exc):  # rerun's writer thread died (full disk, no folder)
+            raise _writer_failure(path, exc) from None
+        raise
     except BaseException:
         rec.disconnect()
         tmp.unlink(missing_ok=True)
@@ -392,21 +394,21 @@ def scene_indices(t: np.ndarray, rate_hz: float) -> np.ndarray:
     return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
 
 
-def _growing_strips(P: np.ndarray):
-    """The strips P[:1], P[:2], ..., P[:n] as one Arrow list array (no Python per strip)."""
-    import pyarrow as pa
-    import rerun as rr
+TRAIL_CHUNK = 50
+"""Scene frames per entity of the travelled path (scene/world/path_actual/NNNN)."""
 
+
+def trail_chunks(P: np.ndarray, chunk: int = TRAIL_CHUNK):
+    """The travelled path of P as chunks: for chunk c (frames c0..c1-1) the growing strips
+    P[s:k+1], k = c0..c1-1, s = max(c0 - 1, 0) (each chunk joins the previous one's last
+    point). Under the viewer's latest-at query every chunk entity shows its last strip from
+    its end on, so the union at any time is P[:k+1]: O(n · chunk) points in all instead of
+    the O(n²) of one growing strip, with rerun's public API only."""
     n = len(P)
-    lengths = np.arange(1, n + 1)
-    offsets = np.r_[0, np.cumsum(lengths)].astype(np.int32)
-    flat = P[np.arange(offsets[-1]) - np.repeat(offsets[:-1], lengths)]
-    dtype = rr.components.LineStrip2DBatch._ARROW_DATATYPE  # list<fixed_size_list<float, 2>>
-    vec = dtype.value_type
-    inner = pa.FixedSizeListArray.from_arrays(
-        pa.array(np.ascontiguousarray(flat, dtype=np.float32).ravel(), type=vec.value_type), 2,
-    ).cast(vec)
-    return pa.ListArray.from_arrays(pa.array(offsets), inner, type=dtype)
+    for c0 in range(0, n, chunk):
+        c1 = min(n, c0 + chunk)
+        s = max(c0 - 1, 0)
+        yield c0, c1, [np.ascontiguousarray(P[s:k + 1]) for k in range(c0, c1)]
 
 
 def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
@@ -459,16 +461,13 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     )
     rec.log("scene/world/joints", rr.Points2D.from_fields(radii=0.008), static=True)
     P = q[:, 6:8]
-    rec.send_columns(
-        "scene/world/path_actual",
-        indexes=idx,
-        columns=rr.LineStrips2D.columns(strips=_growing_strips(P)),
-    )
-    rec.log(
-        "scene/world/path_actual",
-        rr.LineStrips2D.from_fields(colors=[(44, 160, 44)], radii=0.002),
-        static=True,
-    )
+    tk = result.t[k]
+    for c0, c1, strips in trail_chunks(P):
+        entity = f"scene/world/path_actual/{c0 // TRAIL_CHUNK:04d}"
+        rec.send_columns(entity, indexes=[time_column(tk[c0:c1])],
+                         columns=rr.LineStrips2D.columns(strips=strips))  # fmt: skip
+        rec.log(entity, rr.LineStrips2D.from_fields(colors=[(44, 160, 44)], radii=0.002),
+                static=True)  # fmt: skip
     # the object at its planned pose: B* - P* - D* (grey, behind the actual one)
     pose = result.planned()[0][k]
     e = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=-1)

@@ -80,12 +80,16 @@ _INTEGRATORS = {"rk4": "RK4", "euler": "Euler", "implicit": "implicit",
 
 
 def _f(x: float) -> str:
-    """Shortest round-trip text of a float (so the XML reproduces the numbers bit for bit)."""
-    return repr(float(x))
+    """A float with 15 significant digits: clean text (0.2, not 0.19999999999999998, for
+    m3/3), within 1e-15 relative of the number (far below any tolerance of the testbed)."""
+    x = float(x)
+    return f"{x:.15g}" if np.isfinite(x) else repr(x)
 
 
-def _v(xs: npt.ArrayLike) -> str:
-    return " ".join(_f(x) for x in np.ravel(xs))
+def _v(xs: npt.ArrayLike, exact: bool = False) -> str:
+    """Numbers separated by spaces; exact: shortest round-trip text (the keyframe's state,
+    which must close the chain to the last bit)."""
+    return " ".join(repr(float(x)) if exact else _f(x) for x in np.ravel(xs))
 
 
 def _joint(name: str, sc: Scenario) -> str:
@@ -158,6 +162,7 @@ def to_xml(scenario: Scenario | None = None) -> str:
     motors = "\n".join(
         f'    <motor name="{j}" joint="{j}" class="two_arm_3r"'
         + (f' ctrllimited="true" ctrlrange="{_f(-limits[j])} {_f(limits[j])}"'
+           f' forcelimited="true" forcerange="{_f(-limits[j])} {_f(limits[j])}"'
            if np.isfinite(limits[j]) else "")  # fmt: skip
         + "/>"
         for j in JOINTS
@@ -271,8 +276,8 @@ def to_xml(scenario: Scenario | None = None) -> str:
 
   <keyframe>
     <!-- Paper start: pose {_v(tr.start)}, velocity {_v(tr.velocity)}, elbows {_v(tr.elbows)}. -->
-    <key name="home" qpos="{_v(q)}"
-         qvel="{_v(qd)}"/>
+    <key name="home" qpos="{_v(q, exact=True)}"
+         qvel="{_v(qd, exact=True)}"/>
   </keyframe>
 </mujoco>
 """

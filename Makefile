@@ -9,7 +9,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 OUT    ?= out
 
-.PHONY: demo sweep test check docs screenshots clean
+.PHONY: demo sweep test check smoke docs screenshots clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -29,6 +29,18 @@ sweep: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# the model, kernel, contract and MuJoCo tests on another Python (default: pyenv's newest 3.13)
+SMOKE_PY ?= $(shell ls -d "$$(pyenv root 2>/dev/null)"/versions/3.13*/bin/python 2>/dev/null | tail -1)
+SMOKE_VENV := .venv-smoke
+smoke:
+	@if [ -z "$(SMOKE_PY)" ]; then echo "smoke: no Python 3.13 found (set SMOKE_PY=/path/to/python)"; exit 0; fi; \
+	set -e; test -x $(SMOKE_VENV)/bin/python || $(SMOKE_PY) -m venv $(SMOKE_VENV); \
+	$(SMOKE_VENV)/bin/python -m pip install -q --upgrade "pip>=24"; \
+	PYTHONWARNINGS=ignore::UserWarning $(SMOKE_VENV)/bin/python -m pip install -q -c constraints.txt -e ".[test]"; \
+	$(SMOKE_VENV)/bin/python --version; \
+	$(SMOKE_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_model.py tests/test_kinematics.py \
+	  tests/test_contract.py tests/test_fast.py
+
 # the real rerun viewer in a virtual display (Debian: xvfb xauth mesa-vulkan-drivers); not in CI
 screenshots: $(STAMP)
 	@$(BIN)/python -c "import sys; from experiments.tools.screenshots import INSTALL, missing_tools as m; \
@@ -43,4 +55,4 @@ check: $(STAMP)
 	$(BIN)/ruff check controller experiments tests
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	rm -rf $(VENV) $(SMOKE_VENV) $(OUT) .pytest_cache

@@ -5,7 +5,7 @@
 <mujoco model="two_arm_3r scene">
   <include file="two_arm_3r.xml"/>
 
-  <statistic center="0.35395825618903726 0.13371799180859711 0" extent="0.599934231824487"/>
+  <statistic center="0.353958256189037 0.133717991808597 0" extent="0.599934231824487"/>
 
   <visual>
     <headlight diffuse="0.45 0.45 0.45" ambient="0.3 0.3 0.3" specular="0 0 0"/>
@@ -22,16 +22,16 @@
   </asset>
 
   <worldbody>
-    <light pos="0.35395825618903726 0.4337179918085971 1.5" dir="0 -0.2 -1" directional="true"
+    <light pos="0.353958256189037 0.433717991808597 1.5" dir="0 -0.2 -1" directional="true"
            diffuse="0.45 0.45 0.45" castshadow="false"/>
     <!-- Floor below every reachable pose (a1 + a2 below the bases): a plane whose normal is
          +y (gravity is -y). -->
-    <geom name="floor" type="plane" size="2 0.4 0.05" pos="0.35395825618903726 -0.5 0"
+    <geom name="floor" type="plane" size="2 0.4 0.05" pos="0.353958256189037 -0.5 0"
           zaxis="0 1 0" material="grid" contype="0" conaffinity="0" group="2"/>
     <!-- Backdrop behind the plane of motion. -->
-    <geom name="backdrop" type="plane" size="2 2 0.05" pos="0.35395825618903726 0.13371799180859711 -0.1"
+    <geom name="backdrop" type="plane" size="2 2 0.05" pos="0.353958256189037 0.133717991808597 -0.1"
           rgba="0.92 0.92 0.92 1" contype="0" conaffinity="0" group="2"/>
-    <camera name="front" pos="0.35395825618903726 0.13371799180859711 0.8241528775478164" xyaxes="1 0 0 0 1 0" fovy="40.0"
+    <camera name="front" pos="0.353958256189037 0.133717991808597 0.824152877547816" xyaxes="1 0 0 0 1 0" fovy="40.0"
             mode="fixed"/>
     <!-- The object at its planned pose (x_p*, y_p*, θb*), drawn as a ghost. -->
     <body name="object_planned" mocap="true">

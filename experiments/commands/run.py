@@ -96,20 +96,29 @@ def cmd_run(args: argparse.Namespace) -> int:
               f"{s['control_period_s'] * 1e3:g} ms; weld violation max "
               f"{_num(s['max_weld_violation_m']):.3g} m")  # fmt: skip
         return _status(result)
+    # with a plant unlike the law's model the difference is the model error, by design
+    against = ("MuJoCo vs the law's model, which differs from [plant]"
+               if scn.plant != type(scn.plant)() else "MuJoCo vs the analytic model")  # fmt: skip
     print(
         f"  weld violation max {_num(s['max_weld_violation_m']):.3g} m, "
-        f"{_num(s['max_weld_violation_rad']):.3g} rad; wrist force rel. error (outside the "
-        f"neighbourhood) {_num(s['wrist_force_max_rel_error']):.3g}"
+        f"{_num(s['max_weld_violation_rad']):.3g} rad; wrist forces, {against}: max rel. "
+        f"difference {_num(s['wrist_force_max_rel_error']):.3g} (outside the neighbourhood)"
     )
     _print_passages(s)
     return _status(result)
 
 
 def _status(result) -> int:
-    """1 if the run did not complete or failed a check of [checks] (one line each), else 0."""
+    """1 if the run did not complete or failed a check of [checks] (one line each), else 0;
+    the checks' verdict on one line when there are checks."""
     from controller.checks import failure_lines
 
     s = result.summary()
+    made = [c for c in s["checks"] if c["name"] != "require_completed"]
+    if made:
+        n_ok = sum(bool(c["passed"]) for c in made)
+        print(f"  checks: {n_ok} of {len(made)} passed"
+              + ("" if n_ok == len(made) else " (the failures on stderr)"))  # fmt: skip
     if not result.completed:
         print(f"run not completed: {result.error}", file=sys.stderr)
     lines = [x for x in failure_lines(s["checks"]) if "require_completed" not in x]

@@ -86,6 +86,15 @@ def test_sets_command_ranks_the_mujoco_runs(tmp_path, capsys):
     assert tau == sorted(tau)  # then by peak torque
     assert (out / "sets.png").stat().st_size > 10_000
     assert (out / "runs" / "L1-R1-R2__paper" / "summary.json").exists()
+    # --rank-by energy / deviation: the same runs (resumed), another order
+    for by, key in (("energy", "energy_J"), ("deviation", "max_path_deviation_m")):
+        assert main(["sets", "--sets", "L1-L2-L3,L1-R1-R2,L2-L3-R1", "--methods", "paper,none",
+                     "--out", str(out), "--no-record", "--quiet", "--workers", "1",
+                     "--rank-by", by, "--no-figures"]) == 0  # fmt: skip
+        assert f"ranked by {by}" in capsys.readouterr().out
+        rows = list(csv.DictReader((out / "sets.csv").open()))
+        vals = [float(r[key]) for r in rows if r["completed"] == "true"]
+        assert vals == sorted(vals), by
 
 
 @pytest.mark.parametrize("args, fragment", [

@@ -16,7 +16,7 @@ For the scenario's planned motion and every non-redundant set (or the ``--sets``
   ``redundant``.
 
 Writes ``DIR/runs/<set>__<method>/`` (a run folder each, as a sweep's), ``DIR/sets.csv``
-(:data:`COLUMNS`, ranked), prints the table ranked by completed, then peak torque, and draws
+(:data:`COLUMNS`, ranked), prints the table ranked by completed, then --rank-by (peak torque, energy or path deviation), and draws
 ``DIR/sets.png`` (c_S along the motion per set with its crossings; the peak torques). The
 runs are on the study engine (experiments/commands/study.py): parallel, resumable, Dask.
 Exit status 0 when the table is written (a failed run is a result), 2 for bad input.
@@ -129,16 +129,24 @@ def plan_runs(base: Scenario, sets: tuple[ActuationSet, ...], methods: tuple[str
     return runs
 
 
-def _rank_key(r: dict) -> tuple:
-    tau = r["max_abs_torque_Nm"]
-    return (not r["completed"], tau if tau is not None else np.inf, r["set"])
+RANK_BY = {"torque": "max_abs_torque_Nm", "energy": "energy_J",
+           "deviation": "max_path_deviation_m"}
+"""--rank-by: the summary key of each ranking (completed runs first, then this key, then the
+set's name)."""
+
+
+def _rank_key(r: dict, by: str = "torque") -> tuple:
+    v = r[RANK_BY[by]]
+    return (not r["completed"], v if v is not None else np.inf, r["set"])
 
 
 def run_sets(base: Scenario, out: Path, *, sets: tuple[ActuationSet, ...] = NONREDUNDANT_SETS,
              methods: tuple[str, ...] = ("paper",), workers: int | None = None,
              scheduler: str | None = None, force: bool = False, record: bool = True,
-             figures: bool = True, progress: bool = True) -> dict[str, Any]:  # fmt: skip
-    """Survey and run; write sets.csv (ranked) and sets.png. Returns {"rows", "ran", "wall_s",
+             figures: bool = True, progress: bool = True,
+             rank_by: str = "torque") -> dict[str, Any]:  # fmt: skip
+    """Survey and run; write sets.csv (ranked by rank_by: "torque", "energy" or
+    "deviation", completed runs first) and sets.png. Returns {"rows", "ran", "wall_s",
     "figure", "info"}."""
     from experiments.commands.study import execute, study_folder
     from experiments.output.folders import write_rows_csv
@@ -166,7 +174,7 @@ def run_sets(base: Scenario, out: Path, *, sets: tuple[ActuationSet, ...] = NONR
                 "max_abs_F0_N": s.get("max_abs_F0_N"),
                 "error": res["error"] or s.get("error"), "name": spec.name,
             })  # fmt: skip
-        rows.sort(key=_rank_key)
+        rows.sort(key=lambda r: _rank_key(r, rank_by))
         write_rows_csv(out / "sets.csv", rows, list(COLUMNS))
         fig = _figure(rows, info, base, out / "sets.png") if figures else None
     return {"rows": rows, "ran": ex.ran, "wall_s": ex.wall_s, "figure": fig, "info": info}
@@ -271,6 +279,9 @@ def add_sets_parser(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     add_record_args(p)
     p.add_argument("--no-figures", action="store_true", help="no sets.png")
+    p.add_argument("--rank-by", choices=tuple(RANK_BY), default="torque",
+                   help="rank the completed runs by peak |τ| (default), energy or peak path "
+                   "deviation")  # fmt: skip
     p.set_defaults(func=cmd_sets)
 
 
@@ -295,7 +306,9 @@ def cmd_sets(args: argparse.Namespace) -> int:
     check_out_dir(args.out)
     res = run_sets(base, Path(args.out), sets=sets, methods=methods, workers=args.workers,
                    scheduler=args.scheduler, force=args.force, record=not args.no_record,
-                   figures=not args.no_figures, progress=not args.quiet)  # fmt: skip
+                   figures=not args.no_figures, progress=not args.quiet,
+                   rank_by=args.rank_by)  # fmt: skip
+    print(f"ranked by {args.rank_by} ({RANK_BY[args.rank_by]}), completed runs first")
     print(format_table(res["rows"]))
     out = Path(args.out)
     done = len(res["rows"]) - len(res["ran"])

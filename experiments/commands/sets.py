@@ -18,7 +18,8 @@ For the scenario's planned motion and every non-redundant set (or the ``--sets``
 Writes ``DIR/runs/<set>__<method>/`` (a run folder each, as a sweep's), ``DIR/sets.csv``
 (:data:`COLUMNS`, ranked), prints the table ranked by completed, then ``--rank-by`` (peak
 torque, energy or path deviation), and draws ``DIR/sets.png`` (c_S along the motion per
-set with its crossings; the peak torques). The runs are on the study engine (experiments/commands/study.py): parallel, resumable, Dask.
+set with its crossings; the peak torques). The runs are on the study engine
+(experiments/commands/study.py): parallel, resumable, Dask.
 Exit status 0 when the table is written (a failed run is a result), 2 for bad input.
 """
 

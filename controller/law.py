@@ -50,10 +50,16 @@ from controller.trajectory import PlannedMotion
 
 __all__ = [
     "PAPER_SET", "LawOutput", "ASCLaw", "threshold_windows", "state_thresholds", "wrap",
+    "KERNEL_COPIES",
 ]
 
 PAPER_SET = ActuationSet(("L1", "L2", "R1"))
 """The actuation set of section 7 for which the method "paper" is derived."""
+
+KERNEL_COPIES = ("evaluate", "command", "planned_joints", "in_window", "_deviation",
+                 "_evaluate_set", "_is_active", "bounded_F0", "bounded_force", "_general")
+"""The methods of :class:`ASCLaw` whose work the compiled kernel (controller/compiled/fast.py)
+copies: a subclass that overrides one of them is not mirrored (it runs its Python law)."""
 
 
 def wrap(a: npt.ArrayLike) -> np.ndarray:
@@ -338,6 +344,44 @@ class ASCLaw:
     def extra_summary(self) -> dict[str, object]:
         """Method-specific summary keys (none here; see controller/methods.py)."""
         return {}
+
+    # --- the compiled kernel's view of the law (controller/compiled/fast.py) --------------
+    def kernel_mirrored(self) -> bool:
+        """True if the compiled kernel computes exactly this law from what
+        :meth:`kernel_pack` writes. Here (methods "paper" and "none", any set): as long as
+        the class overrides none of :data:`KERNEL_COPIES`. Each law class of
+        controller/methods answers for exactly its own class (a subclass, which may change
+        anything, runs its Python law unless it says otherwise)."""
+        cls = type(self)
+        return all(getattr(cls, name) is getattr(ASCLaw, name) for name in KERNEL_COPIES)
+
+    def kernel_pack(self, p: np.ndarray, put) -> None:
+        """Write the law's method into the kernel's parameters: p (N_PARAMS,; layout of
+        controller/compiled/chain.py, its common part already filled) takes the law's kind
+        p[_KIND] and neighbourhood rule p[_RULE] (controller/compiled/reference.py KIND_*,
+        RULE_*) and its tables' counts and offsets; ``put(array) -> offset`` appends a table
+        to the tail of p (controller.compiled.reference.pack). Here: the PD law of a 3-joint
+        set writes nothing (kind PD, rule eq. 58); on a redundant set (method "none") the
+        minimum-norm torques with all weights 1 (kind redundant: the set's rows of q, then
+        the weights)."""
+        if not self.S.redundant:
+            return
+        from controller.compiled.chain import _KIND, _OMETH
+        from controller.compiled.reference import KIND_REDUNDANT
+
+        p[_KIND] = KIND_REDUNDANT
+        p[_OMETH] = put(np.r_[self.S.indices, np.ones(len(self.S.joints))])
+
+    def kernel_output(self, out: LawOutput, row: np.ndarray) -> LawOutput:
+        """The law's output of one kernel buffer row (row: its first BUF_OUT floats; out: the
+        LawOutput read off it): out itself here."""
+        return out
+
+    def kernel_sync(self, buf: np.ndarray) -> None:
+        """Take the kernel's state after calls (buf: FastLaw.buf): the state window's flag."""
+        from controller.compiled.chain import BUF_ACTIVE
+
+        self._active = bool(buf[BUF_ACTIVE] != 0.0)
 
     def _general(self, t, q, dq, ddq):
         tau, lam = solve_torques(self.sys, self.S, np.asarray(q), np.asarray(dq), np.asarray(ddq))

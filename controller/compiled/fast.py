@@ -29,8 +29,11 @@ corrected plan, the passage) and the force of step 4 (a clip, the damped force t
 reference's own); "lqr" replaces steps 2-5 by its feedback and forward dynamics
 (:mod:`.lqr`); "redundant" (and "none" on 4-6 joints) and "switch" replace steps 3-5 by the
 weighted minimum-norm torques (:mod:`.redundant`) and the hand-over between sets
-(:mod:`.switching`). A subclass of these laws is not mirrored (:attr:`FastLaw.supported` is
-False; callers use ``evaluate``).
+(:mod:`.switching`). This module knows no law class: each law says whether the kernel
+mirrors it and writes its own kind and tables (``kernel_mirrored``, ``kernel_pack``,
+``kernel_output``, ``kernel_sync`` of controller/law.py and controller/methods/); a subclass
+that changes what the kernel copies is not mirrored (:attr:`FastLaw.supported` is False;
+callers use ``evaluate``).
 
 No allocation per call: the kernel writes into preallocated arrays (the simulator's ctrl and
 a BUF_SIZE-float buffer: the BUF_OUT floats of the output, layout ``BUF_*`` of
@@ -602,49 +605,6 @@ def output_from_row(b: np.ndarray, n: int = 3):
     )
 
 
-_MIRRORED = ("evaluate", "command", "planned_joints", "in_window", "_deviation",
-             "_evaluate_set", "_is_active", "bounded_F0", "bounded_force")
-
-
-def _plain_law(law) -> bool:
-    from controller.law import ASCLaw
-
-    return isinstance(law, ASCLaw) and all(
-        getattr(type(law), name) is getattr(ASCLaw, name) for name in _MIRRORED
-    )
-
-
-def _method_law(law) -> bool:
-    """A law of controller/methods that the kernel mirrors (exactly that class: a subclass
-    may change what the kernel copies)."""
-    from controller.methods.consistent import ConsistentLaw
-    from controller.methods.lqr import LqrLaw
-    from controller.methods.optimal import OptimalLaw
-    from controller.methods.redundant import RedundantLaw
-    from controller.methods.switching import SwitchLaw
-
-    if type(law) is SwitchLaw:
-        return len(law.S.joints) <= N_TAU_MAX and 1 + len(law.candidates) <= MAX_SETS
-    if law.S.redundant:
-        return type(law) is RedundantLaw or _plain_law(law)
-    return type(law) in (ConsistentLaw, OptimalLaw, LqrLaw)
-
-
-def _switch_sync(fl) -> None:
-    """The kernel's active set and events into the SwitchLaw (its events list and active)."""
-    law, buf = fl.law, fl.buf
-    sets = (law.nominal, *law.candidates)
-    law.active = sets[int(buf[BUF_SET])]
-    cols = list(law._col.items())
-    events = []
-    for m in range(int(buf[BUF_EVENTS])):
-        e = buf[BUF_EVENTS + 1 + EVENT_SIZE * m: BUF_EVENTS + 1 + EVENT_SIZE * (m + 1)]
-        events.append({"t_s": float(e[0]), "from": sets[int(e[1])].name,
-                       "to": sets[int(e[2])].name, "c_from": float(e[3]), "c_to": float(e[4]),
-                       "torque_jump_Nm": {j: float(e[5 + k]) for j, k in cols}})  # fmt: skip
-    law.events = events
-
-
 class FastLaw:
     """The compiled twin of an :class:`controller.law.ASCLaw` (same scenario and windows).
 
@@ -658,13 +618,13 @@ class FastLaw:
 
         self.law = law
         sys, tr, k = law.sys, law.scenario.trajectory, law.ctrl
-        self.supported = bool(AVAILABLE and ((not law.S.redundant and _plain_law(law))
-                                             or _method_law(law)))  # fmt: skip
-        """True if the kernel covers this law: a 3-joint set, numba importable, and a law it
-        mirrors: the PD law of methods "paper" and "none" (none of the methods the kernel
-        mirrors overridden by a subclass; "none" also on a redundant set), or exactly the
-        laws of "redundant", "switch", "consistent", "optimal" and "lqr" (their references
-        and tables in the tail of :attr:`params`)."""
+        mirrored = getattr(law, "kernel_mirrored", None)
+        self.supported = bool(AVAILABLE and callable(mirrored) and mirrored())
+        """True if the kernel covers this law: numba importable and a law that says it is
+        mirrored (``law.kernel_mirrored()``): the PD law of methods "paper" and "none" as long
+        as a subclass overrides none of controller.law.KERNEL_COPIES, and exactly the classes
+        of "redundant", "switch", "consistent", "optimal" and "lqr" (their references and
+        tables in the tail of :attr:`params`, written by ``law.kernel_pack``)."""
         p = np.zeros(N_PARAMS)
         p[_A0:_I3 + 1] = (
             sys.a0, sys.a1, sys.a2, sys.a3, sys.b1, sys.b2, sys.b3, sys.m1, sys.m2, sys.m3,
@@ -691,7 +651,6 @@ class FastLaw:
             p[_WSTATE], p[_EPS], p[_EPSOFF] = 1.0, law.epsilon, law.epsilon_off
         self.params = _ref.pack(law, p) if self.supported else p
         self.kind = float(self.params[_KIND])
-        self.set_names = _ref.set_names(law) if self.kind == _ref.KIND_SWITCH else ()
         self.windows = np.array(law.windows, dtype=float).reshape(-1, 2)
         self.buf = np.zeros(BUF_SIZE)
 
@@ -707,21 +666,17 @@ class FastLaw:
 
     def row_output(self, row: np.ndarray):
         """The law's output of one buffer row (its first BUF_OUT floats; arrays are views):
-        a LawOutput with the law's motors, for a switching law its SwitchOutput."""
+        a LawOutput with the law's motors, as the law makes it of the row
+        (``law.kernel_output``: for a switching law its SwitchOutput)."""
         out = output_from_row(row, int(self.params[_NTAU]))
-        if self.kind == _ref.KIND_SWITCH:
-            from controller.methods.switching import SwitchOutput
-
-            return SwitchOutput(**vars(out), active=self.set_names[int(row[BUF_SET])],
-                                conditioning=float(row[BUF_COND]))  # fmt: skip
-        return out
+        return self.law.kernel_output(out, row) if self.supported else out
 
     def sync(self) -> None:
-        """Hand the kernel's state after calls (a run) to the Python law: a switching law's
-        active set and events; the state window's flag."""
-        self.law._active = bool(self.buf[BUF_ACTIVE] != 0.0)
-        if self.kind == _ref.KIND_SWITCH:
-            _switch_sync(self)
+        """Hand the kernel's state after calls (a run) to the Python law
+        (``law.kernel_sync``: the state window's flag; a switching law's active set and
+        events). Nothing for a law the kernel does not cover."""
+        if self.supported:
+            self.law.kernel_sync(self.buf)
 
     def evaluate(self, t: float, thR: npt.ArrayLike, dthR: npt.ArrayLike):
         """LawOutput at (t, θR, θ̇R) through the kernel; the Python law where the kernel

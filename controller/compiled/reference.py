@@ -16,7 +16,9 @@ controller and the compiled planner take them with no new argument.
   interpolants of the nodes (:func:`passage_sample`; ``Passage.sample``), and
   :func:`reference_force` gives (f*(t), μ) by linear interpolation (``np.interp``).
 
-:func:`pack` builds the tail from a law (the Python side); the readers are compiled.
+:func:`pack` builds the tail from a law (the Python side: each law class writes its own
+method and tables, ``kernel_pack``, so this module knows no law class); the readers are
+compiled.
 """
 
 from __future__ import annotations
@@ -24,23 +26,21 @@ from __future__ import annotations
 import numpy as np
 
 from controller.compiled.chain import (
-    _KIND,
     _LQH,
     _LQN,
     _LQO,
     _NCOR,
     _NPAS,
     _OCOR,
-    _OMETH,
     _OPAS,
-    _RULE,
     AVAILABLE,
     N_PARAMS,
     _jit,
 )
 
-__all__ = ["PAS_SIZE", "NODE_SIZE", "pack", "correction_offsets", "passage_index",
-           "passage_sample", "reference_force"]  # fmt: skip
+__all__ = ["COR_SIZE", "PAS_SIZE", "NODE_SIZE", "RULE_EQ58", "RULE_CLIP", "RULE_DAMPED",
+           "KIND_PD", "KIND_LQR", "KIND_REDUNDANT", "KIND_SWITCH", "pack", "correction_offsets",
+           "passage_index", "passage_sample", "reference_force"]  # fmt: skip
 
 COR_SIZE = 5
 """Floats per correction: t_c, W, amplitude (3)."""
@@ -49,61 +49,35 @@ PAS_SIZE = 7
 NODE_SIZE = 10
 """Floats per node: t, θR (3), θ̇R (3), θ̈R (3)."""
 RULE_EQ58, RULE_CLIP, RULE_DAMPED = 0.0, 1.0, 2.0
+"""p[_RULE]: the force in a neighbourhood (eq. 58; the clip of "consistent"; the damped force
+of "optimal")."""
 KIND_PD, KIND_LQR, KIND_REDUNDANT, KIND_SWITCH = 0.0, 1.0, 2.0, 3.0
+"""p[_KIND]: the law (PD plus computed torque; the LQR; minimum-norm torques of a redundant
+set; the hand-over between sets)."""
 
 
 def pack(law, p: np.ndarray) -> np.ndarray:
-    """p (N_PARAMS,) with the law's method written into it and its reference appended: the
-    corrections of a ConsistentLaw, the passages and force tables of an OptimalLaw, the
-    tables of an LqrLaw (x*, τ*, K on its grid); a plain law leaves p as it is."""
-    from controller.law import PAPER_SET
-    from controller.methods.consistent import ConsistentLaw
-    from controller.methods.lqr import LqrLaw
-    from controller.methods.optimal import OptimalLaw
-    from controller.methods.redundant import RedundantLaw
-    from controller.methods.switching import SwitchLaw
-
+    """p (N_PARAMS,) with the law's method written into it and its reference appended, by the
+    law itself: ``law.kernel_pack(p, put)`` sets p's method entries (p[_KIND], p[_RULE], the
+    tables' counts) and hands each table to ``put(array) -> offset`` (its offset in the
+    returned vector; the array is kept and read when the vector is assembled, so a table may
+    be filled after it is put, its size fixed). The corrections of method "consistent", the
+    passages and force tables of "optimal", the tables of "lqr" (x*, τ*, K on its grid), the
+    sets of "switch", the weights of a redundant set; the PD law of a 3-joint set leaves p as
+    it is (each law's module, controller/law.py and controller/methods/)."""
     p = np.array(p[:N_PARAMS], dtype=float)
     tail: list[np.ndarray] = []
+    size = [N_PARAMS]
 
     def put(a) -> int:
-        off = N_PARAMS + sum(x.size for x in tail)
-        tail.append(np.ascontiguousarray(a, dtype=float).ravel())
+        a = np.asarray(a, dtype=float)
+        off = size[0]
+        size[0] += a.size
+        tail.append(a)
         return off
 
-    if type(law) is ConsistentLaw:
-        p[_RULE] = RULE_CLIP
-        rows = [(c.t_c, c.W, *c.amplitude) for c in law.corrections]
-        p[_NCOR] = len(rows)
-        p[_OCOR] = put(np.array(rows, dtype=float).reshape(-1, COR_SIZE))
-    elif type(law) is OptimalLaw:
-        p[_RULE] = RULE_DAMPED
-        heads = np.zeros((len(law.passages), PAS_SIZE))
-        p[_NPAS] = len(law.passages)
-        p[_OPAS] = put(heads)  # filled below (the array in tail is a copy: rewrite it)
-        for i, (ps, (ts, f, mu)) in enumerate(zip(law.passages, law._tables, strict=True)):
-            nodes = np.column_stack([ps.t, ps.X, ps.A])
-            heads[i] = (ps.t0, ps.t1, len(ps.t) - 1, put(nodes), put(np.r_[ts, f]), len(ts), mu)
-        tail[0] = heads.ravel()
-    elif type(law) is SwitchLaw:
-        p[_KIND] = KIND_SWITCH
-        rows = [(*S.indices, *(law._col[j] for j in S.joints), 1.0 if S == PAPER_SET else 0.0)
-                for S in (law.nominal, *law.candidates)]  # fmt: skip
-        p[_OMETH] = put(np.r_[len(rows), law.c_off, law.c_on, np.ravel(rows)])
-    elif law.S.redundant:  # RedundantLaw, or "none" on a redundant set (all weights 1)
-        p[_KIND] = KIND_REDUNDANT
-        w = law.torque_weights if type(law) is RedundantLaw else np.ones(len(law.S.joints))
-        p[_OMETH] = put(np.r_[law.S.indices, np.asarray(w, dtype=float)])
-    elif type(law) is LqrLaw:
-        p[_KIND] = KIND_LQR
-        p[_LQN], p[_LQH] = len(law.t_grid), law.t_grid[1] - law.t_grid[0]
-        p[_LQO] = put(np.concatenate([law.x_ref.ravel(), law.tau_ref.ravel(), law.K.ravel()]))
-    return np.concatenate([p, *tail])
-
-
-def set_names(law) -> tuple[str, ...]:
-    """The names of a SwitchLaw's sets in the kernel's order (the nominal set first)."""
-    return tuple(S.name for S in (law.nominal, *law.candidates))
+    law.kernel_pack(p, put)
+    return np.concatenate([p, *(np.ravel(a) for a in tail)])
 
 
 def correction_offsets(t, p):

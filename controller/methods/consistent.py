@@ -322,3 +322,18 @@ class ConsistentLaw(ASCLaw):
 
     def extra_summary(self) -> dict[str, object]:
         return {"consistent_corrections": self.info, "guard_F0_N": self.F0_bound}
+
+    def kernel_mirrored(self) -> bool:
+        """The kernel mirrors exactly this class (a subclass runs its Python law)."""
+        return type(self) is ConsistentLaw
+
+    def kernel_pack(self, p: np.ndarray, put) -> None:
+        """Rule "clip" (the guard) and the corrections, COR_SIZE floats each: t_c, W, the
+        amplitude (3) (controller/compiled/reference.py correction_offsets)."""
+        from controller.compiled.chain import _NCOR, _OCOR, _RULE
+        from controller.compiled.reference import COR_SIZE, RULE_CLIP
+
+        p[_RULE] = RULE_CLIP
+        rows = [(c.t_c, c.W, *c.amplitude) for c in self.corrections]
+        p[_NCOR] = len(rows)
+        p[_OCOR] = put(np.array(rows, dtype=float).reshape(-1, COR_SIZE))

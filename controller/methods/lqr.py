@@ -209,6 +209,20 @@ class LqrLaw(ASCLaw):
     def _default_windows(self) -> list[tuple[float, float]]:
         return []
 
+    def kernel_mirrored(self) -> bool:
+        """The kernel mirrors exactly this class (a subclass runs evaluate_reference)."""
+        return type(self) is LqrLaw
+
+    def kernel_pack(self, p: np.ndarray, put) -> None:
+        """Kind "lqr" and its tables on the grid t_grid: x* (n x 6), τ* (n x 3), K (n x 3 x
+        6) (controller/compiled/lqr.py)."""
+        from controller.compiled.chain import _KIND, _LQH, _LQN, _LQO
+        from controller.compiled.reference import KIND_LQR
+
+        p[_KIND] = KIND_LQR
+        p[_LQN], p[_LQH] = len(self.t_grid), self.t_grid[1] - self.t_grid[0]
+        p[_LQO] = put(np.concatenate([self.x_ref.ravel(), self.tau_ref.ravel(), self.K.ravel()]))
+
     def _reference_torque(self, t: float, x: np.ndarray) -> np.ndarray:
         p = getattr(self.reference_law.plan, "passage_at", lambda _t: None)(t)
         if p is not None:

@@ -156,11 +156,13 @@ _ARRAYS = ("t", "X", "A", "U", "Um")
 def passage_windows(scenario: Scenario, S: ActuationSet) -> list[tuple[float, float, float]]:
     """(t0, t1, t_c) around each ASC crossing of S on the plan, half-width W shrunk to fit the
     motion and half the gap to the neighbouring crossings."""
-    from controller.planner import planned_asc_times
+    from controller.asc import all_crossings
 
     T = scenario.trajectory.duration
     W = float(scenario.control.optimal_half_width)
-    tc = planned_asc_times(scenario, (S,))[S.name]
+    plan = PlannedMotion(scenario.system, scenario.trajectory)  # planner.planned_asc_times,
+    t_grid = plan.times(min(scenario.sim.plan_timestep, 0.01))  # without importing the planner
+    tc = all_crossings(scenario.system, t_grid, lambda tt: plan.joints(tt)[0], (S,))[S.name]
     out = []
     for k, t in enumerate(tc):
         w = min(W, t, T - t)
@@ -524,3 +526,23 @@ class OptimalLaw(ASCLaw):
 
     def extra_summary(self) -> dict[str, object]:
         return {"optimal_passages": self.info, "guard_F0_N": self.F0_bound}
+
+    def kernel_mirrored(self) -> bool:
+        """The kernel mirrors exactly this class (a subclass runs its Python law)."""
+        return type(self) is OptimalLaw
+
+    def kernel_pack(self, p: np.ndarray, put) -> None:
+        """Rule "damped" and the passages: PAS_SIZE floats of header each (t0, t1, N, the
+        offsets of its nodes and of its force table, the table's length, μ), the nodes
+        (N + 1 rows of NODE_SIZE: t, θR, θ̇R, θ̈R) and the force table (times, then f*)
+        (controller/compiled/reference.py passage_sample, reference_force)."""
+        from controller.compiled.chain import _NPAS, _OPAS, _RULE
+        from controller.compiled.reference import PAS_SIZE, RULE_DAMPED
+
+        p[_RULE] = RULE_DAMPED
+        heads = np.zeros((len(self.passages), PAS_SIZE))
+        p[_NPAS] = len(self.passages)
+        p[_OPAS] = put(heads)  # filled below (put reads it when p is assembled)
+        for i, (ps, (ts, f, mu)) in enumerate(zip(self.passages, self._tables, strict=True)):
+            nodes = np.column_stack([ps.t, ps.X, ps.A])
+            heads[i] = (ps.t0, ps.t1, len(ps.t) - 1, put(nodes), put(np.r_[ts, f]), len(ts), mu)

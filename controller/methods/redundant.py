@@ -62,6 +62,19 @@ class RedundantLaw(ASCLaw):
     def extra_summary(self) -> dict[str, object]:
         return {"torque_weights": [float(x) for x in self.torque_weights]}
 
+    def kernel_mirrored(self) -> bool:
+        """The kernel mirrors exactly this class (a subclass runs its Python law)."""
+        return type(self) is RedundantLaw
+
+    def kernel_pack(self, p: np.ndarray, put) -> None:
+        """Kind "redundant": the set's rows of q, then its torque weights
+        (controller/compiled/redundant.py)."""
+        from controller.compiled.chain import _KIND, _OMETH
+        from controller.compiled.reference import KIND_REDUNDANT
+
+        p[_KIND] = KIND_REDUNDANT
+        p[_OMETH] = put(np.r_[self.S.indices, np.asarray(self.torque_weights, dtype=float)])
+
 
 def best_extra_joint(scenario: Scenario, dt: float = 0.01) -> str:
     """The passive joint j of the (non-redundant) actuated set that maximises

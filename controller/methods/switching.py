@@ -82,6 +82,8 @@ class SwitchLaw(ASCLaw):
         """The union of all candidate joints: the torque layout and MuJoCo's motors."""
         self.c_off, self.c_on = (float(x) for x in scenario.control.switch_thresholds)
         self._col = {j: i for i, j in enumerate(self.S.joints)}
+        self._sets = (self.nominal, *self.candidates)
+        """The sets in the compiled kernel's order (their index in buf[BUF_SET])."""
         self.monitored = self.nominal  # its crossings are reported; switching handles them
         self.asc_verdict = False
         plan_dt = min(scenario.sim.plan_timestep, 0.01)
@@ -191,6 +193,50 @@ class SwitchLaw(ASCLaw):
         tau = np.zeros(len(self.S.joints))
         tau[[self._col[j] for j in S.joints]] = tau_S
         return tau, np.asarray(lam, dtype=float)
+
+    # --- the compiled kernel (controller/compiled/switching.py) ---------------------------
+    def kernel_mirrored(self) -> bool:
+        """Exactly this class (a subclass runs its Python law), with the union of its sets
+        in the kernel's N_TAU_MAX motors and its sets in its MAX_SETS."""
+        from controller.compiled.chain import MAX_SETS, N_TAU_MAX
+
+        return (type(self) is SwitchLaw and len(self.S.joints) <= N_TAU_MAX
+                and len(self._sets) <= MAX_SETS)  # fmt: skip
+
+    def kernel_pack(self, p: np.ndarray, put) -> None:
+        """Kind "switch" and its table: the number of sets (the nominal first), c_off, c_on,
+        then per set its rows of q (3), its columns in the union (3), 1.0 for L1-L2-R1."""
+        from controller.compiled.chain import _KIND, _OMETH
+        from controller.compiled.reference import KIND_SWITCH
+
+        p[_KIND] = KIND_SWITCH
+        rows = [(*S.indices, *(self._col[j] for j in S.joints), 1.0 if S == PAPER_SET else 0.0)
+                for S in self._sets]  # fmt: skip
+        p[_OMETH] = put(np.r_[len(rows), self.c_off, self.c_on, np.ravel(rows)])
+
+    def kernel_output(self, out: LawOutput, row: np.ndarray) -> SwitchOutput:
+        """The row's SwitchOutput: the active set of buf[BUF_SET], c of buf[BUF_COND]."""
+        from controller.compiled.chain import BUF_COND, BUF_SET
+
+        return SwitchOutput(**vars(out), active=self._sets[int(row[BUF_SET])].name,
+                            conditioning=float(row[BUF_COND]))  # fmt: skip
+
+    def kernel_sync(self, buf: np.ndarray) -> None:
+        """The kernel's active set and events (its event rows: t, from, to, c_from, c_to, the
+        torque jump per motor) into :attr:`active` and :attr:`events`."""
+        from controller.compiled.chain import BUF_EVENTS, BUF_SET, EVENT_SIZE
+
+        super().kernel_sync(buf)
+        self.active = self._sets[int(buf[BUF_SET])]
+        cols = list(self._col.items())
+        events = []
+        for m in range(int(buf[BUF_EVENTS])):
+            e = buf[BUF_EVENTS + 1 + EVENT_SIZE * m: BUF_EVENTS + 1 + EVENT_SIZE * (m + 1)]
+            events.append({"t_s": float(e[0]), "from": self._sets[int(e[1])].name,
+                           "to": self._sets[int(e[2])].name, "c_from": float(e[3]),
+                           "c_to": float(e[4]),
+                           "torque_jump_Nm": {j: float(e[5 + k]) for j, k in cols}})  # fmt: skip
+        self.events = events
 
     # --- results ------------------------------------------------------------------------
     def extra_columns(self, outputs: list[LawOutput]) -> dict[str, np.ndarray]:

@@ -182,6 +182,18 @@ class ControlParams:
     sensors' reading."""
     timeout_s: float = 10.0
     """A controller in another process must answer each tick within this time, s."""
+    launch: tuple[str, ...] = ()
+    """A controller over ZeroMQ: the command that starts its process, e.g. ["{python}",
+    "client.py", "{endpoint}"] ({endpoint}: the endpoint the testbed bound, {python}: the
+    testbed's own interpreter), run in launch_dir before the run and ended after it; its stderr
+    is shown and names the cause when it dies. Empty: you start the controller yourself."""
+    launch_dir: str | None = None
+    """The folder control.launch runs in; None: the folder of the scenario file that set
+    control.launch (the working directory for --set); a relative folder is taken from the
+    scenario file's folder."""
+    allow_network: bool = False
+    """Let a tcp control.controller bind a non-loopback address (its port is then reachable
+    from other machines, without authentication); false: loopback addresses only."""
     lqr_weights: tuple[float, float, float] = (25.0, 0.5, 1.0)
     """Method "lqr": (q_θ, q_θ̇, r) of Q = diag(q_θ I, q_θ̇ I), R = r I in the cost
     ∫ (δxᵀ Q δx + δτᵀ R δτ) dt, δx = (θR, θ̇R) - reference, δτ in N m; units (N m/rad)²,

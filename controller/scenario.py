@@ -269,6 +269,28 @@ def _controller_ref(where: str, v: Any) -> str | None:
     return v
 
 
+@_rule('a list of strings: a command and its arguments, e.g. ["{python}", "client.py", '
+       '"{endpoint}"]')
+def _command(where: str, v: Any) -> tuple[str, ...]:
+    if isinstance(v, str):
+        raise ScenarioError(
+            f"{where} must be a list of strings (the program, then each argument), e.g. "
+            f'["{{python}}", "client.py", "{{endpoint}}"], got the string {v!r}'
+        )
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) and x for x in v):
+        raise ScenarioError(f"{where} must be a list of non-empty strings, got {v!r}")
+    return tuple(v)
+
+
+@_rule("a folder (a string), relative to the scenario file's folder")
+def _folder(where: str, v: Any) -> str | None:
+    if v is None or v == "":
+        return None
+    if not isinstance(v, str):
+        raise ScenarioError(f"{where} must be a folder (a string), got {v!r}")
+    return v
+
+
 _PARAM_TYPES = (int, float, str, bool)
 
 
@@ -333,6 +355,9 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "params": _params_table,
         "privileged": _bool,
         "timeout_s": _positive,
+        "launch": _command,
+        "launch_dir": _folder,
+        "allow_network": _bool,
     },
     "sim": {
         "timestep": _positive,
@@ -480,6 +505,7 @@ def load_scenario(
         parts[section] = cls(**values) if values else cls()
     scn = Scenario(**parts)
     scn = _resolve_controller_path(scn, source, given)
+    scn = _resolve_launch_dir(scn, source, given)
     _check_consistency(scn, source, given)
     scn = _normalise_torque_limit(scn, source, given)
     _check_realtime(scn, source, given)
@@ -503,6 +529,23 @@ def _resolve_controller_path(scn: Scenario, source: str, given) -> Scenario:
     return scn
 
 
+def _resolve_launch_dir(scn: Scenario, source: str, given) -> Scenario:
+    """control.launch_dir as an absolute folder: default the folder of the scenario file that
+    set control.launch, a relative one from the file that set it (from the working directory
+    when given with --set)."""
+    c = scn.control
+    if not c.launch:
+        return scn
+    key = ("control", "launch_dir") if c.launch_dir is not None else ("control", "launch")
+    origin = given.get(key, "")
+    base = Path.cwd()
+    if origin and not origin.startswith("--set") and Path(origin).is_file():
+        base = Path(origin).resolve().parent
+    folder = Path(c.launch_dir) if c.launch_dir is not None else Path(".")
+    folder = folder if folder.is_absolute() else (base / folder).resolve()
+    return replace(scn, control=replace(c, launch_dir=str(folder)))
+
+
 def _check_key(source: str, section: str, key: str) -> None:
     if key not in _CONVERTERS[section]:
         raise ScenarioError(
@@ -520,6 +563,23 @@ def _sources(source: str, given: dict[tuple[str, str], str], *keys: str) -> str:
 
 def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
     """Checks across keys, after all of them are read; errors name where the keys came from."""
+    c = scn.control
+    if c.launch or c.launch_dir is not None or c.allow_network:
+        from controller.contract import controller_kind
+
+        if c.controller is None or controller_kind(c.controller) != "zmq":
+            keys = [k for k in ("launch", "launch_dir", "allow_network") if (
+                "control", k) in given]  # fmt: skip
+            src = _sources(source, given, "control.controller",
+                           *(f"control.{k}" for k in keys))  # fmt: skip
+            raise ScenarioError(
+                f"{src}: [control] {', '.join(keys)} {'applies' if len(keys) == 1 else 'apply'} "
+                "to a controller over ZeroMQ: "
+                f"control.controller must be tcp://... or ipc://..., got {c.controller!r}"
+            )
+        if c.launch_dir is not None and not c.launch:
+            src = _sources(source, given, "control.launch_dir")
+            raise ScenarioError(f"{src}: [control] launch_dir without control.launch")
     T = scn.trajectory.duration
     for key in ("timestep", "plan_timestep"):
         dt = getattr(scn.sim, key)

@@ -318,8 +318,7 @@ def test_the_example_over_zmq_equals_the_same_law_in_process():
     from asc_testbed import load_scenario as load
 
     ref = run_contract(load(ROOT / "examples/paper-law-python/scenario.toml"), t_end=T_END)
-    sc = load(ROOT / "examples/paper-law-zmq/scenario.toml",
-              [f"control.params.launch_dir={ROOT}"])  # fmt: skip
+    sc = load(ROOT / "examples/paper-law-zmq/scenario.toml")
     r = run_contract(sc, t_end=T_END)
     assert ref.completed and r.completed, (ref.error, r.error)
     assert np.array_equal(r.tau, ref.tau) and np.array_equal(r.q, ref.q)

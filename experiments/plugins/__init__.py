@@ -1,7 +1,4 @@
-"""Suppliers of controllers of the contract (controller/contract.py): a Python object, a C
-library through the ABI header, another process over ZeroMQ. :func:`open_controller` turns a
-``control.controller`` string (or a Python object) into a :class:`Supplier` for one run."""
-
-from experiments.plugins.base import Supplier, make_spec, open_controller
-
-__all__ = ["Supplier", "make_spec", "open_controller"]
+"""Suppliers of controllers of the contract (controller/contract.py): a Python object
+(base.PythonSupplier), a C library through the ABI header (c_abi, c_native), another process
+over ZeroMQ (zmq_link); all implement supplier.Supplier. base.open_controller turns a
+``control.controller`` string (or a Python object) into the supplier of one run."""

@@ -32,7 +32,7 @@ import numpy as np
 
 from controller.contract import ABI_VERSION, ControllerSpec, check_torques
 from controller.errors import ControllerError, ControllerLoadError
-from experiments.plugins.base import Supplier
+from experiments.plugins.supplier import Supplier
 
 __all__ = ["CSupplier", "CSpec", "REQUIRED_SYMBOLS", "flatten_params"]
 

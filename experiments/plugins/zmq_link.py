@@ -49,7 +49,7 @@ import zmq
 
 from controller.contract import ABI_VERSION, ControllerSpec, check_torques
 from controller.errors import ControllerError, ControllerLoadError
-from experiments.plugins.base import Supplier
+from experiments.plugins.supplier import Supplier
 
 __all__ = ["ZmqSupplier", "LinkOptions", "link_options", "bind_endpoint", "hello_frames",
            "zmq_ticks_per_second", "STARTUP_S"]  # fmt: skip

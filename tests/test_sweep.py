@@ -306,3 +306,35 @@ def test_a_study_above_max_runs_is_refused_before_any_work(capsys, tmp_path):
     assert err == (f"error: {f}: the sweep has 24 runs, more than --max-runs 20; pass "
                    "--max-runs 24 to allow it")  # fmt: skip
     assert not out.exists()
+
+
+def test_zip_pairs_values_key_by_key_and_tables_show_them(tmp_path):
+    from experiments.commands.sweep import _row, format_table
+    from experiments.commands.sweep_spec import build_sweep
+    from experiments.output.figures import RunData
+
+    zipped = {"control.kp": [25.0, 100.0, 400.0], "control.kd": [10.0, 20.0, 40.0]}
+    sw = build_sweep(None, "<paper>", ["trajectory.duration=0.2"], [50.0, 60.0], [],
+                     {"control.weights": [[1, 1, 1], [1, 2, 1]]}, "<t>", zipped=zipped)  # fmt: skip
+    assert len(sw.runs) == 2 * 2 * 3  # widths x grid x zip rows (not x 3 x 3)
+    pairs = {(r.scenario.control.kp, r.scenario.control.kd) for r in sw.runs}
+    assert pairs == {(25.0, 10.0), (100.0, 20.0), (400.0, 40.0)}
+    with pytest.raises(ScenarioError, match="must have one length"):
+        build_sweep(None, "<paper>", [], [50.0], [], {}, "<t>",
+                    zipped={"control.kp": [1.0, 2.0], "control.kd": [1.0]})  # fmt: skip
+    with pytest.raises(ScenarioError, match="in both"):
+        build_sweep(None, "<paper>", [], [50.0], [], {"control.kp": [1.0]}, "<t>",
+                    zipped={"control.kp": [1.0]})  # fmt: skip
+    rows = [_row(s, None, "x") for s in sw.runs]
+    table = format_table(rows).splitlines()
+    head = table[0].split()
+    assert head[5:8] == ["weights", "kp", "kd"], head  # after run, width s, F0* N
+    run = next(s for s in sw.runs if s.scenario.control.kp == 400.0)
+    line = next(x for x in table if x.startswith(run.name + " "))
+    assert " 400 " in line and " 40 " in line
+    # the figures' run label names the swept values
+    folder = tmp_path / run.name
+    folder.mkdir()
+    (folder / "timeseries.csv").write_text("t\n0\n")
+    (folder / "summary.json").write_text("{}")
+    assert "kp = 400, kd = 40" in RunData(folder).label

@@ -156,10 +156,15 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
 
 def format_table(rows: Iterable[dict]) -> str:
     """The sweep table as fixed-width text (what `asc-testbed sweep` prints)."""
+    from experiments.output.figures import grid_keys
+
     rows = list(rows)
     nw = max([24] + [len(r["name"]) for r in rows])
+    grid = grid_keys(rows)  # the swept values beside the widths (kp with its kd, ...)
+    gw = {k: max(len(k.rsplit(".", 1)[-1]), *(len(_cell(r.get(k))) for r in rows)) for k in grid}
+    ghead = "".join(f" {k.rsplit('.', 1)[-1]:>{gw[k]}s}" for k in grid)
     head = (
-        f"{'run':{nw}s} {'width s':>8s} {'F0* N':>6s} {'window s':>15s} {'energy J':>9s} "
+        f"{'run':{nw}s} {'width s':>8s} {'F0* N':>6s}{ghead} {'window s':>15s} {'energy J':>9s} "
         f"{'max|τ| N m':>10s} {'max dev mm':>10s} {'max|F0| N':>9s}  completed"
     )
     lines = [head, "-" * len(head)]
@@ -170,14 +175,21 @@ def format_table(rows: Iterable[dict]) -> str:
     for r in rows:
         dev = r["max_path_deviation_m"]
         lines.append(
-            f"{r['name']:{nw}s} {f(r['width_s'], '8.4f')} {f(r['F0_max_N'], '6.0f')} "
-            f"{(r['window_s'] or '-')[:15]:>15s} {f(r['energy_J'], '9.3f')} "
+            f"{r['name']:{nw}s} {f(r['width_s'], '8.4f')} {f(r['F0_max_N'], '6.0f')}"
+            + "".join(f" {_cell(r.get(k)):>{gw[k]}s}" for k in grid)
+            + f" {(r['window_s'] or '-')[:15]:>15s} {f(r['energy_J'], '9.3f')} "
             f"{f(r['max_abs_torque_Nm'], '10.3f')} "
             f"{f(dev * 1e3 if dev is not None else None, '10.2f')} "
             f"{f(r['max_abs_F0_N'], '9.2f')}  "
             + ("yes" if r["completed"] else f"NO: {r['error']}")
         )
     return "\n".join(lines)
+
+
+def _cell(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    return "-" if v is None else str(v)
 
 
 def _pick_pair(sweep: SweepSpec, rows: list[dict]) -> tuple[RunSpec, RunSpec] | None:

@@ -13,6 +13,13 @@ optionally crossed with a grid of other keys (gains, weights, masses ...)::
     [sweep.grid]                          # optional: every run for every combination
     "control.kp" = [50.0, 100.0]
 
+    [sweep.zip]                           # optional: values paired key by key (equal lengths)
+    "control.kp" = [25.0, 100.0, 400.0]   # kp with its own critically damped kd = 2 √kp
+    "control.kd" = [10.0, 20.0, 40.0]
+
+The runs are every width × every combination of the grid × every row of the zip (a key in
+both the grid and the zip is refused).
+
 Every run's scenario is resolved and validated when the sweep file is read, so a typo in the
 100th run fails at once with one line naming the sweep file, the run and the key.
 """
@@ -39,7 +46,7 @@ DEFAULT_F0_MAX: tuple[float, ...] = (20.0, 30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 1
 PAPER_WINDOW: tuple[float, float] = (2.64, 3.44)
 """The paper's wider neighbourhood, s (section 8)."""
 
-_SWEEP_KEYS = {"scenario", "set", "F0_max", "windows", "grid"}
+_SWEEP_KEYS = {"scenario", "set", "F0_max", "windows", "grid", "zip"}
 
 
 @dataclass(frozen=True)
@@ -133,8 +140,11 @@ def build_sweep(
     source: str,
     max_runs: int | None = None,
     progress: bool = False,
+    zipped: dict[str, list[Any]] | None = None,
 ) -> SweepSpec:
-    """Resolve every run of a sweep (raises ScenarioError naming the source and the run).
+    """Resolve every run of a sweep (raises ScenarioError naming the source and the run):
+    every width × every combination of grid × every row of zipped (values paired key by
+    key: the i-th run of the zip takes the i-th value of every key).
 
     A sweep of more than max_runs runs is refused before anything is resolved; progress
     shows the resolution (experiments/output/progress.py, silent when it is quick).
@@ -153,14 +163,31 @@ def build_sweep(
     for k in keys:
         if not isinstance(grid[k], list) or not grid[k]:
             raise ScenarioError(f"{source}: [sweep.grid] {k!r} must be a non-empty list")
-    n = len(widths) * math.prod(len(grid[k]) for k in keys)
+    zipped = dict(zipped or {})
+    zkeys = list(zipped)
+    for k in zkeys:
+        if not isinstance(zipped[k], list) or not zipped[k]:
+            raise ScenarioError(f"{source}: [sweep.zip] {k!r} must be a non-empty list")
+        if k in grid:
+            raise ScenarioError(f"{source}: {k!r} is in both [sweep.grid] and [sweep.zip]")
+    lengths = {len(zipped[k]) for k in zkeys}
+    if len(lengths) > 1:
+        raise ScenarioError(
+            f"{source}: [sweep.zip] lists must have one length (they are paired value by "
+            "value), got " + ", ".join(f"{k} {len(zipped[k])}" for k in zkeys)
+        )
+    zrows = [list(zip(zkeys, row, strict=True)) for row in zip(*(zipped[k] for k in zkeys),
+                                                                strict=True)] or [[]]  # fmt: skip
+    n = len(widths) * math.prod(len(grid[k]) for k in keys) * len(zrows)
     check_max_runs(n, max_runs, f"{source}: the sweep")
     bar = Progress(n, "resolving", enabled=progress, unit="runs resolved", final_line=False)
     runs: list[RunSpec] = []
     names: set[str] = set()
+    combos = [list(zip(keys, combo, strict=True)) + z
+              for combo in (itertools.product(*(grid[k] for k in keys)) if keys else [()])
+              for z in zrows]  # fmt: skip
     for wname, wsets, wparams in widths:
-        for combo in itertools.product(*(grid[k] for k in keys)) if keys else [()]:
-            pairs = list(zip(keys, combo, strict=True))
+        for pairs in combos:
             gsets = [f"{k}={_toml_value(v)}" for k, v in pairs]
             name = "__".join([wname] + [_grid_label(k, v) for k, v in pairs])
             if name in names:
@@ -235,5 +262,8 @@ def load_sweep(path: Path | None, extra_sets: list[str] | None = None,
     grid = body.get("grid", {})
     if not isinstance(grid, dict):
         raise ScenarioError(f"{path}: [sweep.grid] must be a table of key = [values]")
+    zipped = body.get("zip", {})
+    if not isinstance(zipped, dict):
+        raise ScenarioError(f"{path}: [sweep.zip] must be a table of key = [values]")
     return build_sweep(base_text, base_source, sets + extra, F0s, windows, grid, str(path),
-                       max_runs, progress)  # fmt: skip
+                       max_runs, progress, zipped)  # fmt: skip

@@ -87,11 +87,16 @@ class RunData:
 
     @property
     def label(self) -> str:
-        """Short description: neighbourhood and F0*."""
+        """Short description: neighbourhood, F0* and the run's swept values (the grid and zip
+        parts of a sweep run's folder name, e.g. ``control.kp = 100``)."""
         w = self.windows
         win = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in w) or "no neighbourhood"
         f0 = self.F0_max
-        return f"neighbourhood {win}" + (f", F0* = {f0:g} N" if f0 is not None else "")
+        out = f"neighbourhood {win}" + (f", F0* = {f0:g} N" if f0 is not None else "")
+        swept = [p.rsplit("_", 1) for p in self.folder.name.split("__")[1:] if "_" in p]
+        if not swept:
+            return out
+        return out + "\n" + ", ".join(f"{_short(k)} = {v}" for k, v in swept)
 
     @property
     def F0_max(self) -> float | None:
@@ -409,6 +414,7 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
             zorder=4,
             label="not completed (values up to the stop)",
         )
+    grid = grid_keys(rows)
     for i, r in enumerate(rows):
         if not has[i]:
             continue
@@ -417,6 +423,8 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
             text = f"window {r.get('window_s')} s"
         else:
             text = ", ".join(x for x in (f"{f0[i]:g} N" if np.isfinite(f0[i]) else "", width) if x)
+        if grid:  # the swept values of the grid and the zip (kp with its kd ...)
+            text += "; " + ", ".join(f"{_short(k)} {_fmt(r.get(k))}" for k in grid)
         if not ok[i]:
             continue  # listed in the note below: their markers sit together at the top edge
         off = (6, -12) if explicit[i] else (6, 4)
@@ -450,6 +458,34 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
     ax.margins(x=0.12, y=0.12 if top is None else 0.0)
     fig.tight_layout()
     return fig
+
+
+SWEEP_ROW_KEYS = ("name", "neighbourhood", "width_s", "F0_max_N", "window_s", "energy_J",
+                  "max_abs_torque_Nm", "max_path_deviation_m", "max_abs_F0_N", "completed",
+                  "error", "checks_passed", "energy_abs_net_power_J")
+"""The columns of a sweep row that are not swept keys (experiments/commands/sweep.py)."""
+
+
+def grid_keys(rows: Sequence[Mapping[str, object]]) -> list[str]:
+    """The swept keys of a sweep's rows ([sweep.grid], [sweep.zip]), in column order."""
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in SWEEP_ROW_KEYS and not k.startswith("_")
+                 and k not in keys]  # fmt: skip
+    return keys
+
+
+def _short(key: str) -> str:
+    """control.params.kp -> kp, control.kd -> kd (the key's last part)."""
+    return key.rsplit(".", 1)[-1]
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
 
 
 def tradeoff_figure(rows: list[dict], path: Path) -> Path:

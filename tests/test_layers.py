@@ -6,8 +6,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 
 LAYERS = ["controller", "experiments.sim", "experiments.output", "experiments.commands",
@@ -88,19 +86,6 @@ def test_solvers_are_imported_only_by_the_laws_that_need_them():
 
 PROJECT = ("controller", "experiments", "asc_testbed")
 """The project's packages whose modules may not import each other in a circle."""
-
-KNOWN_CYCLES = [
-    # experiments/plugins (not this test's author's area; listed so that the owner fixes it,
-    # then deletes this entry: test_known_cycles_are_gone fails (XPASS strict) once it is):
-    #   experiments/plugins/base.py:241     from experiments.plugins.c_abi import CSupplier
-    #   experiments/plugins/base.py:244     from experiments.plugins.zmq_link import ZmqSupplier
-    #   experiments/plugins/c_abi.py:35     from experiments.plugins.base import Supplier
-    #   experiments/plugins/zmq_link.py:47  from experiments.plugins.base import Supplier
-    frozenset({"experiments.plugins.base", "experiments.plugins.c_abi",
-               "experiments.plugins.zmq_link"}),
-]  # fmt: skip
-"""Strongly connected sets of modules tolerated for now (each one an xfail, strict)."""
-
 
 def project_modules(root: Path, packages=PROJECT) -> dict[str, Path]:
     """Dotted module name → file, for every .py under the packages (a package is its
@@ -248,7 +233,7 @@ def test_no_import_cycles():
     circle, counting imports inside functions (a cycle only imports in the right order)."""
     graph = import_graph(ROOT)
     modules = project_modules(ROOT)
-    found = [c for c in cycles(graph) if c not in KNOWN_CYCLES]
+    found = cycles(graph)
     assert not found, "import cycles:\n" + "\n".join(describe(c, graph, modules) for c in found)
 
 
@@ -260,13 +245,6 @@ def test_the_kernels_know_no_method():
            if m.startswith("controller.compiled") for t, line in edges.items()
            if t == "controller.methods" or t.startswith("controller.methods.")]  # fmt: skip
     assert not bad, bad
-
-
-@pytest.mark.xfail(strict=True, reason="listed in KNOWN_CYCLES, to be fixed by their owner")
-@pytest.mark.parametrize("known", KNOWN_CYCLES, ids=lambda c: min(c))
-def test_known_cycles_are_gone(known):
-    graph = import_graph(ROOT)
-    assert known not in cycles(graph), describe(known, graph, project_modules(ROOT))
 
 
 def test_cycle_finder_on_a_made_up_package(tmp_path):

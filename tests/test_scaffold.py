@@ -21,8 +21,6 @@ import pytest
 import asc_testbed
 from asc_testbed.scaffold import ScaffoldError, new_controller
 from controller.contract import Observation
-from controller.errors import TestbedError
-from experiments.commands.new_controller import add_new_controller_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADER = ROOT / "asc_testbed" / "include" / "asc_controller.h"
@@ -44,25 +42,13 @@ def _own_pytest(folder: Path) -> subprocess.CompletedProcess:
 
 
 def _cli(argv: list[str], capsys) -> tuple[int, str, str]:
-    """The command through experiments.cli.main once it registers new-controller, else
-    through a parser of this command alone with main's error mapping (TestbedError: one
-    ``error:`` line, exit 2)."""
+    """The command through experiments.cli.main (argparse's errors exit with SystemExit 2)."""
     from experiments import cli
 
-    if "new-controller" in cli.build_parser()._subparsers._group_actions[0].choices:
+    try:
         code = cli.main(argv)
-    else:
-        p = cli._Parser(prog="asc-testbed")
-        add_new_controller_parser(p.add_subparsers(dest="command", required=True,
-                                                   parser_class=cli._Parser))  # fmt: skip
-        try:
-            args = p.parse_args(argv)
-            code = args.func(args)
-        except SystemExit as exc:
-            code = exc.code
-        except TestbedError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            code = 2
+    except SystemExit as exc:
+        code = exc.code
     out = capsys.readouterr()
     return code, out.out, out.err
 

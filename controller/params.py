@@ -106,9 +106,15 @@ class ControlParams:
     """"paper": bounded F0 (eq. 58) with minimum-norm deviations (eq. 56); "none": plain PD.
     Beyond the paper (section 7, remedies i-iii): "redundant" (4-6 actuated joints, weighted
     minimum-norm torques), "switch" (hand over to another non-redundant set near an ASC),
-    "consistent" (a planned correction that satisfies eq. 49 at the ASC); controller/methods.py."""
+    "consistent" (a planned correction that satisfies eq. 49 at the ASC); controller/methods.py.
+    "pd": the baseline, a joint PD on the plan with no model (pd_kp, pd_kd)."""
     F0_max: float = 50.0
     """Saturation value F0* of |F0|, N (paper)."""
+    pd_kp: float = 5.0
+    """Method "pd": joint position gain, N m/rad (not in the paper: the bandwidth of the law's
+    PD, 10 rad/s with damping 1, on a joint of 0.05 kg m²: kp = I ω², kd = 2 ζ I ω)."""
+    pd_kd: float = 1.0
+    """Method "pd": joint velocity gain, N m s/rad (see pd_kp)."""
     window: str | tuple[float, float] = "threshold"
     """"threshold": neighbourhood where |F0| (eq. 57) on the planned motion exceeds F0*; an
     explicit [t0, t1] in s; or "state": active while the ASC measure of the measured state

@@ -37,7 +37,7 @@ __all__ = [
     "SECTIONS", "key_rule",
 ]
 
-METHODS = ("paper", "none", "redundant", "switch", "consistent", "optimal", "lqr")
+METHODS = ("paper", "none", "redundant", "switch", "consistent", "optimal", "lqr", "pd")
 """Values of control.method (the last three: controller/methods.py)."""
 
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler", "discrete")
@@ -334,6 +334,8 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "kd": _nonneg,
         "method": _choice(METHODS),
         "F0_max": _positive,
+        "pd_kp": _nonneg,
+        "pd_kd": _nonneg,
         "window": _window,
         "weights": _vec(3, _positive),
         "torque_weights": _vec(6, _positive),

@@ -55,7 +55,7 @@ __all__ = [
     "cmd_compare",
 ]
 
-METHODS = ("paper", "none", "redundant", "switch", "consistent", "optimal", "lqr")
+METHODS = ("paper", "none", "redundant", "switch", "consistent", "optimal", "lqr", "pd")
 """The methods compared, in table order."""
 
 COLUMNS = (

@@ -55,15 +55,15 @@ __all__ = [
 ]
 
 DEFAULT = {
-    "methods": ["paper", "redundant", "switch", "consistent", "optimal", "lqr"],
+    "methods": ["paper", "redundant", "switch", "consistent", "optimal", "lqr", "pd"],
     "levels": [0.0, 0.1],
     "parameters": ["m1", "m2", "m3", "I3"],
     "samples": 4,
     "seed": 0,
     "grid": {"control.rate_hz": [0, 1000]},
 }
-"""The study without a file: 6 methods x (the model + 4 plants with ±10 % masses) x 2 clocks
-(continuous, 1 kHz), 60 runs of the paper motion."""
+"""The study without a file: 7 methods x (the model + 4 plants with ±10 % masses) x 2 clocks
+(continuous, 1 kHz), 70 runs of the paper motion."""
 
 SYSTEM_KEYS = ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3", "g", "I3")
 _KEYS = {"scenario", "set", "methods", "controllers", "levels", "parameters", "samples",

@@ -51,12 +51,12 @@ def add_run_parser(sub) -> None:
 def cmd_plan(args: argparse.Namespace) -> int:
     """Analytic run of the law (no MuJoCo): the run folder in --out."""
     from experiments.output.folders import check_out_dir, write_outputs
-    from experiments.sim.dispatch import is_user_controller, run_scenario
+    from experiments.sim.dispatch import run_scenario, uses_contract
 
     scn = scenario_from_args(args)
     check_out_dir(args.out)
     video = prepare_video(args)
-    if not scn.ideal and not is_user_controller(scn) and not args.quiet:
+    if not scn.ideal and not uses_contract(scn) and not args.quiet:
         print("note: plan integrates the law's own model ([system]), continuous and with the "
               "exact state; [plant], control.rate_hz, control.delay_s and [sensors] apply to "
               "MuJoCo runs (asc-testbed run)", file=sys.stderr)  # fmt: skip
@@ -85,13 +85,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     scn = scenario_from_args(args)
     check_out_dir(args.out)
     video = prepare_video(args)  # before mujoco is imported: it picks its GL backend then
-    from experiments.sim.dispatch import is_user_controller, run_scenario
+    from experiments.sim.dispatch import run_scenario, uses_contract
 
     result = run_scenario(scn, "mujoco", progress=not args.quiet)
     out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     s = result.summary()
     print(summary_line(s, out))
-    if is_user_controller(scn):
+    if uses_contract(scn):
         print(f"  controller {s['controller']}: {s['controller_ticks']} ticks of "
               f"{s['control_period_s'] * 1e3:g} ms; weld violation max "
               f"{_num(s['max_weld_violation_m']):.3g} m")  # fmt: skip

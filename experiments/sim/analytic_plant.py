@@ -675,6 +675,9 @@ def _result(pl: AnalyticPlant, name: str, diagnostics: tuple[str, ...], n: int) 
     peaks.update(pl.mon.summary())
     summary = {
         "controller": name,
+        # the summary's "method": the baseline's name, else "controller" (not control.method)
+        "method": scenario.control.method if scenario.control.controller is None
+        else "controller",
         "controller_diagnostics": list(diagnostics),
         "simulator": "analytic",
         "timestep_s": pl.h,

@@ -437,6 +437,9 @@ def _result(scenario, spec, name, diagnostics, samples: SampleBuffer, f0, tick_c
     peaks.update(mon.summary())
     summary = {
         "controller": name,
+        # the summary's "method": the baseline's name, else "controller" (not control.method)
+        "method": scenario.control.method if scenario.control.controller is None
+        else "controller",
         "controller_diagnostics": list(diagnostics),
         "simulator": f"mujoco {mujoco.__version__}",
         "timestep_s": float(scenario.sim.timestep),

@@ -616,13 +616,16 @@ def _check_consistency(scn: Scenario, source: str, given: dict[tuple[str, str], 
                 f"{src}: [control] window = [{t0}, {t1}] must satisfy 0 <= t0 < t1 <= "
                 f"duration = {T} s"
             )
-    if scn.control.method == "paper" and len(scn.control.actuated) != 3:
+    # with a controller of its own the built-in law's keys (method, kp, window ...) are unused
+    builtin = scn.control.controller is None
+    if builtin and scn.control.method == "paper" and len(scn.control.actuated) != 3:
         src = _sources(source, given, "control.method", "control.actuated")
         raise ScenarioError(
             f"{src}: [control] method = 'paper' bounds the internal force of a non-redundant "
             f"set (3 joints), got {'-'.join(scn.control.actuated)}; use method = 'redundant'"
         )
-    _check_method(scn, source, given)
+    if builtin:
+        _check_method(scn, source, given)
     _check_checks(scn, source, given)
     if scn.system.b1 > scn.system.a1 or scn.system.b2 > scn.system.a2:
         src = _sources(source, given, "system.b1", "system.b2", "system.a1", "system.a2")

@@ -225,3 +225,31 @@ def test_crashing_c_controller_costs_one_run(tmp_path):
     assert "bad: controller crashed: signal 11 (SIGSEGV)" in p.stdout
     rows = {r["method"]: r for r in csv.DictReader((tmp_path / "cmp" / "compare.csv").open())}
     assert rows["paper"]["completed"] == "true" and rows["bad"]["completed"] == "false"
+
+
+def test_compare_rows_of_methods_ignore_the_scenarios_own_controller(tmp_path, pd_file):
+    """A scenario that names a controller: the methods' rows run the built-in laws (a
+    stranger's compare once ran the scenario's controller in every row), the --controller
+    row runs the controller."""
+    scn = tmp_path / "mine.toml"
+    scn.write_text(f'[control]\ncontroller = "{pd_file}:PD"\nrate_hz = 1000.0\n'
+                   '[control.params]\nkp = 3.0\n[trajectory]\nduration = 0.3\n')  # fmt: skip
+    out = tmp_path / "cmp"
+    p = _run(["compare", str(scn), "--methods", "paper,pd", "--controller",
+              f"mine={pd_file}:PD", "--out", str(out), "--no-record", "--quiet"])  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    s = {m: json.loads((out / m / "summary.json").read_text()) for m in ("paper", "pd", "mine")}
+    assert "controller" not in s["paper"] and s["paper"]["method"] == "paper"
+    assert s["pd"]["method"] == "pd" and s["pd"]["controller"].startswith("method pd")
+    assert s["mine"]["method"] == "controller" and s["mine"]["controller"].endswith(":PD")
+    assert s["paper"]["max_abs_torque_Nm"] != s["mine"]["max_abs_torque_Nm"]
+
+
+def test_a_user_controller_ignores_the_builtin_methods_set_rules(tmp_path, pd_file):
+    """control.method = 'paper' (the default) needs 3 joints; with a controller of its own the
+    method is unused, so 4 motors are accepted."""
+    from controller.scenario import load_scenario
+
+    s = load_scenario(overrides=[f"control.controller={pd_file}:PD",
+                                 'control.actuated=["L1", "L2", "R1", "R2"]'])  # fmt: skip
+    assert s.control.actuated == ("L1", "L2", "R1", "R2")

@@ -30,6 +30,7 @@ bad input.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -145,8 +146,13 @@ def method_scenarios(
     """The scenario of each method and controller (validated by load_scenario), and the
     methods left out with the reason."""
     sets, skipped = method_overrides(base, methods, redundant_set, controllers)
-    text = scenario_to_toml(base)
-    return {m: load_scenario(text, f"compare ({m})", s) for m, s in sets.items()}, skipped
+    # the built-in methods' rows run the built-in laws, never the base's own controller
+    c = base.control
+    plain = replace(base, control=replace(c, controller=None, launch=(), launch_dir=None,
+                                          allow_network=False))  # fmt: skip
+    texts = {False: scenario_to_toml(plain), True: scenario_to_toml(base)}
+    return {m: load_scenario(texts[m in (controllers or {})], f"compare ({m})", s)
+            for m, s in sets.items()}, skipped  # fmt: skip
 
 
 def table_row(method: str, result: RunResult) -> dict[str, object]:

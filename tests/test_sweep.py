@@ -338,3 +338,16 @@ def test_zip_pairs_values_key_by_key_and_tables_show_them(tmp_path):
     (folder / "timeseries.csv").write_text("t\n0\n")
     (folder / "summary.json").write_text("{}")
     assert "kp = 400, kd = 40" in RunData(folder).label
+
+
+def test_a_grid_alone_is_a_sweep():
+    """No F0* and no window (e.g. a controller of your own): the runs are the grid's, named by
+    its values; nothing at all is refused with one line."""
+    from experiments.commands.sweep_spec import build_sweep
+
+    sw = build_sweep(None, "<paper>", ["trajectory.duration=0.2"], [], [],
+                     {"control.kp": [50.0, 80.0]}, "<t>")  # fmt: skip
+    assert [r.name for r in sw.runs] == ["control.kp_50", "control.kp_80"]
+    assert [r.scenario.control.kp for r in sw.runs] == [50.0, 80.0]
+    with pytest.raises(ScenarioError, match=r"needs an F0_max value, a window, a \[sweep.grid\]"):
+        build_sweep(None, "<paper>", [], [], [], {}, "<t>")

@@ -214,6 +214,8 @@ def _figures(sweep: SweepSpec, out: Path, rows: list[dict]) -> list[Path]:
     fig_dir = out / "figures"
     fig_dir.mkdir(exist_ok=True)
     paths = [figures.tradeoff_figure(rows, fig_dir / "energy_vs_deviation.png")]
+    if sweep.base.control.controller is not None or sweep.base.control.method == "pd":
+        return paths  # the paper's figures (F0 of eq. 57/58, α̂) are those of its law
     pair = _pick_pair(sweep, rows)
     if pair and all((out / s.name / "summary.json").is_file() for s in pair):
         paths += figures.paper_figures(sweep.base, out / pair[0].name, out / pair[1].name, fig_dir)

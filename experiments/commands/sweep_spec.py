@@ -157,8 +157,11 @@ def build_sweep(
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: base scenario: {exc}") from None
     widths = _widths(source, F0s, windows)
-    if not widths:
-        raise ScenarioError(f"{source}: [sweep] needs at least one F0_max value or window")
+    if not widths and not (grid or zipped):
+        raise ScenarioError(f"{source}: [sweep] needs an F0_max value, a window, a [sweep.grid] "
+                            "or a [sweep.zip]")  # fmt: skip
+    if not widths:  # a grid or zip alone (e.g. a controller of your own): the base's width
+        widths = [("", [], {"F0_max_N": None, "window_s": None})]
     keys = list(grid)
     for k in keys:
         if not isinstance(grid[k], list) or not grid[k]:
@@ -189,7 +192,7 @@ def build_sweep(
     for wname, wsets, wparams in widths:
         for pairs in combos:
             gsets = [f"{k}={_toml_value(v)}" for k, v in pairs]
-            name = "__".join([wname] + [_grid_label(k, v) for k, v in pairs])
+            name = "__".join(x for x in [wname] + [_grid_label(k, v) for k, v in pairs] if x)
             if name in names:
                 raise ScenarioError(f"{source}: run {name!r} appears twice")
             names.add(name)

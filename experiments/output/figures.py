@@ -93,7 +93,10 @@ class RunData:
         win = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in w) or "no neighbourhood"
         f0 = self.F0_max
         out = f"neighbourhood {win}" + (f", F0* = {f0:g} N" if f0 is not None else "")
-        swept = [p.rsplit("_", 1) for p in self.folder.name.split("__")[1:] if "_" in p]
+        parts = self.folder.name.split("__")
+        if parts[0].startswith(("F0star_", "window_")):  # the width; the rest was swept
+            parts = parts[1:]
+        swept = [p.rsplit("_", 1) for p in parts if "_" in p and "." in p]
         if not swept:
             return out
         return out + "\n" + ", ".join(f"{_short(k)} = {v}" for k, v in swept)

@@ -79,7 +79,7 @@ def test_grid_crosses_every_width_and_names_runs_by_their_parameters(tmp_path):
         ("windows = [[3.5, 2.0]]\n", "window"),
         ("windows = [[1.0]]\n", "windows[0] must be [t0, t1]"),
         ('F0_max = [50]\n[sweep.grid]\n"control.nokey" = [1]\n', "unknown key 'nokey'"),
-        ("", "at least one F0_max value or window"),
+        ("", "needs an F0_max value, a window, a"),
     ],
 )
 def test_bad_sweep_files_fail_before_anything_runs(tmp_path, capsys, body, fragment):

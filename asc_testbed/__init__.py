@@ -30,7 +30,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a plain checkout
 __all__ = [
     "ABI_VERSION", "Controller", "ControllerSpec", "Observation", "RunResult",
     "ControllerError", "ControllerLoadError", "ScenarioError", "TestbedError",
-    "load_scenario", "run", "plan", "include_dir", "__version__",
+    "load_scenario", "run", "plan", "write", "include_dir", "__version__",
 ]
 
 
@@ -43,30 +43,43 @@ def load_scenario(path=None, overrides=()):
 
     if path is None:
         return _load(None, overrides=tuple(overrides))
+    from experiments.output.folders import read_text
+
     p = Path(path)
-    return _load(p.read_text(), source=str(p), overrides=tuple(overrides))
+    return _load(read_text(p, "scenario"), source=str(p), overrides=tuple(overrides))
+
+
+def write(result: RunResult, folder, record: bool = True, video: bool = False):
+    """Write a run folder (summary.json, timeseries.csv, scenario.toml, provenance.json,
+    recording.rrd, video.mp4 with video) as ``asc-testbed run --out folder`` does; returns
+    its path."""
+    from pathlib import Path
+
+    from experiments.output.folders import write_outputs
+
+    return write_outputs(result, Path(folder), record=record, video=video)
 
 
 def run(scenario, controller=None, record_dt: float = 0.001) -> RunResult:
     """One MuJoCo run of a controller (an instance, a class called with the spec, or None
     for the scenario's control.controller or built-in control.method), judged by MuJoCo."""
+    if controller is None:  # the scenario's controller (a C library natively) or method
+        from experiments.sim.dispatch import run_scenario
+
+        return run_scenario(scenario, "mujoco", record_dt=record_dt)
     from experiments.sim.contract_run import run_contract
 
-    if controller is None and scenario.control.controller is None:
-        from experiments.sim.simulate import run_mujoco
-
-        return run_mujoco(scenario, record_dt=record_dt)
     return run_contract(scenario, controller=controller, record_dt=record_dt)
 
 
 def plan(scenario, controller=None, record_dt: float = 0.001) -> RunResult:
     """The same closed loop on the analytic model (no MuJoCo)."""
+    if controller is None:
+        from experiments.sim.dispatch import run_scenario
+
+        return run_scenario(scenario, "analytic", record_dt=record_dt)
     from experiments.sim.analytic_plant import run_analytic
 
-    if controller is None and scenario.control.controller is None:
-        from controller.planner import simulate
-
-        return simulate(scenario)
     return run_analytic(scenario, controller=controller, record_dt=record_dt)
 
 

@@ -251,6 +251,14 @@ class TwoArmASCEnv(gymnasium.Env):
         self._running = False
 
     # -- beyond Gymnasium -------------------------------------------------------------------
+    @property
+    def controller_spec(self):
+        """The contract's spec of the episode (joints, motors, the plan: ``plan(t)``,
+        ``plan_table``); with ``Observation.from_array(obs, env.unwrapped.controller_spec)``
+        an observation becomes the contract's Observation, so that a controller's ``step``
+        can act in the environment."""
+        return self.plant.spec
+
     def result(self) -> RunResult:
         """The episode as a run of the testbed (samples every record_dt, the peaks and
         verdicts of every step, ``summary()["checks_passed"]`` against [checks])."""

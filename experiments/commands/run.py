@@ -117,8 +117,9 @@ def _status(result) -> int:
     made = [c for c in s["checks"] if c["name"] != "require_completed"]
     if made:
         n_ok = sum(bool(c["passed"]) for c in made)
-        print(f"  checks: {n_ok} of {len(made)} passed"
-              + ("" if n_ok == len(made) else " (the failures on stderr)"))  # fmt: skip
+        print(f"  checks: {n_ok} of {len(made)} limits passed (one per joint for a torque "
+              "limit; require_completed is the run's completion)"
+              + ("" if n_ok == len(made) else "; the failures on stderr"))  # fmt: skip
     if not result.completed:
         print(f"run not completed: {result.error}", file=sys.stderr)
     lines = [x for x in failure_lines(s["checks"]) if "require_completed" not in x]
@@ -136,14 +137,15 @@ def summary_line(s: dict, out: Path) -> str:
     tau = ", ".join(f"{j} {v:.3f}" for j, v in s["max_abs_torque_Nm"].items() if v is not None)
     win = s["window_s"]
     win_txt = f"[{win[0]:.3f}, {win[1]:.3f}] s" if win else "none"
-    asc = ", ".join(f"{t:.3f}" for t in s["t_asc_s"]) or "none"
+    asc = ", ".join(f"{t:.3f}" for t in s["t_asc_s"])
+    asc = f"{asc} s" if asc else "none"
     crossed = s.get("asc_crossings")
-    if crossed is not None:
-        asc += " (crossed " + (", ".join(f"{c['t_s']:.3f}" for c in crossed) or "none") + ")"
+    if crossed is not None:  # the chain's actual crossings, from every step
+        asc += " (crossed: " + (", ".join(f"{c['t_s']:.3f} s" for c in crossed) or "none") + ")"
     f0 = s["max_abs_F0_N"]
     dev = s["max_path_deviation_m"]
     return (
-        f"{out}: completed={s['completed']} ASC t={asc} s window={win_txt} "
+        f"{out}: completed={s['completed']} ASC t={asc} window={win_txt} "
         f"energy={s['energy_J']:.3f} J max|tau| N m: {tau}; "
         f"max|F0|={_num(f0):.3f} N max dev P={_num(dev) * 1e3:.3f} mm"
     )

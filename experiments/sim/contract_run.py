@@ -349,6 +349,8 @@ class MujocoPlant:
                 ts = time.perf_counter()
                 j = self.samples.record()
                 self.sample_f0[j] = judge_force(sens, *jargs)
+                if last and abs(self.sample_f0[j]) > self.f_peak:  # the final state's too
+                    self.f_peak = abs(self.sample_f0[j])
                 self.sample_s += time.perf_counter() - ts
                 if last:
                     k += 1

@@ -30,7 +30,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a plain checkout
 __all__ = [
     "ABI_VERSION", "Controller", "ControllerSpec", "Observation", "RunResult",
     "ControllerError", "ControllerLoadError", "ScenarioError", "TestbedError",
-    "load_scenario", "run", "plan", "write", "builtin", "include_dir", "__version__",
+    "load_scenario", "run", "plan", "write", "include_dir", "__version__",
 ]
 
 
@@ -81,14 +81,6 @@ def plan(scenario, controller=None, record_dt: float = 0.001) -> RunResult:
     from experiments.sim.analytic_plant import run_analytic
 
     return run_analytic(scenario, controller=controller, record_dt=record_dt)
-
-
-def builtin(method: str = "paper", **keys):
-    """A built-in method as a controller class of the contract, with its [control] keys fixed
-    (asc_testbed/builtin.py), e.g. ``run(scenario, controller=builtin("lqr"))``."""
-    from asc_testbed.builtin import builtin as _builtin
-
-    return _builtin(method, **keys)
 
 
 def include_dir() -> str:

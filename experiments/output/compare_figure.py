@@ -29,7 +29,10 @@ COLOURS = {
     "consistent": "tab:orange",
     "optimal": "tab:brown",
     "lqr": "tab:cyan",
+    "pd": "tab:gray",
 }
+OTHERS = ("tab:pink", "tab:olive", "black", "gold", "navy", "teal")
+"""Colours of user controllers' rows (compare --controller), in order; none is a method's."""
 STYLES = {"lqr": "--"}
 """Line styles: lqr tracks optimal's passage and would hide it."""
 ZOOM_S = 0.8
@@ -50,8 +53,9 @@ def write_figure(results: dict[str, RunResult], path: Path) -> Path:
     fig, axes = plt.subplots(3, 2, figsize=(13, 9.5), sharex="col", constrained_layout=True)
     t_asc = _asc(results)
     floor = 1e-3
+    others = iter(OTHERS * (1 + len(results) // len(OTHERS)))
     for name, r in results.items():
-        c = COLOURS.get(name, None)
+        c = COLOURS.get(name) or next(others)
         ls = STYLES.get(name, "-")
         tau = np.abs(r.tau).max(axis=1) if r.tau.size else np.zeros_like(r.t)
         label = name + ("" if r.completed else " (not completed)")

@@ -148,3 +148,36 @@ def test_real_tiny_and_read_only_file_systems(tmp_path):
         assert "writable" in p.stderr or "Read-only file system" in p.stderr
     finally:
         subprocess.run(["umount", str(point)], capture_output=True)
+
+
+def test_full_disk_at_the_video_and_at_the_study_table(tmp_path, monkeypatch, capsys):
+    """The video writer and sweep.csv: the same one line and exit 3, nothing half-written."""
+    import experiments.output.video as video
+
+    def no_room(result, path, *a, **k):
+        Path(path).write_bytes(b"partial mp4")
+        raise _enospc(path)
+
+    monkeypatch.setattr(video, "write_video", no_room)
+    monkeypatch.setattr("experiments.commands.run.prepare_video", lambda args: args.video)
+    out = tmp_path / "run"
+    code = cli.main(["run", "--out", str(out), "--video", "--no-record", *SHORT])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and len(err) == 1 and "video.mp4: No space left on device" in err[0]
+    assert _leftovers(out) == []
+    real = folders.write_rows_csv
+
+    def table(path, rows, columns):
+        if Path(path).name == "sweep.csv":
+            raise _enospc(path)
+        return real(path, rows, columns)
+
+    monkeypatch.setattr(folders, "write_rows_csv", table)
+    sw = tmp_path / "sweep.toml"
+    sw.write_text('[sweep]\nF0_max = [50.0]\nset = ["trajectory.duration=0.05"]\n')
+    code = cli.main(["sweep", str(sw), "--out", str(tmp_path / "s"), "--workers", "1",
+                     "--no-record", "--no-figures", "--quiet"])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and len(err) == 1 and "sweep.csv: No space left on device" in err[0]
+    assert (tmp_path / "s" / "F0star_50" / "summary.json").is_file()  # the run is kept
+    assert not (tmp_path / "s" / "sweep.csv").exists()

@@ -143,9 +143,9 @@ def test_real_tiny_and_read_only_file_systems(tmp_path):
         p = subprocess.run([sys.executable, "-m", "experiments.cli", "run", "--out",
                             str(point / "run"), *SHORT],
                            capture_output=True, text=True)  # fmt: skip
-        assert p.returncode in (2, 3), p.stderr  # refused before the run, or at the write
+        assert p.returncode == 3, p.stderr  # refused before the run: the environment
         assert p.stderr.startswith("error: ") and p.stderr.count("\n") == 1
-        assert "writable" in p.stderr or "Read-only file system" in p.stderr
+        assert "is not writable" in p.stderr
     finally:
         subprocess.run(["umount", str(point)], capture_output=True)
 

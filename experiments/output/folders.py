@@ -199,9 +199,20 @@ def check_out_dir(path: Path | str) -> Path:
         parent = parent.parent
     if not parent.is_dir():
         raise TestbedError(f"--out {p}: {parent} is not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise TestbedError(f"--out {p}: {parent} is not writable")
+    if not os.access(parent, os.W_OK | os.X_OK) or _read_only(parent):
+        from controller.errors import EnvironmentProblem
+
+        raise EnvironmentProblem(f"--out {p}: {parent} is not writable (exit status 3: the "
+                                 "environment, not the input)")  # fmt: skip
     return p
+
+
+def _read_only(folder: Path) -> bool:
+    """True on a file system mounted read-only (os.access says writable to root there)."""
+    try:
+        return bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):  # no statvfs (Windows)
+        return False
 
 
 def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None) -> Path:

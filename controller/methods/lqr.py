@@ -10,7 +10,8 @@ set) or "consistent" (controller/methods/consistent.py, L1-L2-R1): x*(t) = (θR*
 torques τ*(t), which are finite because the reference is consistent (the passage's own
 torques in an optimal window; elsewhere the reference law's torques at the reference state,
 where its PD terms vanish), tabulated every ``GRID_S``; with the gains below cached like
-the passages (:func:`_cache_path`), so that a study pays them once per law, not per run.
+the passages (:func:`_cache_inputs`, controller/disk_cache.py), so that a study pays them
+once per law, not per run.
 
 **Model**: the chain's forward dynamics in θR (controller/reduced.py),
 ẋ = f(x, τ) = (θ̇R, M_r⁻¹ (B_r τ − h_r)), regular at every ASC. Linearised on the reference,
@@ -46,14 +47,11 @@ does not end a run).
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 from dataclasses import asdict
-from pathlib import Path
 
 import numpy as np
 
+from controller import disk_cache
 from controller.actuation import selection_matrix
 from controller.compiled import scalar
 from controller.dynamics import bias, constraint_bias, constraint_jacobian, mass_matrix
@@ -122,41 +120,24 @@ def riccati_gains(t: np.ndarray, A: np.ndarray, B: np.ndarray, Q: np.ndarray, R:
     return K, P
 
 
-def _cache_path(scenario: Scenario, S) -> Path:
-    """Where the reference torques and gains of this law are kept: the optimal passages' cache
-    folder (controller.methods.optimal.cache_dir) /../lqr, keyed by a SHA-256 of everything
-    they depend on (the model, the motion, the control keys, the motors' limits, the grid and
-    the controller's source, controller.compiled.cache.source_hash). A robustness study
-    reuses them across its plants, whose law is the same."""
-    from controller.compiled.cache import KERNEL_HASH
-    from controller.methods.optimal import cache_dir
+def _cache_inputs(scenario: Scenario, S) -> dict:
+    """What the reference torques and gains of this law depend on besides the controller's
+    source and version (the disk cache, controller/disk_cache.py, kind "lqr", adds those):
+    the model, the motion, the control keys, the motors' limits and the grid. A robustness
+    study reuses them across its plants, whose law is the same."""
     from controller.realtime.clock import motor_limits
 
-    data = {"system": asdict(scenario.system), "trajectory": asdict(scenario.trajectory),
+    return {"system": asdict(scenario.system), "trajectory": asdict(scenario.trajectory),
             "control": asdict(scenario.control), "set": S.name, "grid": GRID_S,
-            "limits": [float(x) for x in motor_limits(scenario, S.joints)[:3]],
-            "source": KERNEL_HASH}  # fmt: skip
-    key = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
-    return cache_dir().parent / "lqr" / f"{key}.npz"
+            "limits": [float(x) for x in motor_limits(scenario, S.joints)[:3]]}  # fmt: skip
 
 
-def _load(path: Path, n: int) -> tuple[np.ndarray, np.ndarray] | None:
-    try:
-        z = np.load(path, allow_pickle=False)
-        tau, K = z["tau_ref"], z["K"]
-    except (OSError, KeyError, ValueError):
+def _load(inputs: dict, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    z = disk_cache.load("lqr", inputs)
+    if z is None or "tau_ref" not in z or "K" not in z:
         return None
+    tau, K = z["tau_ref"], z["K"]
     return (tau, K) if tau.shape == (n, 3) and K.shape == (n, 3, 6) else None
-
-
-def _store(path: Path, tau: np.ndarray, K: np.ndarray) -> None:
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp-{os.getpid()}.npz")
-        np.savez(tmp, tau_ref=tau, K=K)
-        os.replace(tmp, path)
-    except OSError:  # an unwritable cache only costs the computation next time
-        pass
 
 
 class LqrLaw(ASCLaw):
@@ -190,8 +171,8 @@ class LqrLaw(ASCLaw):
         qt, qv, r = c.lqr_weights
         self.Q = np.diag([qt] * 3 + [qv] * 3)
         self.Rw = r * np.eye(3)
-        path = _cache_path(scenario, self.S)
-        cached = _load(path, n)
+        inputs = _cache_inputs(scenario, self.S)
+        cached = _load(inputs, n)
         if cached is not None:
             self.tau_ref, self.K = cached
         else:
@@ -199,7 +180,7 @@ class LqrLaw(ASCLaw):
                                      for i, t in enumerate(self.t_grid)])  # fmt: skip
             A, B = linearise(self.sys, self.S, self.sigma_L, self.x_ref, self.tau_ref)
             self.K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
-            _store(path, self.tau_ref, self.K)
+            disk_cache.store("lqr", inputs, {"tau_ref": self.tau_ref, "K": self.K})
         self.asc_verdict = False
         from controller.compiled import fast
 

@@ -29,9 +29,10 @@ closed-chain model and a robust interior-point NLP solver, as the paper above us
 SLSQP would need dense finite-difference Jacobians of ~500 constraints. CasADi is imported
 only when a passage is solved (the law itself is numpy).
 
-**Cache**: a solved passage is stored as ``.npz`` under ``$ASC_TESTBED_CACHE`` (default
-``~/.cache/asc-testbed``)/optimal, keyed by a SHA-256 of everything it depends on (the
-model, the motion, the set, the limits, these keys and this file's source).
+**Cache**: a solved passage is stored in the disk cache (controller/disk_cache.py, kind
+"optimal": ``$ASC_TESTBED_CACHE``, default ``~/.cache/asc-testbed``, /optimal), keyed by a
+SHA-256 of everything it depends on (the model, the motion, the set, the limits, these keys,
+the source of every file of the controller package and the package's version).
 
 **The reference and the law**: between nodes the reference is a cubic Hermite interpolant of
 θR and of θ̇R (C2: θ̈R is continuous, and equal to the plan's at the joins), the torque a
@@ -47,17 +48,15 @@ own f*(t) at the crossing), with eq. 56's deviation where it differs from H / s.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-import os
 import time
 from dataclasses import asdict, dataclass, fields
-from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from controller import disk_cache
 from controller.actuation import ActuationSet
 from controller.compiled import scalar
 from controller.errors import ScenarioError
@@ -67,7 +66,7 @@ from controller.params import Scenario
 from controller.trajectory import PlannedMotion
 
 __all__ = ["GUARD_FACTOR", "Passage", "passage_windows", "solve_passage", "passages",
-           "OptimalReference", "OptimalLaw", "reference_forces", "cache_dir"]  # fmt: skip
+           "OptimalReference", "OptimalLaw", "reference_forces"]  # fmt: skip
 
 GUARD_FACTOR = 2.0
 """The clip of F0 (f) in a window, in units of the reference's own peak |F0| there."""
@@ -82,16 +81,6 @@ tests/test_optimal_lqr.py)."""
 
 MIN_SIN_THETA2L = 0.05
 """|sin θ2L| kept above this on the optimised motion (arm L away from its singularity)."""
-
-
-def cache_dir() -> Path:
-    """Where solved passages are kept.
-
-    $ASC_TESTBED_CACHE/optimal, else $XDG_CACHE_HOME or ~/.cache, /asc-testbed/optimal.
-    """
-    root = os.environ.get("ASC_TESTBED_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "asc-testbed")
-    return Path(root) / "optimal"
 
 
 @dataclass(frozen=True)
@@ -223,14 +212,14 @@ def _plan_state(plan: PlannedMotion, t: npt.ArrayLike):
     return q[..., 3:6], dq[..., 3:6], ddq[..., 3:6], plan.pose(np.asarray(t, dtype=float))[0]
 
 
-def _key(scenario: Scenario, S: ActuationSet, window, limits) -> str:
+def _cache_inputs(scenario: Scenario, S: ActuationSet, window, limits) -> dict:
+    """What a passage depends on besides the controller's source (controller.disk_cache)."""
     c = scenario.control
     data = {"system": asdict(scenario.system), "trajectory": asdict(scenario.trajectory),
             "set": S.name, "window": window, "limits": [float(x) for x in limits],
             "keys": [c.optimal_deviation, c.optimal_orientation_deviation, c.optimal_nodes,
-                     c.optimal_deviation_weight],
-            "source": hashlib.sha256(Path(__file__).read_bytes()).hexdigest()}  # fmt: skip
-    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+                     c.optimal_deviation_weight]}  # fmt: skip
+    return data
 
 
 def solve_passage(scenario: Scenario, S: ActuationSet, window: tuple[float, float, float],
@@ -346,22 +335,16 @@ def passages(scenario: Scenario, S: ActuationSet | None = None) -> list[Passage]
     lim = motor_limits(scenario, S.joints)[:3]
     out = []
     for w in passage_windows(scenario, S):
-        key = _key(scenario, S, w, lim)
-        path = cache_dir() / f"{key}.npz"
-        if path.exists():
-            z = np.load(path, allow_pickle=False)
+        inputs = _cache_inputs(scenario, S, w, lim)
+        z = disk_cache.load("optimal", inputs)
+        if z is not None and all(k in z for k in (*_ARRAYS, "meta")):
             meta = json.loads(str(z["meta"]))
             out.append(Passage(**{k: z[k] for k in _ARRAYS}, **meta))
             continue
         p = solve_passage(scenario, S, w, lim)
         meta = {f.name: getattr(p, f.name) for f in fields(Passage) if f.name not in _ARRAYS}
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".tmp-{os.getpid()}.npz")
-            np.savez(tmp, **{k: getattr(p, k) for k in _ARRAYS}, meta=json.dumps(meta))
-            os.replace(tmp, path)
-        except OSError:  # an unwritable cache only costs the solve next time
-            pass
+        disk_cache.store("optimal", inputs,
+                         {**{k: getattr(p, k) for k in _ARRAYS}, "meta": json.dumps(meta)})
         out.append(p)
     return out
 

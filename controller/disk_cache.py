@@ -1,0 +1,107 @@
+"""The one on-disk cache of solved results (the optimal passages, the LQR's gains).
+
+A cached entry is an ``.npz`` file of arrays under :func:`cache_root`/<kind>/<key>.npz, where
+the key is a SHA-256 of (kind, the inputs, :func:`source_digest`, :func:`package_version`):
+
+- the inputs are what the caller passes (the model, the motion, the set, the limits, the
+  keys of the method), serialised as sorted JSON (``default=str`` for anything else);
+- :func:`source_digest` is a SHA-256 of the path and contents of every ``.py`` file of the
+  controller package (controller/**/*.py), so that an edit of any file a result depends on
+  (reduced.py, trajectory.py, the kinematics, the planner, the method itself) misses the old
+  entries instead of reusing them silently;
+- :func:`package_version` is the installed asc-testbed version (an upgrade misses too).
+
+A missing, unreadable or corrupt entry is a miss; an unwritable folder only costs the
+computation next time (:func:`store` never raises OSError). Entries are written to a
+temporary file and renamed, so concurrent runs never read half a file.
+
+(numba's cache of the compiled kernels is a different thing: controller/compiled/cache.py.)
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import zipfile
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["PACKAGE_ROOT", "cache_root", "source_digest", "package_version", "key", "path",
+           "load", "store"]  # fmt: skip
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+"""The folder that holds controller/."""
+
+
+def cache_root() -> Path:
+    """The cache's folder: $ASC_TESTBED_CACHE, else ($XDG_CACHE_HOME or ~/.cache)/asc-testbed."""
+    root = os.environ.get("ASC_TESTBED_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "asc-testbed")
+    return Path(root)
+
+
+@functools.cache
+def _digest(root: str) -> str:
+    h = hashlib.sha256()
+    base = Path(root)
+    for f in sorted((base / "controller").rglob("*.py")):
+        h.update(f.relative_to(base).as_posix().encode())
+        h.update(b"\0")
+        h.update(f.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def source_digest(root: Path = PACKAGE_ROOT) -> str:
+    """SHA-256 (hex) of the paths and contents of every .py file under root/controller
+    (computed once per process and root)."""
+    return _digest(str(Path(root).resolve()))
+
+
+def package_version() -> str:
+    """The installed asc-testbed version ("unknown" if the package is not installed)."""
+    try:
+        return metadata.version("asc-testbed")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def key(kind: str, inputs: dict[str, Any]) -> str:
+    """SHA-256 (hex) of the kind, the inputs, the controller's sources and the version."""
+    data = {"kind": kind, "inputs": inputs, "source": source_digest(),
+            "version": package_version()}  # fmt: skip
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def path(kind: str, inputs: dict[str, Any]) -> Path:
+    """The entry's file: cache_root()/kind/key(kind, inputs).npz."""
+    return cache_root() / kind / f"{key(kind, inputs)}.npz"
+
+
+def load(kind: str, inputs: dict[str, Any]) -> dict[str, np.ndarray] | None:
+    """The stored arrays of this entry, or None (a miss: absent, unreadable or corrupt)."""
+    p = path(kind, inputs)
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None
+
+
+def store(kind: str, inputs: dict[str, Any], arrays: dict[str, Any]) -> Path | None:
+    """Write the arrays as this entry (atomically); the file, or None if it could not be
+    written (an unwritable cache only costs the computation next time)."""
+    p = path(kind, inputs)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.with_suffix(f".tmp-{os.getpid()}.npz")
+        np.savez(tmp, **arrays)
+        os.replace(tmp, p)
+    except OSError:
+        return None
+    return p

@@ -1,0 +1,152 @@
+"""The one disk cache (controller/disk_cache.py): keyed by the inputs, the source of every file
+of the controller package and the version; used by the optimal passages and the LQR.
+
+References: the source digest is recomputed independently here (hashlib over a temp copy of
+controller/); the passage that comes out of the cache is compared with the solve it stored;
+the solver is replaced by a counter so that hit / miss is observed, not inferred."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from controller import disk_cache
+from controller.methods import optimal
+from controller.scenario import load_scenario
+
+
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    d = tmp_path / "cache"
+    monkeypatch.setenv("ASC_TESTBED_CACHE", str(d))
+    return d
+
+
+def _independent_digest(root) -> str:
+    h = hashlib.sha256()
+    for f in sorted((root / "controller").rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def test_source_digest_covers_every_controller_file(tmp_path):
+    root = tmp_path / "copy"
+    shutil.copytree(disk_cache.PACKAGE_ROOT / "controller", root / "controller",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    d0 = disk_cache.source_digest(root)
+    assert d0 == _independent_digest(root)
+    assert d0 == disk_cache.source_digest(disk_cache.PACKAGE_ROOT)  # the copy is the package
+    # an edit of files the passages depend on but optimal.py is not (a fresh copy each time:
+    # the digest is memoised per root)
+    for rel in ("reduced.py", "trajectory.py", "kinematics.py", "planner.py",
+                "methods/lqr.py"):  # fmt: skip
+        edited = tmp_path / f"edit-{rel.replace('/', '-')}"
+        shutil.copytree(root, edited)
+        f = edited / "controller" / rel
+        f.write_bytes(f.read_bytes() + b"\n# edited\n")
+        d1 = disk_cache.source_digest(edited)
+        assert d1 == _independent_digest(edited)
+        assert d1 != d0, rel
+
+
+def test_key_depends_on_inputs_source_and_version(monkeypatch):
+    inputs = {"a": [1.0, 2.0], "set": "L1-L2-R1"}
+    k0 = disk_cache.key("optimal", inputs)
+    assert k0 == disk_cache.key("optimal", dict(reversed(list(inputs.items()))))  # order-free
+    assert k0 != disk_cache.key("lqr", inputs)
+    assert k0 != disk_cache.key("optimal", {**inputs, "a": [1.0, 2.0 + 1e-12]})
+    monkeypatch.setattr(disk_cache, "source_digest", lambda root=None: "0" * 64)
+    assert disk_cache.key("optimal", inputs) != k0
+    monkeypatch.undo()
+    monkeypatch.setattr(disk_cache, "package_version", lambda: "99.0.0")
+    assert disk_cache.key("optimal", inputs) != k0
+
+
+def test_store_load_roundtrip_and_corrupt_entry_is_a_miss(cache_dir):
+    arrays = {"x": np.arange(6.0).reshape(2, 3), "meta": '{"n": 1}'}
+    p = disk_cache.store("k", {"i": 1}, arrays)
+    assert p is not None and p.parent == cache_dir / "k"
+    z = disk_cache.load("k", {"i": 1})
+    np.testing.assert_array_equal(z["x"], arrays["x"])
+    assert str(z["meta"]) == '{"n": 1}'
+    assert disk_cache.load("k", {"i": 2}) is None
+    p.write_bytes(b"not a zip")
+    assert disk_cache.load("k", {"i": 1}) is None
+
+
+@pytest.fixture
+def counted_solve(monkeypatch):
+    """solve_passage replaced by a counter returning a fixed, distinctive passage."""
+    calls = []
+
+    def fake(scenario, S, window, lim):
+        calls.append(window)
+        n = 4
+        t = np.linspace(window[0], window[1], n + 1)
+        return optimal.Passage(float(window[0]), float(window[1]), float(window[2]), t,
+                               np.full((n + 1, 6), 0.25), np.full((n + 1, 3), -1.5),
+                               np.full((n + 1, 3), 2.0), np.full((n, 3), 3.0), "Solve_Succeeded",
+                               7, 1.25, 0.0, 1e-3, 3.0, 2e-3)  # fmt: skip
+
+    monkeypatch.setattr(optimal, "solve_passage", fake)
+    return calls
+
+
+def _scenario():
+    s = load_scenario(overrides=["control.method=optimal"])
+    return replace(s, control=replace(s.control, actuated=("L1", "L2", "R1")))
+
+
+def test_passages_hit_on_same_inputs_miss_on_edit_and_version(cache_dir, counted_solve,
+                                                              monkeypatch):  # fmt: skip
+    s = _scenario()
+    first = optimal.passages(s)
+    n = len(first)
+    assert n >= 1 and len(counted_solve) == n  # solved
+    assert len(list((cache_dir / "optimal").glob("*.npz"))) == n
+    again = optimal.passages(s)
+    assert len(counted_solve) == n  # the same inputs: every passage from the cache
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.X, b.X)
+        np.testing.assert_array_equal(a.Um, b.Um)
+        assert (a.t0, a.status, a.iterations, a.objective) == (b.t0, b.status, b.iterations,
+                                                               b.objective)  # fmt: skip
+    # an edit of any controller file (the digest of a temp copy with reduced.py edited)
+    root = cache_dir.parent / "edited"
+    shutil.copytree(disk_cache.PACKAGE_ROOT / "controller", root / "controller",
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    f = root / "controller" / "reduced.py"
+    f.write_bytes(f.read_bytes() + b"\n# edited\n")
+    edited = disk_cache.source_digest(root)
+    real = disk_cache.source_digest
+    monkeypatch.setattr(disk_cache, "source_digest", lambda root=None: edited)
+    optimal.passages(s)
+    assert len(counted_solve) == 2 * n  # missed: solved again
+    monkeypatch.setattr(disk_cache, "source_digest", real)
+    optimal.passages(s)
+    assert len(counted_solve) == 2 * n  # back to the real source: hit
+    monkeypatch.setattr(disk_cache, "package_version", lambda: "0.0.0-other")
+    optimal.passages(s)
+    assert len(counted_solve) == 3 * n  # another version: miss
+
+
+def test_lqr_gains_go_through_the_same_cache(cache_dir, monkeypatch):
+    from controller.actuation import ActuationSet
+    from controller.methods import lqr
+
+    s = _scenario()
+    inputs = lqr._cache_inputs(s, ActuationSet(("L1", "L2", "R1")))
+    n = 5
+    tau, K = np.linspace(-1, 1, 3 * n).reshape(n, 3), np.arange(n * 18.0).reshape(n, 3, 6)
+    disk_cache.store("lqr", inputs, {"tau_ref": tau, "K": K})
+    got = lqr._load(inputs, n)
+    np.testing.assert_array_equal(got[0], tau)
+    np.testing.assert_array_equal(got[1], K)
+    assert lqr._load(inputs, n + 1) is None  # another grid's shape: a miss
+    assert lqr._load({**inputs, "grid": inputs["grid"] * 2}, n) is None
+    monkeypatch.setattr(disk_cache, "source_digest", lambda root=None: "f" * 64)
+    assert lqr._load(inputs, n) is None  # an edited controller: a miss

@@ -12,22 +12,15 @@ import threading
 
 import numpy as np
 
+from controller.methods.pd import JointPD
 from controller.scenario import load_scenario
 from experiments.sim.contract_run import run_contract
 from experiments.sim.simulate import run_mujoco
 
 
-class PD:
-    def __init__(self, spec):
-        self.spec = spec
-        self.idx = [spec.joints.index(j) for j in spec.actuated]
-
-    def reset(self, seed):
-        pass
-
-    def step(self, obs):
-        p = self.spec.plan(obs.t)
-        return 3.0 * (p["q"][self.idx] - obs.q[self.idx]) - 0.3 * obs.dq[self.idx]
+def PD(spec):
+    """The baseline's joint PD (controller/methods/pd.py) as the user controller."""
+    return JointPD(spec, 3.0, 0.3)
 
 
 def test_two_threads_give_the_results_of_two_serial_runs():

@@ -21,7 +21,7 @@ import numpy as np
 from controller.compiled.fast import AVAILABLE, _jit
 from controller.params import Scenario
 
-__all__ = ["Clock", "motor_limits", "clip_count", "applied_tick", "NO_LIMIT"]
+__all__ = ["Clock", "motor_limits", "applied_tick", "NO_LIMIT"]
 
 NO_LIMIT = math.inf
 
@@ -69,23 +69,10 @@ def motor_limits(scenario: Scenario, joints: tuple[str, ...]) -> np.ndarray:
     return np.full(len(joints), float(lim))
 
 
-def clip_count(tau, lim, n, stats, off):
-    """Clip tau[0:n] to ±lim in place; count every clipped joint in stats[off + i]; also keep
-    the peak |command| before the clip in stats[off - 6 + i] (controller.verdict layout)."""
-    for i in range(n):
-        a = abs(tau[i])
-        if a > stats[off - 6 + i] and math.isfinite(a):
-            stats[off - 6 + i] = a
-        if a > lim[i]:
-            tau[i] = lim[i] if tau[i] > 0.0 else -lim[i]
-            stats[off + i] += 1.0
-
-
 def applied_tick(k, delay_steps, decimation):
     """The tick whose command is applied at step k."""
     return max(0, (k - delay_steps) // decimation)
 
 
 if AVAILABLE:
-    clip_count = _jit(clip_count)
     applied_tick = _jit(applied_tick)

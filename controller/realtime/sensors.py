@@ -26,7 +26,7 @@ from controller.compiled.fast import AVAILABLE, _jit
 from controller.params import SensorParams
 
 __all__ = [
-    "P_SIZE", "S_SIZE", "sensor_params", "noise_table", "sensor_reset", "measure", "exact",
+    "P_SIZE", "S_SIZE", "sensor_params", "noise_table", "measure", "exact",
     "measure_joints", "joint_noise_table", "wrench_noise_table",
 ]
 
@@ -63,11 +63,6 @@ def noise_table(sensors: SensorParams, n_ticks: int) -> np.ndarray:
         return np.zeros((n_ticks, 6))
     rng = np.random.Generator(np.random.PCG64(sensors.seed))
     return rng.standard_normal((n_ticks, 6)) * sd
-
-
-def sensor_reset(st: np.ndarray) -> None:
-    """The state before the first tick."""
-    st[:] = 0.0
 
 
 def measure(k, th0, th1, th2, d0, d1, d2, p, st, noise, out):

@@ -26,8 +26,10 @@ demo: $(STAMP)
 sweep: $(STAMP)
 	$(BIN)/asc-testbed sweep --out $(OUT)/sweep
 
+# the suite on TEST_WORKERS processes (pytest-xdist; 2 = the cores of the reference machine)
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 # the model, kernel, contract and MuJoCo tests on another Python (default: pyenv's newest 3.13)
 SMOKE_PY ?= $(shell ls -d "$$(pyenv root 2>/dev/null)"/versions/3.13*/bin/python 2>/dev/null | tail -1)

@@ -48,7 +48,7 @@ from controller.verdict import CALL_SIZE, Monitor, call_peaks, clip_and_count
 from experiments.plugins.base import Supplier, make_spec, open_controller
 from experiments.sim.model import QPOS_NAMES, build_model, home_state, set_state
 from experiments.sim.sampling import SampleBuffer
-from experiments.sim.simulate import _RUN_LOCK
+from experiments.sim.simulate import _RUN_LOCK, _health_error, _integrator
 from experiments.sim.wrench import WRIST_SITES
 
 __all__ = ["run_contract", "judge_pair", "judge_force"]
@@ -370,7 +370,7 @@ class MujocoPlant:
             code = step_verdict(data.time, qpos, qvel, warn, self.qadr_arr, WORKSPACE_LIMIT_M,
                                 mp, mwin, mst, active)  # fmt: skip
             if code != CHECK_OK and code != CHECK_ASC:
-                self.error = _health(code, data, self.warnings, warn)
+                self.error = _health_error(code, data, self.warnings, warn)
                 break
         self.k = k
 
@@ -386,32 +386,6 @@ class MujocoPlant:
 def clock_ring(D: int, L: int) -> int:
     """Slots of the command ring (controller/realtime/clock.py)."""
     return L // D + 2
-
-
-def _integrator(model: mujoco.MjModel):
-    kind = mujoco.mjtIntegrator(model.opt.integrator)
-    if kind == mujoco.mjtIntegrator.mjINT_RK4:
-        return lambda m, d: mujoco.mj_RungeKutta(m, d, 4)
-    if kind == mujoco.mjtIntegrator.mjINT_EULER:
-        return mujoco.mj_Euler
-    if kind in (mujoco.mjtIntegrator.mjINT_IMPLICIT, mujoco.mjtIntegrator.mjINT_IMPLICITFAST):
-        return mujoco.mj_implicit
-    return None
-
-
-def _health(code, data, seen, warn) -> str:
-    from controller.compiled.fast import CHECK_NOT_FINITE, CHECK_WARNING, CHECK_WORKSPACE
-
-    if code == CHECK_NOT_FINITE:
-        return f"MuJoCo state is not finite at t = {data.time:.4f} s"
-    if code == CHECK_WARNING:
-        i = int(np.flatnonzero(warn)[0])
-        text = f": {seen[0].strip()}" if seen else ""
-        return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s{text}"
-    if code == CHECK_WORKSPACE:
-        return (f"the object left the workspace (|P| > {WORKSPACE_LIMIT_M} m) at "
-                f"t = {data.time:.4f} s")  # fmt: skip
-    return f"health check {code} at t = {data.time:.4f} s"
 
 
 def _result(scenario, spec, name, diagnostics, samples: SampleBuffer, f0, tick_cmd, tick_diag,

@@ -10,6 +10,14 @@ installed as a native C callback (controller/compiled/native.py, experiments/sim
 native_control.py) or called from a Python callback; with fast=False, with ``source``, for a
 subclass of a law, or without numba, the Python law.
 
+One setup (:class:`_Run`: the model, the law and its kernel, the motors, the monitor, the
+samples, and the parts of a step every mode takes) and one short driver per mode:
+:func:`_drive_native` (the kernel, or the kernel on its clock, as the native C callback),
+:func:`_drive_callback` (a Python callback calling the kernel or the Python law) and
+:func:`_drive_clock` (a controller on a clock in Python, ctrl set before each step; no
+callback). Each holds ``_RUN_LOCK`` (experiments.sim.model.RUN_LOCK) while its callback is
+installed (:meth:`_Run.installed`).
+
 A step is mj_step split into its parts (mj_checkPos, mj_checkVel, mj_forward, mj_checkAcc and
 the integrator: bit for bit mj_step, tests/test_mujoco_runs.py), so that a sample is taken
 right after the step's own mj_forward, with no extra forward: the law's output, MuJoCo's wrist
@@ -28,6 +36,7 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import replace
 
 import mujoco
@@ -96,7 +105,8 @@ WORKSPACE_LIMIT_M = 2.0
 
 
 def _integrator(model: mujoco.MjModel):
-    """The integrator step that follows mj_forward inside mj_step, or None (no split)."""
+    """The integrator step that follows mj_forward inside mj_step, or None (no split); for
+    every MuJoCo runner (experiments.sim.contract_run)."""
     kind = mujoco.mjtIntegrator(model.opt.integrator)
     if kind == mujoco.mjtIntegrator.mjINT_RK4:
         return lambda m, d: mujoco.mj_RungeKutta(m, d, 4)
@@ -145,55 +155,219 @@ def run_mujoco(
         and summary keys max_weld_violation_m/_rad, wrist_force_max_rel_error; its peaks
         and crossings from every step.
     """
-    law = make_law(scenario) if law is None else law
-    law.reset()
-    evaluate = law.evaluate if source is None else source
-    model = build_model(replace(scenario, control=replace(scenario.control, actuated=law.S.joints)))
-    data = mujoco.MjData(model)
-    dt = model.opt.timestep
-    T = scenario.trajectory.duration if t_end is None else t_end
-    n_steps = int(round(T / dt))
-    every = max(1, int(round(record_dt / dt)))
-    qadr = [int(model.joint(n).qposadr[0]) for n in QPOS_NAMES]
-    vadr = [int(model.joint(n).dofadr[0]) for n in QPOS_NAMES]
-    qadr_arr = np.array(qadr, dtype=np.int64)
-    act = [model.actuator(j).id for j in law.S.joints]
-    lim = motor_limits(scenario, law.S.joints)  # the motors' |τ| limits, inf: none
-    # the methods of controller/methods (subclasses) change the plan or the set: Python path
-    fl = FastLaw(law) if fast and source is None else None
-    compile_seconds()  # compile or load the kernels once per process, outside the timing
-    monitor_warm_up()
-    use_fast = fl is not None and fl.supported
-    # fast path: views into MjData (stable for its lifetime), no allocation per call
-    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
-    idx = np.array([*qadr[3:6], *vadr[3:6], *act], dtype=np.int64)
+    run = _Run(scenario, law, record_dt, t_end, source, progress, fast, native)
+    if run.nctx is not None:
+        _drive_native(run)
+    elif run.discrete is not None:
+        _drive_clock(run)
+    else:
+        _drive_callback(run)
+    return run.finish(timing)
+
+
+class _Run:
+    """The setup shared by the three drivers (run_mujoco's arguments, module text): the model
+    and its state, the law and its kernel, the motors, the monitor, the samples; and the
+    parts of a step every driver takes (:meth:`sample`, :meth:`verdict`)."""
+
+    def __init__(self, scenario: Scenario, law: ASCLaw | None, record_dt: float,
+                 t_end: float | None, source: TorqueSource | None, progress: bool, fast: bool,
+                 native: bool):  # fmt: skip
+        self.scenario = scenario
+        self.law = law = make_law(scenario) if law is None else law
+        law.reset()
+        self.evaluate = law.evaluate if source is None else source
+        self.model = model = build_model(
+            replace(scenario, control=replace(scenario.control, actuated=law.S.joints)))
+        self.data = data = mujoco.MjData(model)
+        self.dt = dt = model.opt.timestep
+        self.T = scenario.trajectory.duration if t_end is None else t_end
+        self.n_steps = n_steps = int(round(self.T / dt))
+        self.every = every = max(1, int(round(record_dt / dt)))
+        self.progress = progress
+        self.qadr = qadr = [int(model.joint(n).qposadr[0]) for n in QPOS_NAMES]
+        self.vadr = vadr = [int(model.joint(n).dofadr[0]) for n in QPOS_NAMES]
+        self.qadr_arr = np.array(qadr, dtype=np.int64)
+        self.act = act = [model.actuator(j).id for j in law.S.joints]
+        self.lim = lim = motor_limits(scenario, law.S.joints)  # the motors' |τ| limits, inf: none
+        # the methods of controller/methods (subclasses) change the plan or the set: Python path
+        self.fl = fl = FastLaw(law) if fast and source is None else None
+        compile_seconds()  # compile or load the kernels once per process, outside the timing
+        monitor_warm_up()
+        self.use_fast = use_fast = fl is not None and fl.supported
+        # fast path: views into MjData (stable for its lifetime), no allocation per call
+        self.qpos, self.qvel, self.ctrl = data.qpos, data.qvel, data.ctrl
+        self.idx = idx = np.array([*qadr[3:6], *vadr[3:6], *act], dtype=np.int64)
+        self.buf = fl.buf if use_fast else None
+        self.stats = stats = np.zeros(CALL_SIZE)  # peaks of |tau|, |F0| over every law call
+        self.warn = data.warning.number
+        self.discrete = discrete = None
+        if not Clock.of(scenario, dt).continuous:  # a controller on a clock: a zero-order hold
+            if source is not None:
+                raise ValueError("run_mujoco: source= needs a continuous controller (rate_hz = 0)")
+            self.discrete = discrete = DiscreteController(law, scenario, law.S.joints, n_steps,
+                                                          dt, stats, fl if use_fast else None)
+        self.lim3 = lim3 = np.full(N_TAU_MAX, np.inf)  # the kernel's torque slots
+        lim3[: min(len(lim), N_TAU_MAX)] = lim[:N_TAU_MAX]
+        self.nctx = None
+        if use_fast and native:  # the law, or the law on its clock, as a native C callback
+            self.nctx = native_context(fl, data, idx, stats, lim3, discrete, model)
+        self.mon = Monitor(scenario.plant_system, scenario.trajectory, law.monitored, law.windows)
+        self.state_window = bool(getattr(law, "state_window", False))
+        self.integrate = _integrator(model)
+
+        q0, dq0 = home_state(scenario)  # the plant's own configuration at the planned pose
+        set_state(model, data, q0, dq0)
+        data.time = 0.0
+
+        self.state: dict[str, object] = {"out": None, "error": None}
+        self.sampling = False  # a sample's forward (the Python callback keeps its output)
+        self.samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_OUT, act)
+        self.rec_out: list[LawOutput | None] = []  # None: the sample's row of samples.law
+        self.error: str | None = None
+        self.sample_s = 0.0
+
+    @contextmanager
+    def installed(self, callback):
+        """The run's control callback (a Python function, the native pointer or None: the
+        clock in Python sets ctrl before each step) installed, and MuJoCo's warnings
+        collected into the run's error message instead of stdout, while holding _RUN_LOCK
+        (both are process-global); the initial state monitored. Times the stepping loop."""
+        self.wall0 = time.perf_counter()
+        _RUN_LOCK.acquire()  # mjcb_control (and the native slot) are process-global
+        warnings_seen: list[str] = []
+        previous_warning = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(warnings_seen.append)
+        self.state["warnings"] = warnings_seen
+        try:
+            if self.nctx is not None:
+                self.nctx.activate()
+            mujoco.set_mjcb_control(callback)
+            mon = self.mon
+            mon.step(self.data.time, self.qpos, self.qadr_arr)  # the initial state
+            self.mp, self.mwin, self.mst = mon.params, mon.win, mon.state
+            yield
+        finally:
+            mujoco.set_mjcb_control(None)
+            mujoco.set_mju_user_warning(previous_warning)
+            if self.nctx is not None:
+                self.nctx.deactivate()
+            _RUN_LOCK.release()
+        self.wall1 = time.perf_counter()
+
+    def active(self) -> bool:
+        """The state window's flag now (time windows are the monitor's own)."""
+        if not self.state_window:
+            return False
+        if self.discrete is not None:
+            return self.discrete.active
+        return bool(self.buf[BUF_ACTIVE] != 0.0) if self.use_fast else bool(self.law._active)
+
+    def sample(self, k: int) -> bool:
+        """Step k as a sample, taken right after the step's own forward (then the rest of the
+        step, unless k is the last); True: the run ends here (the last sample, or a law
+        error, in self.error)."""
+        model, data = self.model, self.data
+        last = k == self.n_steps
+        split = self.integrate is not None and not last
+        if split:
+            mujoco.mj_checkPos(model, data)
+            mujoco.mj_checkVel(model, data)
+        self.sampling = True
+        mujoco.mj_forward(model, data)
+        self.sampling = False
+        ts = time.perf_counter()
+        if self.nctx is not None:
+            _native_outcome(self.nctx, self.fl, self.state)
+        if self.state["error"] is not None:
+            self.error = str(self.state["error"])
+            return True
+        samples, out = self.samples, self.state["out"]
+        if self.discrete is not None:
+            if self.discrete.fl is not None:
+                samples.record(self.buf[:BUF_OUT])
+                self.rec_out.append(None)
+            else:
+                samples.record()
+                self.rec_out.append(self.discrete.out)
+        elif out is _IN_KERNEL_BUFFER:
+            samples.record(self.buf[:BUF_OUT])
+            self.rec_out.append(None)
+        else:
+            samples.record()
+            self.rec_out.append(out)
+        if self.progress and (k // self.every) % 500 == 0:
+            _progress(data.time, self.T, self.wall0)
+        self.sample_s += time.perf_counter() - ts
+        if last:
+            return True
+        if split:
+            mujoco.mj_checkAcc(model, data)
+            self.integrate(model, data)
+        else:
+            mujoco.mj_step(model, data)
+        return False
+
+    def verdict(self) -> bool:
+        """The step's health check and ASC verdict (controller.verdict); True: the run ends
+        here (self.error)."""
+        data = self.data
+        code = step_verdict(data.time, self.qpos, self.qvel, self.warn, self.qadr_arr,
+                            WORKSPACE_LIMIT_M, self.mp, self.mwin, self.mst, self.active())
+        if code == CHECK_OK:
+            return False
+        if code != CHECK_ASC:
+            self.error = _health_error(code, data, self.state.get("warnings"), self.warn)
+            return True
+        if self.law.asc_verdict:
+            stats = self.stats
+            peak = float(np.max(stats[: len(self.act)])) if stats[7] else None
+            self.error = (f"{uncovered_error(self.law, self.mon.uncovered_t, peak)} (MuJoCo run "
+                          f"stopped at t = {data.time:.4f} s)")  # fmt: skip
+            return True
+        return False
+
+    def finish(self, timing: dict[str, float] | None) -> RunResult:
+        """The RunResult of the samples (and the timing)."""
+        data, fl, discrete, samples = self.data, self.fl, self.discrete, self.samples
+        if self.progress:
+            _progress(data.time, self.T, self.wall0, end=True)
+        if self.use_fast and (discrete is None or discrete.fl is not None):
+            fl.sync()  # the kernel's state (a switching law's events) into the Python law
+        n = samples.n
+        rec_out = self.rec_out
+        law_rows = None
+        if self.use_fast and all(o is None for o in rec_out):  # every sample a kernel row
+            law_rows = samples.law[:n]
+            rec_out = _LazyOutputs(fl, law_rows)
+        else:
+            rec_out = [
+                fl.row_output(samples.law[k]) if o is None else o for k, o in enumerate(rec_out)
+            ]
+        result = _result(
+            self.scenario, self.law, samples.t[:n], samples.q[:n], samples.dq[:n], rec_out,
+            samples.wrist_lambda(), samples.weld_violation(), self.error,
+            _peaks(self.stats, self.law, self.mon), samples.ctrl[:n], law_rows,
+        )
+        if timing is not None:
+            timing.update(
+                wall_s=self.wall1 - self.wall0,
+                sample_s=self.sample_s,
+                result_s=time.perf_counter() - self.wall1,
+                steps=float(round(data.time / self.dt)),
+            )
+        return result
+
+
+def _drive_callback(run: _Run) -> None:
+    """Mode "Python callback": the continuous law (its compiled kernel, else the Python law
+    or ``source``) in a Python control callback, at every integrator stage."""
+    state, stats, lim, act = run.state, run.stats, run.lim, run.act
+    qadr3, vadr3 = run.qadr[3:6], run.vadr[3:6]
+    fl, evaluate, use_fast = run.fl, run.evaluate, run.use_fast
+    qpos, qvel, ctrl, idx, lim3 = run.qpos, run.qvel, run.ctrl, run.idx, run.lim3
     kernel = control_kernel
     params, wins, buf = (fl.params, fl.windows, fl.buf) if use_fast else (None, None, None)
-    stats = np.zeros(CALL_SIZE)  # peaks of |tau|, |F0| over every law call (or tick)
-    sampling = [False]
-    warn = data.warning.number
-    clock = Clock.of(scenario, dt)
-    discrete = None
-    if not clock.continuous:  # a controller on a clock: no callback, a zero-order hold
-        if source is not None:
-            raise ValueError("run_mujoco: source= needs a continuous controller (rate_hz = 0)")
-        discrete = DiscreteController(law, scenario, law.S.joints, n_steps, dt, stats,
-                                      fl if use_fast else None)  # fmt: skip
-    lim3 = np.full(N_TAU_MAX, np.inf)  # the kernel's torque slots
-    lim3[: min(len(lim), N_TAU_MAX)] = lim[:N_TAU_MAX]
-    nctx = None
-    if use_fast and native:  # the law, or the law on its clock, as a native C callback
-        nctx = native_context(fl, data, idx, stats, lim3, discrete, model)
-    native_clock = discrete is not None and nctx is not None
-    mon = Monitor(scenario.plant_system, scenario.trajectory, law.monitored, law.windows)
-    state_window = bool(getattr(law, "state_window", False))
-    integrate = _integrator(model)
-
-    q0, dq0 = home_state(scenario)  # the plant's own configuration at the planned pose
-    set_state(model, data, q0, dq0)
-    data.time = 0.0
-
-    state: dict[str, object] = {"out": None, "error": None}
 
     def callback(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         if state["error"] is not None:
@@ -202,11 +376,11 @@ def run_mujoco(
         if use_fast:
             status = kernel(d.time, qpos, qvel, params, wins, idx, ctrl, buf, stats, lim3)
             if status == STATUS_OK:
-                if sampling[0]:  # the kernel's buffer holds the complete LawOutput
+                if run.sampling:  # the kernel's buffer holds the complete LawOutput
                     state["out"] = _IN_KERNEL_BUFFER
                 return
         try:
-            thR, dthR = d.qpos[qadr[3:6]], d.qvel[vadr[3:6]]
+            thR, dthR = d.qpos[qadr3], d.qvel[vadr3]
             if use_fast:  # raises evaluate's KinematicsError, or the general solve
                 out = fl.fallback(status, d.time, thR, dthR)
             else:
@@ -220,144 +394,71 @@ def run_mujoco(
         update_call_peaks(stats, tau, out.F0)
         state["out"] = out if np.array_equal(tau, out.tau) else replace(out, tau=tau)
 
-    def active() -> bool:
-        """The state window's flag now (time windows are the monitor's own)."""
-        if not state_window:
-            return False
-        if discrete is not None:
-            return discrete.active
-        return bool(buf[BUF_ACTIVE] != 0.0) if use_fast else bool(law._active)
-
-    samples = SampleBuffer(model, data, n_steps // every + 2, qadr, vadr, BUF_OUT, act)
-    rec_out: list[LawOutput | None] = []  # None: the sample's row of samples.law
-    error = None
-    wall0 = time.perf_counter()
-    sample_s = 0.0
-    nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1] if nctx is not None else None
-    fwd, chk_pos, chk_vel, chk_acc = (
-        mujoco.mj_forward, mujoco.mj_checkPos, mujoco.mj_checkVel, mujoco.mj_checkAcc
-    )
-    _RUN_LOCK.acquire()  # mjcb_control (and the native slot) are process-global
-    # MuJoCo's warnings go into the run's error message instead of stdout (process-global too)
-    warnings_seen: list[str] = []
-    previous_warning = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(warnings_seen.append)
-    state["warnings"] = warnings_seen
-    try:
-        if nctx is not None:
-            nctx.activate()
-        if nctx is not None:
-            mujoco.set_mjcb_control(callback_pointer())
-        elif discrete is None:
-            mujoco.set_mjcb_control(callback)
-        else:  # the clock in Python: ctrl set before each step, held over its stages
-            mujoco.set_mjcb_control(None)
-        mon.step(data.time, qpos, qadr_arr)  # the initial state
-        step = mujoco.mj_step
-        mp, mwin, mst = mon.params, mon.win, mon.state
-        for k in range(n_steps + 1):
-            last = k == n_steps
-            if discrete is not None and not native_clock:
-                try:
-                    discrete.step(k, data.time, qpos, qvel, idx, ctrl)
-                except TestbedError as exc:
-                    state["error"] = f"{exc}"
-                    error = _stopped(data, state)
+    model, data, n, every = run.model, run.data, run.n_steps, run.every
+    step = mujoco.mj_step
+    with run.installed(callback):
+        for k in range(n + 1):
+            if k % every == 0 or k == n:
+                if run.sample(k):
                     break
-            if k % every == 0 or last:  # a sample: taken after the step's own forward
-                split = integrate is not None and not last
-                if split:
-                    chk_pos(model, data)
-                    chk_vel(model, data)
-                sampling[0] = True
-                fwd(model, data)
-                sampling[0] = False
-                ts = time.perf_counter()
-                if nctx is not None:
-                    _native_outcome(nctx, fl, state)
-                if state["error"] is not None:
-                    error = str(state["error"])
-                    break
-                if discrete is not None:
-                    if discrete.fl is not None:
-                        samples.record(buf[:BUF_OUT])
-                        rec_out.append(None)
-                    else:
-                        samples.record()
-                        rec_out.append(discrete.out)
-                elif state["out"] is _IN_KERNEL_BUFFER:
-                    samples.record(buf[:BUF_OUT])
-                    rec_out.append(None)
-                else:
-                    samples.record()
-                    rec_out.append(state["out"])
-                if progress and (k // every) % 500 == 0:
-                    _progress(data.time, T, wall0)
-                sample_s += time.perf_counter() - ts
-                if last:
-                    break
-                if split:
-                    chk_acc(model, data)
-                    integrate(model, data)
-                else:
-                    step(model, data)
             else:
                 step(model, data)
-            if nctx is not None and nstatus[0]:
+            if state["error"] is not None:
+                run.error = _stopped(data, state)
+                break
+            if run.verdict():
+                break
+
+
+def _drive_native(run: _Run) -> None:
+    """Mode "native": the compiled law, or the law on its clock, as MuJoCo's native C control
+    callback (controller/compiled/native.py); Python only between steps, to take the samples,
+    the verdict and the Python law's error for a failed kernel call."""
+    nctx, state, fl = run.nctx, run.state, run.fl
+    nstatus = nctx.ctx[CTX_STATUS:CTX_STATUS + 1]
+    clocked = run.discrete is not None
+    model, data, n, every = run.model, run.data, run.n_steps, run.every
+    step = mujoco.mj_step
+    with run.installed(callback_pointer()):
+        for k in range(n + 1):
+            if k % every == 0 or k == n:
+                if run.sample(k):
+                    break
+            else:
+                step(model, data)
+            if nstatus[0]:
                 _native_outcome(nctx, fl, state)
             if state["error"] is not None:
-                # a controller on a clock stops at its tick (the Python clock's time, before
-                # the step); the native one reports it after the step
-                t_stop = nctx.failure()[1] if native_clock and nctx.status else data.time
-                error = _stopped(data, state, t_stop)
+                # a controller on a clock stops at its tick (reported after the step)
+                t_stop = nctx.failure()[1] if clocked and nctx.status else data.time
+                run.error = _stopped(data, state, t_stop)
                 break
-            code = step_verdict(data.time, qpos, qvel, warn, qadr_arr, WORKSPACE_LIMIT_M,
-                                mp, mwin, mst, active())  # fmt: skip
-            if code == CHECK_OK:
-                continue
-            if code != CHECK_ASC:
-                error = _health_error(code, data, state, warn)
+            if run.verdict():
                 break
-            if law.asc_verdict:
-                peak = float(np.max(stats[: len(act)])) if stats[7] else None
-                error = (
-                    f"{uncovered_error(law, mon.uncovered_t, peak)} (MuJoCo run stopped at "
-                    f"t = {data.time:.4f} s)"
-                )
+
+
+def _drive_clock(run: _Run) -> None:
+    """Mode "clock in Python": no control callback; before each step the controller on its
+    clock (controller/realtime/discrete.py) sets ctrl, held over the step's stages."""
+    discrete, state = run.discrete, run.state
+    qpos, qvel, ctrl, idx = run.qpos, run.qvel, run.ctrl, run.idx
+    model, data, n, every = run.model, run.data, run.n_steps, run.every
+    step = mujoco.mj_step
+    with run.installed(None):
+        for k in range(n + 1):
+            try:
+                discrete.step(k, data.time, qpos, qvel, idx, ctrl)
+            except TestbedError as exc:  # stops at its tick (the time before the step)
+                state["error"] = f"{exc}"
+                run.error = _stopped(data, state)
                 break
-    finally:
-        mujoco.set_mjcb_control(None)
-        mujoco.set_mju_user_warning(previous_warning)
-        if nctx is not None:
-            nctx.deactivate()
-        _RUN_LOCK.release()
-    wall1 = time.perf_counter()
-    if progress:
-        _progress(data.time, T, wall0, end=True)
-    if use_fast and (discrete is None or discrete.fl is not None):
-        fl.sync()  # the kernel's state (a switching law's events) into the Python law
-    n = samples.n
-    law_rows = None
-    if use_fast and all(o is None for o in rec_out):  # every sample is a kernel row: columns
-        law_rows = samples.law[:n]
-        rec_out = _LazyOutputs(fl, law_rows)
-    else:
-        rec_out = [
-            fl.row_output(samples.law[k]) if o is None else o for k, o in enumerate(rec_out)
-        ]
-    result = _result(
-        scenario, law, samples.t[:n], samples.q[:n], samples.dq[:n], rec_out,
-        samples.wrist_lambda(), samples.weld_violation(), error, _peaks(stats, law, mon),
-        samples.ctrl[:n], law_rows,
-    )
-    if timing is not None:
-        timing.update(
-            wall_s=wall1 - wall0,
-            sample_s=sample_s,
-            result_s=time.perf_counter() - wall1,
-            steps=float(round(data.time / dt)),
-        )
-    return result
+            if k % every == 0 or k == n:
+                if run.sample(k):
+                    break
+            else:
+                step(model, data)
+            if run.verdict():
+                break
 
 
 def _peaks(stats: np.ndarray, law: ASCLaw, mon: Monitor) -> dict[str, object]:
@@ -395,13 +496,13 @@ def _stopped(data, state, t: float | None = None) -> str:
     return f"{state['error']} (MuJoCo run stopped at t = {t:.4f} s{also})"
 
 
-def _health_error(code: int, data, state, warn) -> str | None:
-    """The error text of a failed health check (controller.compiled.fast.state_check code)."""
+def _health_error(code: int, data, seen, warn) -> str:
+    """The error text of a failed health check (controller.compiled.fast.state_check code;
+    seen: MuJoCo's warnings so far), for every MuJoCo runner (experiments.sim.contract_run)."""
     if code == CHECK_NOT_FINITE:
         return f"MuJoCo state is not finite at t = {data.time:.4f} s"
     if code == CHECK_WARNING:
         i = int(np.flatnonzero(warn)[0])
-        seen = state.get("warnings")
         text = f": {seen[0].strip()}" if seen else ""
         return f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {data.time:.4f} s{text}"
     if code == CHECK_WORKSPACE:
@@ -409,7 +510,7 @@ def _health_error(code: int, data, state, warn) -> str | None:
             f"the object left the workspace (|P| > {WORKSPACE_LIMIT_M} m) "
             f"at t = {data.time:.4f} s"
         )
-    return None
+    return f"health check {code} at t = {data.time:.4f} s"
 
 
 def _progress(t: float, T: float, wall0: float, end: bool = False) -> None:

@@ -153,7 +153,8 @@ def call_peaks(stats: np.ndarray, joints: tuple[str, ...]) -> dict[str, object]:
 
 def clip_and_count(stats: np.ndarray, tau, limits: np.ndarray) -> np.ndarray:
     """The applied torques: tau clipped to ±limits, with the commanded peaks and the
-    saturation counts added to stats (the Python twin of controller.compiled.fast.clip_motors + call_peaks)."""
+    saturation counts added to stats (the Python twin of controller.compiled.fast.clip_motors
+    and call_peaks)."""
     tau = np.array(tau, dtype=float)
     a = np.abs(tau)
     n = len(tau)

@@ -58,8 +58,9 @@ def test_compare_writes_the_table_with_the_exact_columns(cmp):
         )  # fmt: skip
         body = list(reader)
     assert [r[0] for r in body] == list(METHODS)
-    assert [r[1] for r in body] == ["true", "false", "true", "true", "true", "true", "true"]
-    assert [r[7] for r in body] == ["true", "false", "true", "true", "true", "true", "true"]
+    # every method completes but "none" (it crosses the ASC); "pd", the baseline, never reaches it
+    assert [r[1] for r in body] == ["true", "false", "true", "true", "true", "true", "true", "true"]
+    assert [r[7] for r in body] == ["true", "false", "true", "true", "true", "true", "true", "true"]
     for m in METHODS:  # one complete run folder and recording per method
         assert json.loads((out / m / "summary.json").read_text())["method"] == m
         assert (out / m / "timeseries.csv").stat().st_size > 0

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from controller.formulas import arm_inertia, arm_rows, wrap_array
 from controller.params import SystemParams
 
 __all__ = [
@@ -40,14 +41,11 @@ def mass_matrix(sys: SystemParams, q: npt.ArrayLike) -> np.ndarray:
     """M(q), (..., 9, 9), kg m² / kg. The θ3j rows are zero: the third links are in m3."""
     q = np.asarray(q, dtype=float)
     M = np.zeros(q.shape[:-1] + (9, 9))
-    m2b2 = sys.m2 * sys.b2
     for _, k, _s in _ARM:
-        c2 = np.cos(q[..., k + 1])
-        M[..., k, k] = sys.m1 * sys.b1**2 + sys.m2 * (
-            sys.a1**2 + 2 * sys.a1 * sys.b2 * c2 + sys.b2**2
-        )
-        M[..., k, k + 1] = M[..., k + 1, k] = m2b2 * (sys.a1 * c2 + sys.b2)
-        M[..., k + 1, k + 1] = m2b2 * sys.b2
+        I1, I12, I2 = arm_inertia(sys.a1, sys.b1, sys.b2, sys.m1, sys.m2, np.cos(q[..., k + 1]))
+        M[..., k, k] = I1
+        M[..., k, k + 1] = M[..., k + 1, k] = I12
+        M[..., k + 1, k + 1] = I2
     M[..., 6, 6] = M[..., 7, 7] = sys.m3
     M[..., 8, 8] = sys.inertia3
     return M
@@ -57,15 +55,12 @@ def bias(sys: SystemParams, q: npt.ArrayLike, dq: npt.ArrayLike) -> np.ndarray:
     """h(q, q̇): Coriolis, centrifugal and gravity terms, (..., 9), N m / N."""
     q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
     h = np.zeros(np.broadcast_shapes(q.shape, dq.shape))
-    G1 = sys.g * (sys.m1 * sys.b1 + sys.m2 * sys.a1)
-    G12 = sys.m2 * sys.g * sys.b2
-    mab = sys.m2 * sys.a1 * sys.b2
     for _, k, _s in _ARM:
         t1, t2 = q[..., k], q[..., k + 1]
-        d1, d2 = dq[..., k], dq[..., k + 1]
-        s2, c12 = np.sin(t2), np.cos(t1 + t2)
-        h[..., k] = -mab * s2 * d2 * (2 * d1 + d2) + G1 * np.cos(t1) + G12 * c12
-        h[..., k + 1] = mab * s2 * d1**2 + G12 * c12
+        h[..., k], h[..., k + 1] = arm_rows(
+            sys.a1, sys.b1, sys.b2, sys.m1, sys.m2, sys.g, np.cos(t1), np.sin(t2), np.cos(t2),
+            np.cos(t1 + t2), dq[..., k], dq[..., k + 1], 0.0, 0.0
+        )  # fmt: skip
     h[..., 7] = sys.m3 * sys.g
     return h
 
@@ -86,7 +81,7 @@ def constraint(sys: SystemParams, q: npt.ArrayLike) -> np.ndarray:
         out[..., 3 * i] = sys.a1 * np.cos(t1) + sys.a2 * np.cos(t12) - xj
         out[..., 3 * i + 1] = sys.a1 * np.sin(t1) + sys.a2 * np.sin(t12) - yj
         d = q[..., k] + q[..., k + 1] + q[..., k + 2] - tb - (np.pi if k else 0.0)
-        out[..., 3 * i + 2] = np.arctan2(np.sin(d), np.cos(d))
+        out[..., 3 * i + 2] = wrap_array(d)
     return out
 
 

@@ -85,7 +85,10 @@ def paper_printed_K(
 
 
 def f0_raw(sys: SystemParams, H0: npt.ArrayLike, z: npt.ArrayLike) -> np.ndarray:
-    """F0 = H0 / (a2 a3 z), N (eq. 57); ±inf at z = 0 with H0 ≠ 0, 0 when both vanish."""
+    """F0 = H0 / (a2 a3 z), N (eq. 57); ±inf at z = 0 with H0 ≠ 0, 0 when both vanish.
+
+    Vectorised apart from controller.formulas.signed_ratio (the kernel's and the scalar law's)
+    on purpose: kept as the independent reference of tests/test_fast.py."""
     H0, z = np.asarray(H0, dtype=float), np.asarray(z, dtype=float)
     den = sys.a2 * sys.a3 * z
     with np.errstate(divide="ignore", invalid="ignore"):

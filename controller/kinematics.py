@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from controller.errors import KinematicsError
+from controller.formulas import wrap_array
 from controller.params import SystemParams
 
 __all__ = [
@@ -85,6 +86,10 @@ def arm_inverse(
     Position (eq. 4, read as θ2 = σ atan2(√(1 - c2²), c2); eq. 5; eq. 6). Velocity and
     acceleration solve the 2x2 wrist Jacobian J(θ1, θ2), det J = a1 a2 sin θ2, in closed form;
     θ̇3 = θ̇j - θ̇1 - θ̇2 (equivalent to eqs. 7-9 with Ek A).
+
+    Written apart from the compiled IK (controller.compiled.chain._arm_ik, which the scalar law
+    calls) on purpose: kept as the independent reference of tests/test_kinematics.py
+    (test_scalar_twins_match_the_vectorised_reference) and, through it, of the kernels.
 
     Args:
         sys: system parameters (a1, a2).
@@ -245,8 +250,7 @@ def right_arm_to_chain(
     """
     wR, dwR, ddwR = arm_forward(sys, thR, dthR, ddthR)
     base_R = np.array([sys.a0, 0.0])
-    th = wR[..., 2] - np.pi
-    th = np.arctan2(np.sin(th), np.cos(th))
+    th = wrap_array(wR[..., 2] - np.pi)
     e = np.stack([np.cos(th), np.sin(th)], axis=-1)
     n = _rot90(e)
     dth, ddth = dwR[..., 2], ddwR[..., 2]

@@ -38,6 +38,8 @@ from controller.compiled import scalar
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
 from controller.f0 import f0_bounded, f0_raw, h0_coefficients
+from controller.formulas import axial_force, signed_ratio, wrap_array
+from controller.formulas import wrap as wrap_angle
 from controller.internal_force import (
     Consistency,
     bounded_force,
@@ -62,10 +64,8 @@ KERNEL_COPIES = ("evaluate", "command", "planned_joints", "in_window", "_deviati
 copies: a subclass that overrides one of them is not mirrored (it runs its Python law)."""
 
 
-def wrap(a: npt.ArrayLike) -> np.ndarray:
-    """Angle(s) wrapped to (-π, π]."""
-    a = np.asarray(a, dtype=float)
-    return np.arctan2(np.sin(a), np.cos(a))
+wrap = wrap_array
+"""Angle(s) wrapped to (-π, π] (controller.formulas.wrap_array; re-exported here)."""
 
 
 @dataclass(frozen=True)
@@ -271,7 +271,7 @@ class ASCLaw:
         M = mass_matrix(sys, q)
         b = M @ ddq + bias(sys, q, dq)
         H = c.H(b)
-        f_raw = H / c.s if c.s != 0.0 else (math.copysign(math.inf, H) if H else 0.0)
+        f_raw = signed_ratio(H, c.s)
         f, alpha_hat = f_raw, np.zeros(3)
         active = self._is_active(t, q)
         if active:
@@ -406,13 +406,13 @@ def _check_bounded(t: float, F0: float, z: float, method: str) -> None:
 
 
 def _axial_force(q, lam) -> float:
-    """λR along link 2R, N: the F0 of eqs. 47-48, read off the actual wrist force (any set)."""
-    t12 = float(q[3] + q[4])
-    return math.cos(t12) * float(lam[3]) + math.sin(t12) * float(lam[4])
+    """λR along link 2R, N: the F0 of eqs. 47-48, read off the actual wrist force (any set;
+    controller.formulas.axial_force, the kernel's too)."""
+    return axial_force(float(q[3] + q[4]), float(lam[3]), float(lam[4]))
 
 
-def _wrap1(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))
+_wrap1 = wrap_angle
+"""One angle (float) wrapped to (-π, π] (controller.formulas.wrap, the kernel's _wrap)."""
 
 
 def paper_route_torques(

@@ -13,6 +13,7 @@ import numpy as np
 from controller.actuation import ActuationSet
 from controller.checks import checks_passed, evaluate_checks
 from controller.energy import actuator_energy, mechanical_energy_variation, net_work
+from controller.formulas import wrap_array
 from controller.params import Scenario
 from controller.trajectory import PlannedMotion
 
@@ -93,7 +94,7 @@ class RunResult:
         """|θb - θb*| wrapped, (N,), rad."""
         pose, _ = self.planned()
         d = self.q[:, 8] - pose[:, 2]
-        return np.abs(np.arctan2(np.sin(d), np.cos(d)))
+        return np.abs(wrap_array(d))
 
     def omega(self) -> np.ndarray:
         """Rates of the actuated joints, (N, n_S), rad/s."""

@@ -2,15 +2,33 @@
 parameter vector and of the buffer, the closed-form IK of one arm, the chain state from θR,
 the rows of M q̈ + h and Φ_qᵀ, the velocity map ∂q̈/∂θ̈R and the joint positions.
 
-The same formulas as controller/compiled/scalar.py (the scalar Python twins) and
-controller/dynamics.py; :mod:`controller.compiled.fast` (the law), :mod:`.reference` (the
-methods' references) and :mod:`.lqr` (the LQR step) are built from them.
+The arm blocks of M and h, the angle wrap, the axial force and the signed ratio are
+controller/formulas.py (compiled into the kernels that call them); the scalar Python law
+(controller/compiled/scalar.py) calls the blocks here (_arm_ik, _object_from_right, _route,
+_h0: numba functions are callable from Python), so each formula is written once. The
+independent references are the vectorised modules (controller/kinematics.py, f0.py,
+law.paper_route_torques, dynamics.py through tests/test_dynamics.py's Lagrangian):
+tests/test_kinematics.py, test_fast.py, test_compiled_methods.py compare with them.
+:mod:`controller.compiled.fast` (the law), :mod:`.reference` (the methods' references) and
+:mod:`.lqr` (the LQR step) are built from these blocks; :func:`jit_all` compiles a module's
+functions in place.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
+
+from controller import formulas
+
+_inertia2, _rows2, _wrap, _axial = (
+    formulas.arm_inertia, formulas.arm_rows, formulas.wrap, formulas.axial_force
+)
+_arm_ik, _object_from_right, _route, _h0 = (
+    formulas.arm_ik, formulas.object_from_right, formulas.l12r1_route, formulas.h0_terms
+)
+"""The shared formulas (controller/formulas.py): plain Python from Python, compiled into the
+kernels that call them (registered below with numba's register_jitable)."""
 
 STATUS_OK = 0
 """Torques written."""
@@ -74,71 +92,14 @@ the LQR's forward dynamics, the switching law's matrices or a redundant set's KK
 (560 floats), then the events."""
 
 
-def _arm_ik(a1, a2, sing, x, y, phi, vx, vy, vphi, ax, ay, aphi, sigma):
-    """One arm's IK (scalar.arm_ik); returns (status 0/1/2, θ1..3, θ̇1..3, θ̈1..3)."""
-    c2 = (x * x + y * y - a1 * a1 - a2 * a2) / (2.0 * a1 * a2)
-    s2sq = 1.0 - c2 * c2
-    if not s2sq >= 0.0:
-        return 1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    s2 = math.sqrt(s2sq)
-    if s2 < sing:
-        return 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    s2 *= sigma
-    th2 = math.atan2(s2, c2)
-    A = (a1 + a2 * c2) * x + a2 * s2 * y
-    B = (a1 + a2 * c2) * y - a2 * s2 * x
-    th1 = math.atan2(B, A)
-    th3 = phi - th1 - th2
-    th3 = math.atan2(math.sin(th3), math.cos(th3))
-    s1, c1 = math.sin(th1), math.cos(th1)
-    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
-    det = a1 * a2 * s2
-    j11, j12, j21, j22 = -a1 * s1 - a2 * s12, -a2 * s12, a1 * c1 + a2 * c12, a2 * c12
-    d1 = (j22 * vx - j12 * vy) / det
-    d2 = (-j21 * vx + j11 * vy) / det
-    d12 = d1 + d2
-    bx = ax + a1 * c1 * d1 * d1 + a2 * c12 * d12 * d12
-    by = ay + a1 * s1 * d1 * d1 + a2 * s12 * d12 * d12
-    dd1 = (j22 * bx - j12 * by) / det
-    dd2 = (-j21 * bx + j11 * by) / det
-    return 0, th1, th2, th3, d1, d2, vphi - d1 - d2, dd1, dd2, aphi - dd1 - dd2
-
-
 def _chain(p, t1, t2, t3, d1, d2, d3, e1, e2, e3, buf):
     """chain_from_right: writes q, q̇, q̈ (9 each) into buf; returns the left-arm IK status."""
-    a1, a2, b3 = p[_A1], p[_A2], p[_B3]
-    t12, t123 = t1 + t2, t1 + t2 + t3
-    d12, d123 = d1 + d2, d1 + d2 + d3
-    e12, e123 = e1 + e2, e1 + e2 + e3
-    c1, s1, c12, s12 = math.cos(t1), math.sin(t1), math.cos(t12), math.sin(t12)
-    c123, s123 = math.cos(t123), math.sin(t123)
-    xp = p[_A0] + a1 * c1 + a2 * c12 + b3 * c123
-    yp = a1 * s1 + a2 * s12 + b3 * s123
-    vx = -a1 * s1 * d1 - a2 * s12 * d12 - b3 * s123 * d123
-    vy = a1 * c1 * d1 + a2 * c12 * d12 + b3 * c123 * d123
-    ax = -a1 * (s1 * e1 + c1 * d1 * d1) - a2 * (s12 * e12 + c12 * d12 * d12) - b3 * (
-        s123 * e123 + c123 * d123 * d123
+    d123, e123 = d1 + d2 + d3, e1 + e2 + e3
+    xp, yp, tb, vx, vy, ax, ay, bx, by, bvx, bvy, bax, bay = _object_from_right(
+        p[_A0], p[_A1], p[_A2], p[_B3], t1, t2, t3, d1, d2, d3, e1, e2, e3
     )
-    ay = a1 * (c1 * e1 - s1 * d1 * d1) + a2 * (c12 * e12 - s12 * d12 * d12) + b3 * (
-        c123 * e123 - s123 * d123 * d123
-    )
-    tb = t123 - math.pi
-    tb = math.atan2(math.sin(tb), math.cos(tb))
-    c, s = math.cos(tb), math.sin(tb)
     st, l1, l2, l3, ld1, ld2, ld3, le1, le2, le3 = _arm_ik(
-        a1,
-        a2,
-        p[_SING],
-        xp - b3 * c,
-        yp - b3 * s,
-        tb,
-        vx + b3 * d123 * s,
-        vy - b3 * d123 * c,
-        d123,
-        ax + b3 * (e123 * s + d123 * d123 * c),
-        ay - b3 * (e123 * c - d123 * d123 * s),
-        e123,
-        p[_SIGL],
+        p[_A1], p[_A2], p[_SING], bx, by, tb, bvx, bvy, d123, bax, bay, e123, p[_SIGL]
     )
     q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
     buf[q + 0], buf[q + 1], buf[q + 2] = l1, l2, l3
@@ -154,22 +115,11 @@ def _chain(p, t1, t2, t3, d1, d2, d3, e1, e2, e3, buf):
 
 
 def _arm_rows(p, th1, th2, d1, d2, e1, e2):
-    """(M q̈ + h) rows of joints 1 and 2 of one arm (scalar._arm_rows)."""
-    a1, b1, b2, m1, m2, g = p[_A1], p[_B1], p[_B2], p[_M1], p[_M2], p[_G]
-    c2, s2 = math.cos(th2), math.sin(th2)
-    I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
-    I12 = m2 * b2 * (a1 * c2 + b2)
-    I2 = m2 * b2 * b2
-    G1 = g * (m1 * b1 + m2 * a1)
-    G12c = m2 * g * b2 * math.cos(th1 + th2)
-    mab = m2 * a1 * b2 * s2
-    r1 = I1 * e1 + I12 * e2 - mab * d2 * (2 * d1 + d2) + G1 * math.cos(th1) + G12c
-    r2 = I12 * e1 + I2 * e2 + mab * d1 * d1 + G12c
-    return r1, r2
-
-
-def _wrap(a):
-    return math.atan2(math.sin(a), math.cos(a))
+    """(M q̈ + h) rows of joints 1 and 2 of one arm (controller.formulas.arm_rows)."""
+    return _rows2(
+        p[_A1], p[_B1], p[_B2], p[_M1], p[_M2], p[_G], math.cos(th1), math.sin(th2),
+        math.cos(th2), math.cos(th1 + th2), d1, d2, e1, e2
+    )  # fmt: skip
 
 
 def _jpos(p, buf, j):
@@ -197,7 +147,6 @@ def _rows_jac(p, buf, b, JT):
         JT[i] = 0.0
     tb = buf[q + 8]
     sb, cb = math.sin(tb), math.cos(tb)
-    I2 = m2 * b2 * b2
     for i in range(2):
         k, sgn = 3 * i, -1.0 if i == 0 else 1.0
         th1, th2 = buf[q + k], buf[q + k + 1]
@@ -205,12 +154,7 @@ def _rows_jac(p, buf, b, JT):
         s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
         s2, c2 = math.sin(th2), math.cos(th2)
         e1, e2, d1, d2 = buf[ddq + k], buf[ddq + k + 1], buf[dq + k], buf[dq + k + 1]
-        I1 = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
-        I12 = m2 * b2 * (a1 * c2 + b2)
-        mab = m2 * a1 * b2 * s2
-        G12c = m2 * g * b2 * c12
-        b[k] = I1 * e1 + I12 * e2 - mab * d2 * (2 * d1 + d2) + g * (m1 * b1 + m2 * a1) * c1 + G12c
-        b[k + 1] = I12 * e1 + I2 * e2 + mab * d1 * d1 + G12c
+        b[k], b[k + 1] = _rows2(a1, b1, b2, m1, m2, g, c1, s2, c2, c12, d1, d2, e1, e2)
         b[k + 2] = 0.0
         JT[6 * k + k] = -(a1 * s1 + a2 * s12)
         JT[6 * (k + 1) + k] = -a2 * s12
@@ -247,11 +191,8 @@ def _m_dddq(p, buf, out, dd):
     det = a1 * a2 * math.sin(buf[q + 1])
     j11, j12, j21, j22 = -a1 * ls1 - a2 * ls12, -a2 * ls12, a1 * lc1 + a2 * lc12, a2 * lc12
     cL, cR = math.cos(buf[q + 1]), math.cos(buf[q + 4])
-    I1L = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * cL + b2 * b2)
-    I12L = m2 * b2 * (a1 * cL + b2)
-    I1R = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * cR + b2 * b2)
-    I12R = m2 * b2 * (a1 * cR + b2)
-    I2 = m2 * b2 * b2
+    I1L, I12L, I2 = _inertia2(a1, b1, b2, m1, m2, cL)
+    I1R, I12R, _ = _inertia2(a1, b1, b2, m1, m2, cR)
     for i in range(3):
         e1, e2, e3 = (1.0 if i == 0 else 0.0), (1.0 if i == 1 else 0.0), (1.0 if i == 2 else 0.0)
         e12, e123 = e1 + e2, e1 + e2 + e3
@@ -277,49 +218,28 @@ def _m_dddq(p, buf, out, dd):
 
 def _paper_route(p, F0, buf):
     """(T1L, T2L, T1R) and λ of L12-R1 for F0 (scalar.paper_route) from the state in buf."""
-    a1, a2, m3 = p[_A1], p[_A2], p[_M3]
     q, dq, ddq = BUF_Q, BUF_DQ, BUF_DDQ
     bL1, bL2 = _arm_rows(p, buf[q], buf[q + 1], buf[dq], buf[dq + 1], buf[ddq], buf[ddq + 1])
     bR1, bR2 = _arm_rows(
         p, buf[q + 3], buf[q + 4], buf[dq + 3], buf[dq + 4], buf[ddq + 3], buf[ddq + 4]
     )
-    t12 = buf[q + 3] + buf[q + 4]
-    c12, s12 = math.cos(t12), math.sin(t12)
-    F2R = bR2 / a2
-    lR1, lR2 = -F2R * s12 + F0 * c12, F2R * c12 + F0 * s12
-    lL1 = -(lR1 + m3 * buf[ddq + 6])
-    lL2 = -(lR2 + m3 * buf[ddq + 7] + m3 * p[_G])
-    tL1 = buf[q]
-    tL12 = buf[q] + buf[q + 1]
-    sL1, cL1, sL12, cL12 = math.sin(tL1), math.cos(tL1), math.sin(tL12), math.cos(tL12)
-    s1R, c1R = math.sin(buf[q + 3]), math.cos(buf[q + 3])
-    buf[BUF_TAU + 0] = bL1 - (-(a1 * sL1 + a2 * sL12) * lL1 + (a1 * cL1 + a2 * cL12) * lL2)
-    buf[BUF_TAU + 1] = bL2 - (-a2 * sL12 * lL1 + a2 * cL12 * lL2)
-    buf[BUF_TAU + 2] = bR1 - (-(a1 * s1R + a2 * s12) * lR1 + (a1 * c1R + a2 * c12) * lR2)
+    T1L, T2L, T1R, lL1, lL2, lR1, lR2 = _route(
+        p[_A1], p[_A2], p[_M3], p[_G], buf[q], buf[q + 1], buf[q + 3], buf[q + 4],
+        bL1, bL2, bR1, bR2, buf[ddq + 6], buf[ddq + 7], F0
+    )  # fmt: skip
+    buf[BUF_TAU + 0], buf[BUF_TAU + 1], buf[BUF_TAU + 2] = T1L, T2L, T1R
     lam = BUF_LAM
     buf[lam + 0], buf[lam + 1], buf[lam + 2] = lL1, lL2, 0.0
     buf[lam + 3], buf[lam + 4], buf[lam + 5] = lR1, lR2, 0.0
 
 
 def _h0_terms(p, buf):
-    """(K1, K2, K3, K0, z = sin θ3R) of eq. 49 at the chain state in buf (scalar.h0_terms):
-    H0 = K1 θ̈1R + K2 θ̈2R + K3 θ̈3R + K0 = a2 a3 F0 z."""
-    a1, a2, a3, m3, I3, m2, b2, g = p[_A1], p[_A2], p[_A3], p[_M3], p[_I3], p[_M2], p[_B2], p[_G]
-    b3 = p[_B3]
-    t1, t2, t3 = buf[BUF_Q + 3], buf[BUF_Q + 4], buf[BUF_Q + 5]
-    dd1, dd12 = buf[BUF_DQ + 3], buf[BUF_DQ + 3] + buf[BUF_DQ + 4]
-    I12 = m2 * b2 * (a1 * math.cos(t2) + b2)
-    I2 = m2 * b2 * b2
-    B2 = m2 * a1 * b2 * math.sin(t2) * dd1 * dd1 + m2 * g * b2 * math.cos(t1 + t2)
-    c3, z = math.cos(t3), math.sin(t3)
-    c23, s23 = math.cos(t2 + t3), math.sin(t2 + t3)
-    K1 = a3 * c3 * I12 + a2 * m3 * b3 * (a1 * c23 + a2 * c3 + b3) - a2 * I3
-    K2 = a3 * c3 * I2 + a2 * m3 * b3 * (a2 * c3 + b3) - a2 * I3
-    K3 = a2 * (m3 * b3 * b3 - I3)
-    K0 = a3 * c3 * B2 + a2 * m3 * b3 * (
-        a1 * dd1 * dd1 * s23 + a2 * dd12 * dd12 * z - g * math.cos(buf[BUF_Q + 8])
-    )
-    return K1, K2, K3, K0, z
+    """(K1, K2, K3, K0, z = sin θ3R) of eq. 49 (_h0) at the chain state in buf."""
+    Q, V = BUF_Q, BUF_DQ
+    return _h0(
+        p[_A1], p[_A2], p[_A3], p[_B1], p[_B2], p[_B3], p[_M1], p[_M2], p[_M3], p[_I3], p[_G],
+        buf[Q + 3], buf[Q + 4], buf[Q + 5], buf[V + 3], buf[V + 4], buf[Q + 8]
+    )  # fmt: skip
 
 
 def _solve(A, r, n):
@@ -378,6 +298,10 @@ try:  # numba is a dependency; without it the callers use the Python law
     from controller.compiled import cache as _cache
 
     _cache.install()  # cached kernels notice changes of the code they call (cache.py)
+    from numba.extending import register_jitable
+
+    for _fn in formulas.JITABLE:
+        register_jitable(_fn)
     AVAILABLE = True
 except ImportError:  # pragma: no cover - exercised only in a broken install
     numba = None
@@ -393,16 +317,17 @@ def _jit(fn):
         return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
 
 
-if AVAILABLE:
-    _arm_ik = _jit(_arm_ik)
-    _chain = _jit(_chain)
-    _arm_rows = _jit(_arm_rows)
-    _wrap = _jit(_wrap)
-    _jpos = _jit(_jpos)
-    _rows_jac = _jit(_rows_jac)
-    _m_dddq = _jit(_m_dddq)
-    _jpos_jt = _jit(_jpos_jt)
-    _h0_terms = _jit(_h0_terms)
-    _paper_route = _jit(_paper_route)
-    _solve = _jit(_solve)
-    _solve_sym3 = _jit(_solve_sym3)
+def jit_all(ns, names: str) -> None:
+    """Compile in place, where numba is available, the functions ns[name] of a module's
+    namespace ns (its globals()) for each name of the white-space separated names (the
+    kernels' callees are looked up there at compile time, so they get the compiled ones)."""
+    if AVAILABLE:
+        for name in names.split():
+            ns[name] = _jit(ns[name])
+
+
+jit_all(
+    globals(),
+    "_chain _arm_rows _jpos _rows_jac _m_dddq "
+    "_jpos_jt _h0_terms _paper_route _solve _solve_sym3"
+)

@@ -144,8 +144,10 @@ from controller.compiled.chain import (  # noqa: F401  (layouts and blocks, re-e
     _solve,
     _solve_sym3,
     _wrap,
+    jit_all,
     numba,
 )
+from controller.formulas import signed_ratio
 from controller.kinematics import SINGULAR_SIN_THETA2
 
 __all__ = [
@@ -218,12 +220,7 @@ def _general(t, t1, t2, t3, d1, d2, d3, al1, al2, al3, active, p, buf):
     c0, c1, c2 = ux * j00 + uy * j10, ux * j01 + uy * j11, ux * j02 + uy * j12
     r0, r1, r2 = _r3(b, JT, P0, P1, P2, ks, kc)
     H = c0 * r0 + c1 * r1 + c2 * r2
-    if s != 0.0:
-        fr = H / s
-    elif H == 0.0:
-        fr = 0.0
-    else:
-        fr = math.copysign(math.inf, H)
+    fr = signed_ratio(H, s)
     f = fr
     h1 = h2 = h3 = 0.0
     if active:
@@ -433,13 +430,7 @@ def _law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     K1, K2, K3, K0, z = _h0_terms(p, buf)
     # 4. eq. 57, the neighbourhood, eq. 58 and eq. 56
     H0 = K1 * al1 + K2 * al2 + K3 * al3 + K0
-    den = a2 * a3 * z
-    if den != 0.0:
-        F0r = H0 / den
-    elif H0 == 0.0:
-        F0r = 0.0
-    else:
-        F0r = math.copysign(math.inf, H0)
+    F0r = signed_ratio(H0, a2 * a3 * z)
     active = _active(t, p, win, buf)
     F0 = F0r
     h1 = h2 = h3 = 0.0
@@ -544,22 +535,11 @@ def state_check(qpos, qvel, warn, ix, iy, limit):
     return CHECK_OK
 
 
-if AVAILABLE:
-    _set_sine = _jit(_set_sine)
-    _arow = _jit(_arow)
-    _rrow = _jit(_rrow)
-    _r3 = _jit(_r3)
-    _rule_force = _jit(_rule_force)
-    _kappa = _jit(_kappa)
-    _general = _jit(_general)
-    _active = _jit(_active)
-    _law = _jit(_law)
-    law_kernel = _jit(law_kernel)
-    call_peaks = _jit(call_peaks)
-    clip_motors = _jit(clip_motors)
-    apply_torques = _jit(apply_torques)
-    control_kernel = _jit(control_kernel)
-    state_check = _jit(state_check)
+jit_all(
+    globals(),
+    "_set_sine _arow _rrow _r3 _rule_force _kappa _general _active _law law_kernel "
+    "call_peaks clip_motors apply_torques control_kernel state_check"
+)
 
 _compile_s: float | None = None
 

@@ -35,7 +35,6 @@ from controller.compiled.chain import (
     _M3,
     _PFROM,
     _PTO,
-    AVAILABLE,
     BUF_AHAT,
     BUF_ALPHA,
     BUF_DDQ,
@@ -50,11 +49,12 @@ from controller.compiled.chain import (
     STATUS_CHAIN_L,
     STATUS_OK,
     _chain,
-    _jit,
+    _inertia2,
     _jpos_jt,
     _rows_jac,
     _solve,
     _wrap,
+    jit_all,
 )
 from controller.compiled.reference import lqr_tables
 
@@ -97,10 +97,10 @@ def lqr_law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     Q, V = BUF_Q, BUF_DQ
     for i in range(2):
         kk = 3 * i
-        c2 = math.cos(buf[Q + kk + 1])
-        A[15 * kk + kk] = m1 * b1 * b1 + m2 * (a1 * a1 + 2 * a1 * b2 * c2 + b2 * b2)
-        A[15 * kk + kk + 1] = A[15 * (kk + 1) + kk] = m2 * b2 * (a1 * c2 + b2)
-        A[15 * (kk + 1) + kk + 1] = m2 * b2 * b2
+        I1, I12, I2 = _inertia2(a1, b1, b2, m1, m2, math.cos(buf[Q + kk + 1]))
+        A[15 * kk + kk] = I1
+        A[15 * kk + kk + 1] = A[15 * (kk + 1) + kk] = I12
+        A[15 * (kk + 1) + kk + 1] = I2
         tt1, tt12 = buf[Q + kk], buf[Q + kk] + buf[Q + kk + 1]
         v1, v12 = buf[V + kk], buf[V + kk] + buf[V + kk + 1]
         sgn = -1.0 if i == 0 else 1.0
@@ -143,5 +143,4 @@ def lqr_law(t, t1, t2, t3, d1, d2, d3, p, win, buf):
     return STATUS_OK
 
 
-if AVAILABLE:
-    lqr_law = _jit(lqr_law)
+jit_all(globals(), "lqr_law")

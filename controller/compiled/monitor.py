@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import math
 
-from controller.compiled.fast import AVAILABLE, CHECK_OK, _jit, state_check
+from controller.compiled.chain import _wrap, jit_all
+from controller.compiled.fast import CHECK_OK, state_check
 
 __all__ = [
     "P_SIZE", "S_SIZE", "MAX_CROSSINGS", "CHECK_ASC", "monitor_step", "monitor_rows",
@@ -93,10 +94,6 @@ def covered(win, t):
         if win[i, 0] <= t and t <= win[i, 1]:
             return True
     return False
-
-
-def _wrap(a):
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 def monitor_step(t, qpos, qadr, p, win, st, ext_active):
@@ -194,12 +191,8 @@ def warm_up() -> None:
     monitor_rows(np.zeros(1), np.zeros((1, 9)), adr, p, win, st)
 
 
-if AVAILABLE:
-    _point = _jit(_point)
-    passive_sine = _jit(passive_sine)
-    covered = _jit(covered)
-    _wrap = _jit(_wrap)
-    monitor_step = _jit(monitor_step)
-    step_verdict = _jit(step_verdict)
-    monitor_rows = _jit(monitor_rows)
-    monitor_reset = _jit(monitor_reset)
+jit_all(
+    globals(),
+    "_point passive_sine covered monitor_step step_verdict monitor_rows "
+    "monitor_reset"
+)

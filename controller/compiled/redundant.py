@@ -28,16 +28,16 @@ import math
 from controller.compiled.chain import (
     _NTAU,
     _OMETH,
-    AVAILABLE,
     BUF_LAM,
     BUF_Q,
     BUF_TAU,
     BUF_WORK,
     STATUS_FALLBACK,
     STATUS_OK,
-    _jit,
+    _axial,
     _rows_jac,
     _solve_sym3,
+    jit_all,
 )
 
 __all__ = ["redundant_torques", "axial_force"]
@@ -131,12 +131,8 @@ def _reflect(V, x, off):
 
 def axial_force(buf):
     """F0 = λR · (cos θ12R, sin θ12R), N (the F0 of eqs. 47-48 read off λ, any set)."""
-    t12 = buf[BUF_Q + 3] + buf[BUF_Q + 4]
-    return math.cos(t12) * buf[BUF_LAM + 3] + math.sin(t12) * buf[BUF_LAM + 4]
+    return _axial(buf[BUF_Q + 3] + buf[BUF_Q + 4], buf[BUF_LAM + 3], buf[BUF_LAM + 4])
 
 
 
-if AVAILABLE:
-    axial_force = _jit(axial_force)
-    _reflect = _jit(_reflect)
-    redundant_torques = _jit(redundant_torques)
+jit_all(globals(), "axial_force _reflect redundant_torques")

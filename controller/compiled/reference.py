@@ -33,9 +33,8 @@ from controller.compiled.chain import (
     _NPAS,
     _OCOR,
     _OPAS,
-    AVAILABLE,
     N_PARAMS,
-    _jit,
+    jit_all,
 )
 
 __all__ = ["COR_SIZE", "PAS_SIZE", "NODE_SIZE", "RULE_EQ58", "RULE_CLIP", "RULE_DAMPED",
@@ -160,10 +159,4 @@ def lqr_tables(p):
     return int(p[_LQN]), p[_LQH], int(p[_LQO])
 
 
-if AVAILABLE:
-    correction_offsets = _jit(correction_offsets)
-    passage_index = _jit(passage_index)
-    _h = _jit(_h)
-    passage_sample = _jit(passage_sample)
-    reference_force = _jit(reference_force)
-    lqr_tables = _jit(lqr_tables)
+jit_all(globals(), "correction_offsets passage_index _h passage_sample reference_force lqr_tables")

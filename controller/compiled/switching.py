@@ -32,7 +32,6 @@ from controller.compiled.chain import (
     _A3,
     _NTAU,
     _OMETH,
-    AVAILABLE,
     BUF_COND,
     BUF_DDQ,
     BUF_EVENTS,
@@ -46,10 +45,10 @@ from controller.compiled.chain import (
     MAX_SETS,
     STATUS_OK,
     _h0_terms,
-    _jit,
     _paper_route,
     _rows_jac,
     _solve,
+    jit_all,
 )
 
 __all__ = ["SET_SIZE", "STATUS_NO_CANDIDATE", "STATUS_SINGULAR", "STATUS_EVENTS",
@@ -249,9 +248,4 @@ def switch_law(t, p, buf):
     return STATUS_OK
 
 
-if AVAILABLE:
-    inverse_condition = _jit(inverse_condition)
-    _solve_set = _jit(_solve_set)
-    _record = _jit(_record)
-    _switch = _jit(_switch)
-    switch_law = _jit(switch_law)
+jit_all(globals(), "inverse_condition _solve_set _record _switch switch_law")

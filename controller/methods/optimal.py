@@ -60,6 +60,7 @@ from controller import disk_cache
 from controller.actuation import ActuationSet
 from controller.compiled import scalar
 from controller.errors import ScenarioError
+from controller.formulas import arm_inertia, arm_rows
 from controller.kinematics import right_arm_to_chain
 from controller.law import PAPER_SET, ASCLaw
 from controller.params import Scenario
@@ -189,14 +190,13 @@ def _symbolic(sys, S: ActuationSet, sigma_L: int):
     c = ca.jacobian(dq, th) @ dth  # J̇ θ̇R
     M = ca.SX.zeros(9, 9)
     h = ca.SX.zeros(9)
-    G1, G12, mab = g * (m1 * b1 + m2 * a1), m2 * g * b2, m2 * a1 * b2
-    for k in (0, 3):
-        q1, q2, d1, d2 = q[k], q[k + 1], dq[k], dq[k + 1]
-        M[k, k] = m1 * b1**2 + m2 * (a1**2 + 2 * a1 * b2 * ca.cos(q2) + b2**2)
-        M[k, k + 1] = M[k + 1, k] = m2 * b2 * (a1 * ca.cos(q2) + b2)
-        M[k + 1, k + 1] = m2 * b2 * b2
-        h[k] = -mab * ca.sin(q2) * d2 * (2 * d1 + d2) + G1 * ca.cos(q1) + G12 * ca.cos(q1 + q2)
-        h[k + 1] = mab * ca.sin(q2) * d1 * d1 + G12 * ca.cos(q1 + q2)
+    for k in (0, 3):  # the arm blocks: controller/formulas.py, on SX (the kernels' source)
+        q1, q2 = q[k], q[k + 1]
+        c2 = ca.cos(q2)
+        M[k, k], M[k, k + 1], M[k + 1, k + 1] = arm_inertia(a1, b1, b2, m1, m2, c2)
+        M[k + 1, k] = M[k, k + 1]
+        h[k], h[k + 1] = arm_rows(a1, b1, b2, m1, m2, g, ca.cos(q1), ca.sin(q2), c2,
+                                  ca.cos(q1 + q2), dq[k], dq[k + 1], 0.0, 0.0)  # fmt: skip
     M[6, 6] = M[7, 7] = m3
     M[8, 8] = I3
     h[7] = m3 * g

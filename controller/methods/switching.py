@@ -38,7 +38,7 @@ from controller.compiled import scalar
 from controller.conditioning import inverse_condition
 from controller.dynamics import bias, constraint_jacobian, mass_matrix
 from controller.errors import ActuationError, ScenarioError, SimulationError
-from controller.law import PAPER_SET, ASCLaw, LawOutput
+from controller.law import PAPER_SET, ASCLaw, LawOutput, _axial_force
 from controller.params import Scenario
 
 __all__ = ["SwitchOutput", "SwitchLaw", "candidate_sets"]
@@ -265,8 +265,3 @@ class SwitchLaw(ASCLaw):
             "max_abs_torque_jump_Nm": max(jumps) if jumps else 0.0,
         }
 
-
-def _axial_force(q, lam) -> float:
-    """λR along link 2R, N (the F0 of eqs. 47-48 read off the wrist force, any set)."""
-    t12 = float(q[3] + q[4])
-    return math.cos(t12) * float(lam[3]) + math.sin(t12) * float(lam[4])

@@ -74,8 +74,9 @@ from controller.compiled.chain import (
     _rows_jac,
     _solve,
     _solve_sym3,
+    jit_all,
 )
-from controller.compiled.fast import AVAILABLE, CHECK_NOT_FINITE, CHECK_OK, CHECK_WORKSPACE, _jit
+from controller.compiled.fast import CHECK_NOT_FINITE, CHECK_OK, CHECK_WORKSPACE
 from controller.compiled.monitor import CHECK_ASC, step_verdict
 from controller.compiled.monitor import warm_up as monitor_warm_up
 from controller.errors import KinematicsError, ScenarioError
@@ -369,14 +370,7 @@ def plant_steps(k, stop, n_steps, every, h, p, act, damp, arm, ring, L, D, y, j_
     return code
 
 
-if AVAILABLE:
-    _accel = _jit(_accel)
-    _lambda = _jit(_lambda)
-    _force = _jit(_force)
-    state_lambda = _jit(state_lambda)
-    queue_command = _jit(queue_command)
-    observe_kernel = _jit(observe_kernel)
-    plant_steps = _jit(plant_steps)
+jit_all(globals(), "_accel _lambda _force state_lambda queue_command observe_kernel plant_steps")
 
 
 # -- Python-level helpers (tests and the plant) ----------------------------------------------

@@ -412,3 +412,35 @@ def test_sweep_overlay_holds_every_run_and_overlays_them(tmp_path):
     assert len(t) == 1751 // 2 + 1
     table = _static(p2, "/runs_table")["TextDocument:text"][0]
     assert "one in 2" in table and "1 more runs are not drawn" in table
+
+
+def test_a_user_controllers_recording(tmp_path):
+    """A controller of the contract: MuJoCo's wrist forces only (no analytic model), the
+    judge's F0 (no eq. 57 series), commanded beside applied torques, its own diagnostics."""
+    from controller.scenario import load_scenario
+    from experiments.sim.contract_run import run_contract
+
+    class C:
+        diagnostics = ("gain",)
+
+        def __init__(self, spec):
+            self.n = spec.n_actuated
+
+        def reset(self, seed):
+            pass
+
+        def step(self, obs):
+            return np.full(self.n, 0.5), {"gain": 2.0}
+
+    s = load_scenario(overrides=["trajectory.duration=0.05", "control.rate_hz=1000",
+                                 "control.controller=x.py:C"])  # fmt: skip
+    r = run_contract(s, controller=C)
+    p = write_recording(r, tmp_path / RECORDING_NAME, PROPS)
+    entities = {c.entity_path for c in _chunks(p) if not c.is_static}
+    assert "/F0/raw" not in entities and "/F0/applied" in entities
+    assert not any("analytic" in e for e in entities)
+    assert {"/wrist/L/force/mujoco", "/torques/commanded", "/controller/gain"} <= entities
+    _, g = _temporal(p, "/controller/gain", "Scalars:scalars")
+    np.testing.assert_array_equal(np.ravel(g), 2.0)
+    _, cmd = _temporal(p, "/torques/commanded", "Scalars:scalars")
+    np.testing.assert_array_equal(np.array(cmd), 0.5)

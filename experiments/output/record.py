@@ -207,8 +207,16 @@ def time_column(t):
 def f0_reference(result: RunResult) -> tuple[float, bool]:
     """(F_ref in N, bounded): the bound F0* of the run's method if it bounds F0 (method
     "paper": control.F0_max; "consistent", "optimal": its guard), else the 99th percentile of |F0|
-    over the samples (the axis of the F0 view is ±3 F_ref either way)."""
+    over the samples (the axis of the F0 view is ±3 F_ref either way). A controller of the
+    contract (its summary names it) bounds nothing the testbed knows: its [checks]
+    max_abs_F0_N if given, else the percentile."""
     method = result.scenario.control.method
+    if "controller" in result.extra_summary:
+        lim = result.scenario.checks.max_abs_F0_N
+        if lim is not None:
+            return float(lim), True
+        f0 = np.abs(result.F0[np.isfinite(result.F0)])
+        return (float(np.percentile(f0, 99)) if f0.size else 1.0) or 1.0, False
     if method == "paper":
         return float(result.scenario.control.F0_max), True
     guard = result.extra_summary.get("guard_F0_N")
@@ -272,15 +280,14 @@ def _send_series(rec, result: RunResult) -> None:
         _send_controller(rec, result, scalars)
     raw = np.asarray(result.F0_raw, dtype=float)
     fin = np.isfinite(raw)
-    if user:  # the judge's F0 from the wrist sensors: one series
-        fin[:] = False
-    scalars(
-        "F0/raw",
-        raw[fin],
-        ["F0 raw, eq. 57 (N)"],
-        index=[time_column(t[fin])],
-        colors=[C_RAW],
-    )
+    if not user:  # a user controller: the judge's F0 from the wrist sensors only (below)
+        scalars(
+            "F0/raw",
+            raw[fin],
+            ["F0 raw, eq. 57 (N)"],
+            index=[time_column(t[fin])],
+            colors=[C_RAW],
+        )
     if (~fin).any() and not user:  # holes in the plotted line where eq. 57 is not finite
         rec.send_columns(
             "F0/raw",
@@ -291,8 +298,9 @@ def _send_series(rec, result: RunResult) -> None:
             if user else "F0 applied, eq. 58 (N)"], colors=[C_APPLIED], width=[2.0])  # fmt: skip
     F_ref, bounded = f0_reference(result)
     if bounded and t.size:
-        scalars("F0/limit", np.array([[F_ref, -F_ref]] * 2), [f"+F0* = {F_ref:g} N",
-                f"−F0* = {-F_ref:g} N"], index=t_span, colors=[C_LIMIT, C_LIMIT])  # fmt: skip
+        what = "[checks] max_abs_F0_N" if user else "F0*"
+        scalars("F0/limit", np.array([[F_ref, -F_ref]] * 2), [f"+{what} = {F_ref:g} N",
+                f"−{what} = {-F_ref:g} N"], index=t_span, colors=[C_LIMIT, C_LIMIT])  # fmt: skip
     s = result.summary()
     asc = ", ".join(f"{x:.3f}" for x in result.t_asc) or "none"
     markers("F0/asc", result.t_asc, f"planned ASC (t = {asc} s)", C_ASC)
@@ -511,6 +519,9 @@ def _blueprint(result: RunResult):
     F_ref, bounded = f0_reference(result)
     f0_name = (f"F0 (N): raw eq. 57 (axis ±3 F0*), applied eq. 58, ±F0* = {F_ref:g} N"
                if bounded else "F0 = λR along link 2R (N)")  # fmt: skip
+    if "controller" in result.extra_summary:
+        f0_name = ("F0 of the actuated set from MuJoCo's wrist sensors (N)"
+                   + (f", ±[checks] max_abs_F0_N = {F_ref:g} N" if bounded else ""))  # fmt: skip
     x_range, y_range = scene_bounds(result)
     return rrb.Blueprint(
         rrb.Horizontal(

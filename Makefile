@@ -54,7 +54,7 @@ docs: $(STAMP)
 	$(BIN)/python -m experiments.tools.reference
 
 check: $(STAMP)
-	$(BIN)/ruff check controller experiments tests
+	$(BIN)/ruff check controller experiments asc_testbed examples tests
 
 clean:
 	rm -rf $(VENV) $(SMOKE_VENV) $(OUT) .pytest_cache

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -187,9 +186,9 @@ def _markdown(rows: list[dict[str, str]]) -> str:
 
 
 def _write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    from experiments.output.folders import atomic_write
+
+    atomic_write(path, text.encode())
 
 
 def reproduce(out: Path, workers: int | None = None, force: bool = False,

@@ -7,7 +7,6 @@ Dashed grey: the ASC; dotted: the switches of method "switch".
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -87,10 +86,13 @@ def write_figure(results: dict[str, RunResult], path: Path) -> Path:
         _autoscale_zoom(axes[:, 1], results, ta)
     axes[0, 0].legend(loc="upper left", fontsize=9, framealpha=0.9)
     fig.suptitle("ASC remedies on the same motion (MuJoCo); dotted: actuation-set switches")
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}.png"
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    from experiments.output.folders import atomic_path
+
+    try:
+        with atomic_path(path, ".png") as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return path
 
 

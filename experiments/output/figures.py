@@ -304,12 +304,15 @@ def _deviation_range(t: np.ndarray, dev: np.ndarray, windows) -> tuple[float, fl
 
 
 def _save(fig: Figure, path: Path) -> Path:
+    from experiments.output.folders import atomic_path
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.stem}.tmp{path.suffix}"
-    fig.savefig(tmp, dpi=DPI)
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        with atomic_path(path, path.suffix) as tmp:
+            fig.savefig(tmp, dpi=DPI)
+    finally:
+        plt.close(fig)
     return path
 
 

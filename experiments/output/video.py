@@ -167,17 +167,14 @@ def write_video(
     import imageio.v3 as iio
 
     path = Path(path)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}.mp4"
+    from experiments.output.folders import atomic_path
+
     frames = _Frames(result, size)
     try:
-        with iio.imopen(tmp, "w", plugin="pyav") as out:
+        with atomic_path(path, ".mp4") as tmp, iio.imopen(tmp, "w", plugin="pyav") as out:
             out.init_video_stream("libx264", fps=fps, pixel_format="yuv420p")
             for i in frame_indices(result.t, fps):
                 out.write_frame(frames.frame(int(i)))
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     finally:
         frames.close()
     return path

@@ -490,7 +490,7 @@ def _drive_native(plant: cr.MujocoPlant, sup: CSupplier, mj: dict[str, int], off
                 msg = str(exc)
         plant.fail(f"{msg} ({plant.simulator} run stopped at t = {plant.time:.4f} s)")
     elif status == ST_PLANT:
-        plant.error = cr._health(int(ic[IC_CODE]), data, seen or [], data.warning.number)
+        plant.error = cr._health_error(int(ic[IC_CODE]), data, seen or [], data.warning.number)
     wall1, cpu1 = time.perf_counter(), time.process_time()
     result = plant.result(sup.name, sup.diagnostics)
     if timing is not None:

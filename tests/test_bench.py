@@ -35,7 +35,11 @@ def test_bench_json_schema(capsys):
     assert s["min"] <= s["median"] <= s["max"]
     from experiments.commands.compare import METHODS
 
-    assert list(r["method_ratios"]) == [m for m in METHODS if m != "none"]
+    # pd is a controller of the contract, measured with the others under "controllers"
+    assert list(r["method_ratios"]) == [m for m in METHODS if m not in ("none", "pd")]
+    c = r["controllers"]
+    assert 0.0 < c["python_1khz_ratio"] and c["bare_steps_per_s"] > 0.0
+    assert c["c_1khz_ratio"] is None or c["c_1khz_ratio"] > 0.0
     for m, v in r["method_steps_per_s"].items():
         assert r["method_ratios"][m] == pytest.approx(
             v["testbed_steps_per_s"] / v["bare_steps_per_s"], rel=1e-12)

@@ -29,6 +29,14 @@ __all__ = ["make_law"]
 def make_law(scenario: Scenario) -> ASCLaw:
     """A fresh law for the scenario's method (stateful laws: one per run)."""
     method = scenario.control.method
+    if method == "pd":
+        from controller.errors import ScenarioError
+
+        raise ScenarioError(
+            "control.method = 'pd' runs as a controller of the contract "
+            "(controller/methods/pd.py through experiments.sim.dispatch.run_scenario), not as "
+            "a law of the control callback"
+        )
     if method == "redundant":
         from controller.methods.redundant import RedundantLaw
 

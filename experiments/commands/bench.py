@@ -160,7 +160,8 @@ def method_ratios(repeat: int = 1, duration: float | None = None) -> dict[str, d
     if duration is not None and duration < 1.4:
         sets.append(f"trajectory.duration={float(duration)!r}")
     base = load_scenario(None, "bench", sets)
-    scns, _ = method_scenarios(base, tuple(m for m in METHODS if m != "none"))
+    # "pd" is a controller of the contract, not a law of the callback: see controller_speeds
+    scns, _ = method_scenarios(base, tuple(m for m in METHODS if m not in ("none", "pd")))
     out = {}
     with tempfile.TemporaryDirectory(prefix="asc-bench-methods-") as tmp:
         for m, scn in scns.items():

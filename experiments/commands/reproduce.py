@@ -186,7 +186,7 @@ def _markdown(rows: list[dict[str, str]]) -> str:
 
 
 def _write(path: Path, text: str) -> None:
-    from experiments.output.folders import atomic_write
+    from experiments.output.atomic import atomic_write
 
     atomic_write(path, text.encode())
 

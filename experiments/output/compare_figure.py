@@ -86,7 +86,7 @@ def write_figure(results: dict[str, RunResult], path: Path) -> Path:
         _autoscale_zoom(axes[:, 1], results, ta)
     axes[0, 0].legend(loc="upper left", fontsize=9, framealpha=0.9)
     fig.suptitle("ASC remedies on the same motion (MuJoCo); dotted: actuation-set switches")
-    from experiments.output.folders import atomic_path
+    from experiments.output.atomic import atomic_path
 
     try:
         with atomic_path(path, ".png") as tmp:

@@ -304,7 +304,7 @@ def _deviation_range(t: np.ndarray, dev: np.ndarray, windows) -> tuple[float, fl
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    from experiments.output.folders import atomic_path
+    from experiments.output.atomic import atomic_path
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

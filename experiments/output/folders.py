@@ -18,6 +18,7 @@ import numpy as np
 from controller.errors import ScenarioError, TestbedError
 from controller.result import RunResult
 from controller.scenario import scenario_to_toml
+from experiments.output.atomic import atomic_path, atomic_write
 
 __all__ = [
     "write_run", "write_outputs", "atomic_write", "atomic_path", "check_out_dir", "read_text",
@@ -125,31 +126,6 @@ def _controller_provenance(scenario) -> dict[str, object]:
     files = controller_files(scenario)
     return {"controller": {"ref": ref, "kind": controller_kind(ref),
                            "files": [str(f) for f in files], "sha256": file_hash(files)}}
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path, suffix: str = ""):
-    """The temporary path ``DIR/.NAME.tmp-PID<suffix>`` to write path's content to (a writer
-    that streams to a file: a figure, a video, a recording); renamed to path when the block
-    ends, removed if it raises (a full disk leaves nothing behind). suffix keeps the file type
-    for writers that go by it (".png", ".mp4")."""
-    path = Path(path)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}{suffix}"
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write data to path through a temporary name and an atomic rename (:func:`atomic_path`)."""
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-
-
-
 
 
 def _cell(v: object) -> str:

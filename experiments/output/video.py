@@ -167,7 +167,7 @@ def write_video(
     import imageio.v3 as iio
 
     path = Path(path)
-    from experiments.output.folders import atomic_path
+    from experiments.output.atomic import atomic_path
 
     frames = _Frames(result, size)
     try:

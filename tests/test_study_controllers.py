@@ -76,6 +76,8 @@ def test_dead_worker_costs_one_run_and_resume_keeps_it(tmp_path, pd_file):
     assert rows[dead[0]]["error"] == "worker died: signal 9 (SIGKILL)"
     assert all(rows[n]["completed"] == "true" for n in rows if n not in dead)
     assert not (out / dead[0]).exists()  # no folder that looks like a result
+    # the summary lines name the dead worker's run
+    assert f"lost with their worker: {dead[0]} (worker died: signal 9 (SIGKILL))" in p.stdout
     assert not list(out.glob(".*.tmp-*"))
     # a resume keeps the recorded failure; --retry-failed runs it again
     p = _run(args)

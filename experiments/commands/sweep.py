@@ -281,6 +281,11 @@ def cmd_sweep(args) -> int:
         f"complete already), {sum(not r['completed'] for r in res.rows)} not completed; "
         f"wall {res.wall_s:.1f} s"
     )
+    died = [r for r in res.rows if str(r.get("error") or "").startswith(
+        ("worker died", "controller crashed"))]  # fmt: skip
+    if died:  # the runs that cost a worker its life, by name
+        print("  lost with their worker: " + "; ".join(f"{r['name']} ({r['error']})"
+                                                     for r in died))  # fmt: skip
     if res.figures:
         print(f"figures: {res.figures[0].parent}")
     from controller.checks import failure_lines

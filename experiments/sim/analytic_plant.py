@@ -95,6 +95,7 @@ from controller.verdict import CALL_SIZE, CMD, SAT, Monitor, call_peaks
 from experiments.plugins.base import Supplier, make_spec, open_controller
 from experiments.sim.contract_run import (
     WORKSPACE_LIMIT_M,
+    TickedPlant,
     _planned_asc,
     clock_ring,
     drive,
@@ -471,7 +472,7 @@ def _check_plant(scenario: Scenario) -> None:
         )
 
 
-class AnalyticPlant:
+class AnalyticPlant(TickedPlant):
     """The analytic plant of a scenario, advanced tick by tick (the module's steps 1-3); the
     interface of :class:`experiments.sim.contract_run.MujocoPlant`, so that
     :func:`experiments.sim.contract_run.drive` runs it unchanged.
@@ -561,26 +562,9 @@ class AnalyticPlant:
         self.mon.step(0.0, self.buf[BUF_Q:BUF_Q + 9].copy(), self.qadr)
 
     @property
-    def done(self) -> bool:
-        """True once the motion's end is sampled or the run failed."""
-        return self.error is not None or self.k > self.n_steps
-
-    @property
     def time(self) -> float:
         """The time of the current state, s."""
         return min(self.k, self.n_steps) * self.h
-
-    @property
-    def steps_done(self) -> int:
-        return min(self.k, self.n_steps)
-
-    @property
-    def tick(self) -> int:
-        return self.k // self.D
-
-    def fail(self, message: str) -> None:
-        """End the run with an error (the controller's)."""
-        self.error = message
 
     def observe(self) -> np.ndarray:
         """The flat observation of the current tick (a view, valid until the next call;

@@ -173,7 +173,34 @@ def drive(plant, sup: Supplier, timing: dict[str, float] | None = None) -> RunRe
     return result
 
 
-class MujocoPlant:
+class TickedPlant:
+    """The tick bookkeeping every plant of the contract shares (MujocoPlant, the analytic
+    plant): k the next simulator step, D steps per tick, n_steps, error."""
+
+    k: int
+    D: int
+    n_steps: int
+    error: str | None
+
+    @property
+    def done(self) -> bool:
+        """True once the motion's end is sampled or the run failed."""
+        return self.error is not None or self.k > self.n_steps
+
+    @property
+    def steps_done(self) -> int:
+        return min(self.k, self.n_steps)
+
+    @property
+    def tick(self) -> int:
+        return self.k // self.D
+
+    def fail(self, message: str) -> None:
+        """End the run with an error (the controller's)."""
+        self.error = message
+
+
+class MujocoPlant(TickedPlant):
     """The MuJoCo plant of a scenario, advanced tick by tick (the module's steps 1-3).
 
     Usage: ``reset(n_diag)``, then while not ``done``: ``obs = observe()`` and
@@ -259,25 +286,8 @@ class MujocoPlant:
         covered (information, not a verdict: crossing an ASC never fails a user controller)."""
 
     @property
-    def done(self) -> bool:
-        """True once the motion's end is sampled or the run failed."""
-        return self.error is not None or self.k > self.n_steps
-
-    @property
     def time(self) -> float:
         return float(self.data.time)
-
-    @property
-    def steps_done(self) -> int:
-        return min(self.k, self.n_steps)
-
-    @property
-    def tick(self) -> int:
-        return self.k // self.D
-
-    def fail(self, message: str) -> None:
-        """End the run with an error (the controller's)."""
-        self.error = message
 
     def observe(self) -> np.ndarray:
         """The flat observation of the current tick (a view, valid until the next call)."""

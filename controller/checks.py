@@ -60,6 +60,17 @@ def evaluate_checks(
         if name == "max_weld_violation_m" and not mujoco:
             value = None  # an analytic plan has no welds: not applicable
         out.append(_check(name, limit, value, unit))
+    for name, unit, below in (("max_slip_m", "m", True), ("min_grasp_margin", "", False)):
+        limit = getattr(checks, name)
+        if limit is None:
+            continue
+        value = summary.get(name) if mujoco else None  # a frictional grasp's keys only
+        if below:
+            out.append(_check(name, limit, value, unit))
+        else:  # a lower bound
+            passed = None if value is None else bool(value >= limit)
+            out.append({"name": name, "limit": limit, "value": value, "unit": unit,
+                        "passed": passed})  # fmt: skip
     if checks.require_completed:
         done = bool(summary.get("completed"))
         out.append({"name": "require_completed", "limit": True, "value": done, "unit": "",
@@ -89,5 +100,7 @@ def failure_lines(checks: list[Mapping[str, object]], prefix: str = "") -> list[
         name = c["name"] + (f" {c['joint']}" if "joint" in c else "")
         unit = f" {c['unit']}" if c["unit"] else ""
         value = "none (not applicable)" if c["value"] is None else _fmt(c["value"])
-        lines.append(f"check failed: {prefix}{name} = {value}{unit} > {_fmt(c['limit'])}{unit}")
+        op = "<" if c["name"] == "min_grasp_margin" else ">"
+        lines.append(f"check failed: {prefix}{name} = {value}{unit} {op} "
+                     f"{_fmt(c['limit'])}{unit}")
     return lines

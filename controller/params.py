@@ -18,6 +18,7 @@ __all__ = [
     "PlantParams",
     "SensorParams",
     "ChecksParams",
+    "GraspParams",
     "Scenario",
     "PAPER_START",
 ]
@@ -109,7 +110,8 @@ class ControlParams:
     "consistent" (a planned correction that satisfies eq. 49 at the ASC); controller/methods.py.
     "pd": the baseline, a joint PD on the plan with no model (pd_kp, pd_kd)."""
     F0_max: float = 50.0
-    """Saturation value F0* of |F0|, N (paper)."""
+    """Saturation value F0* of |F0|, N (paper); "grasp": derived from the frictional grasp's
+    capacity ([grasp], controller/grasp.py), resolved when the scenario is loaded."""
     pd_kp: float = 5.0
     """Method "pd": joint position gain, N m/rad (not in the paper: the bandwidth of the law's
     PD, 10 rad/s with damping 1, on a joint of 0.05 kg m²: kp = I ω², kd = 2 ζ I ω)."""
@@ -319,8 +321,70 @@ class ChecksParams:
     """Largest allowed |P - P*|, m."""
     max_weld_violation_m: float | None = None
     """Largest allowed weld position violation, m (MuJoCo runs only; not applicable to plan)."""
+    max_slip_m: float | None = None
+    """Largest allowed slip of the object in a gripper, m ([grasp] model = "friction" only:
+    the pads' displacement over the object, every step; not applicable otherwise)."""
+    min_grasp_margin: float | None = None
+    """Smallest allowed grasp margin, 1 - the used fraction of a gripper's friction capacity
+    ([grasp] model = "friction" only; controller/grasp.py), every step."""
     require_completed: bool = True
     """The run must complete (no NaN, no MuJoCo warning, no uncovered ASC, in reach)."""
+
+
+@dataclass(frozen=True)
+class GraspParams:
+    """How the hands hold the object (MuJoCo runs; docs/grasp.md derives every number).
+
+    "weld": each hand is welded to the object (the paper's rigid grasp). "friction": each
+    wrist carries a two-finger gripper that squeezes the object normal to the plane of motion
+    with a constant force; the in-plane wrench reaches the object through the pads' friction
+    only, and the run measures the slip and the margin at every step (experiments/sim/
+    gripper.py, controller/grasp.py). The contact settings' defaults are the measured choice
+    of experiments/studies/grasp_study.py.
+    """
+
+    model: str = "weld"
+    """"weld" (default; the runs are unchanged bit for bit) or "friction"."""
+    grip_force_N: float = 50.0
+    """Squeeze of each finger, N: a constant force actuator on each of the gripper's two
+    fingers (not one of the chain's motors). Each gripper presses the object with N = 2 F_g
+    in total (both faces), so its force capacity is μ N = 2 μ F_g."""
+    friction: float = 1.0
+    """Sliding friction coefficient μ of the pads on the object (MuJoCo's default, rubber on
+    a dry surface)."""
+    pad_separation_m: float = 0.08
+    """Distance s between a finger's two pads along the object, m (the pads sit at ±s/2 about
+    the gripper centre G, b3/2 from the wrist on link 3; s < b3). Moment capacity μ F_g s."""
+    pad_radius_m: float = 0.005
+    """Radius of the spherical pads, m (point contacts with the object's faces)."""
+    finger_mass_kg: float = 0.01
+    """Mass of each finger, kg; taken out of link 3's inertial, so that the hand with its
+    fingers keeps the model's mass, centre and inertia."""
+    cone: str = "elliptic"
+    """MuJoCo friction cone: "elliptic" (MuJoCo's advice for grasping) or "pyramidal"."""
+    impratio: float = 100.0
+    """MuJoCo's ratio of frictional to normal constraint impedance (> 1: stiffer friction,
+    less creep; MuJoCo recommends it with elliptic cones for grasping)."""
+    pad_solref: tuple[float, float] = (0.0002, 1.0)
+    """solref of the pad contacts (timeconst s, dampratio); timeconst ≥ 2 timestep. MuJoCo's
+    friction holds velocities, not positions: two bodies moving together drift apart at
+    about |J̇ q̇| timeconst / 2 (the constraint omits J̇ q̇), so the timeconst is the floor
+    of 2 timesteps of the friction model's 0.1 ms (docs/grasp.md)."""
+    pad_solimp: tuple[float, float, float] = (0.9999, 0.9999, 0.001)
+    """solimp of the pad contacts (dmin, dmax, width m)."""
+    priority: int = 1
+    """Geom priority of the pads over the object: the pads' friction, solref and solimp make
+    the contact."""
+    noslip_iterations: int = 0
+    """MuJoCo's noslip solver iterations after the main solver (0: none)."""
+    slip_tolerance_m: float = 0.001
+    """A gripper has slipped when a pad has moved this far over the object, m."""
+    drop_slip_m: float | None = None
+    """A gripper has dropped the object when a pad has moved this far over it, m (None: half
+    the pad separation) or when a finger has lost contact; the run ends there."""
+    safety_factor: float = 2.0
+    """control.F0_max = "grasp": F0* = sqrt((2 μ F_g)² - W²) / safety_factor, with W the
+    object's weight share per gripper (controller/grasp.py)."""
 
 
 @dataclass(frozen=True)
@@ -334,6 +398,7 @@ class Scenario:
     plant: PlantParams = field(default_factory=PlantParams)
     sensors: SensorParams = field(default_factory=SensorParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
+    grasp: GraspParams = field(default_factory=GraspParams)
 
     @property
     def plant_system(self) -> SystemParams:

@@ -24,6 +24,7 @@ from controller.params import (
     JOINTS,
     ChecksParams,
     ControlParams,
+    GraspParams,
     PlantParams,
     Scenario,
     SensorParams,
@@ -54,6 +55,7 @@ _SECTIONS: dict[str, type] = {
     "plant": PlantParams,
     "sensors": SensorParams,
     "checks": ChecksParams,
+    "grasp": GraspParams,
 }
 
 
@@ -180,6 +182,29 @@ def _solimp(where: str, v: Any) -> tuple[float, float, float]:
         if not 0.0001 <= out[i] <= 0.9999:
             raise ScenarioError(f"{where}[{i}] must be in [0.0001, 0.9999], got {v[i]!r}")
     return out
+
+
+@_rule('a number > 0 (N), or "grasp" (from [grasp]: controller/grasp.py)')
+def _F0_max(where: str, v: Any) -> float | str:
+    if v == "grasp":
+        return "grasp"
+    if isinstance(v, str):
+        raise ScenarioError(f'{where} must be a number > 0 (N) or "grasp", got {v!r}')
+    return _positive(where, v)
+
+
+@_rule("an integer >= 0")
+def _int_any(where: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ScenarioError(f"{where} must be an integer, got {v!r}")
+    if v < 0:
+        raise ScenarioError(f"{where} must be >= 0, got {v!r}")
+    return int(v)
+
+
+@_rule("a number > 0 (m), or absent (half the pad separation)")
+def _optional_length(where: str, v: Any) -> float | None:
+    return _positive(where, v)
 
 
 @_rule("\"all\", or a list of 3-joint sets")
@@ -333,7 +358,7 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "kp": _nonneg,
         "kd": _nonneg,
         "method": _choice(METHODS),
-        "F0_max": _positive,
+        "F0_max": _F0_max,
         "pd_kp": _nonneg,
         "pd_kd": _nonneg,
         "window": _window,
@@ -394,7 +419,26 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         "max_abs_F0_N": _positive,
         "max_path_deviation_m": _positive,
         "max_weld_violation_m": _positive,
+        "max_slip_m": _positive,
+        "min_grasp_margin": _num,
         "require_completed": _bool,
+    },
+    "grasp": {
+        "model": _choice(("weld", "friction")),
+        "grip_force_N": _positive,
+        "friction": _positive,
+        "pad_separation_m": _positive,
+        "pad_radius_m": _positive,
+        "finger_mass_kg": _positive,
+        "cone": _choice(("elliptic", "pyramidal")),
+        "impratio": _positive,
+        "pad_solref": _vec(2, _positive),
+        "pad_solimp": _solimp,
+        "priority": _int_any,
+        "noslip_iterations": _int_any,
+        "slip_tolerance_m": _positive,
+        "drop_slip_m": _optional_length,
+        "safety_factor": _positive,
     },
 }
 assert all(
@@ -447,6 +491,20 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     except tomllib.TOMLDecodeError:
         value = raw
     return section, key, value
+
+
+FRICTION_SIM: dict[str, Any] = {"timestep": 0.0001, "solref": (0.0002, 1.0)}
+"""The [sim] keys that [grasp] model = "friction" changes when the scenario does not set them
+(measured by experiments/studies/grasp_study.py, docs/grasp.md): RK4 at 0.1 ms, so that the
+pads' solref timeconst can be 0.2 ms (its floor of 2 timesteps), which sets the drift of
+MuJoCo's velocity-level friction on a moving grasp (slip ∝ timeconst: 8 mm in the paper run's
+passage at 2 ms, 2 mm at 0.5 ms, 0.8 mm at 0.2 ms). solref: the welds' (unused: no welds)."""
+
+
+def friction_sim(sim: SimParams, given: Iterable[str] = ()) -> SimParams:
+    """sim with the friction model's defaults (:data:`FRICTION_SIM`) for the keys not in
+    given."""
+    return replace(sim, **{k: v for k, v in FRICTION_SIM.items() if k not in set(given)})
 
 
 def load_scenario(
@@ -510,9 +568,48 @@ def load_scenario(
     scn = _resolve_launch_dir(scn, source, given)
     _check_consistency(scn, source, given)
     scn = _normalise_torque_limit(scn, source, given)
+    scn = _resolve_grasp(scn, source, given)
     _check_realtime(scn, source, given)
     _check_plant(scn, source, given)
     _check_workspace(scn, source, given)
+    return scn
+
+
+def _resolve_grasp(scn: Scenario, source: str, given) -> Scenario:
+    """The frictional grasp's [sim] defaults (:func:`friction_sim`) and control.F0_max =
+    "grasp" turned into its number (controller.grasp.grasp_F0_bound, from [system] and
+    [grasp]); the geometry of the pads checked against the hand."""
+    g = scn.grasp
+    if scn.control.F0_max == "grasp":
+        if g.model != "friction":
+            raise ScenarioError(
+                f'{_sources(source, given, "control.F0_max")}: control.F0_max = "grasp" '
+                'needs [grasp] model = "friction"'
+            )
+        from controller.grasp import grasp_F0_bound
+
+        try:
+            bound = grasp_F0_bound(scn.system, g)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
+        scn = replace(scn, control=replace(scn.control, F0_max=bound))
+    if g.model != "friction":
+        return scn
+    sim_given = [k for (sec, k) in given if sec == "sim"]
+    scn = replace(scn, sim=friction_sim(scn.sim, sim_given))
+    b3 = scn.plant_system.b3
+    if not g.pad_separation_m < b3:
+        raise ScenarioError(
+            f"{_sources(source, given, 'grasp.pad_separation_m')}: [grasp] "
+            f"pad_separation_m = {g.pad_separation_m:g} must be below b3 = {b3:g} m (the pads "
+            "sit at b3/2 ± s/2 from the wrist, on the hand)"
+        )
+    if g.pad_solref[0] < 2 * scn.sim.timestep:
+        raise ScenarioError(
+            f"{_sources(source, given, 'grasp.pad_solref')}: [grasp] pad_solref[0] = "
+            f"{g.pad_solref[0]:g} s is below 2 timesteps ({2 * scn.sim.timestep:g} s), where "
+            "MuJoCo would silently raise it to 2 timesteps (refsafe)"
+        )
     return scn
 
 

@@ -328,8 +328,34 @@ def _send_series(rec, result: RunResult) -> None:
                 colors=[C_LIMIT] * len(vals))  # fmt: skip
     te, e = energy_so_far(result)
     scalars("energy", e, ["energy ∫Σ|τω|dt (J)"], index=[time_column(te)])
+    _send_grasp(result, scalars, t_span)
     rec.log("summary", rr.TextDocument(summary_markdown(s), media_type="text/markdown"),
             static=True)  # fmt: skip
+
+
+def _send_grasp(result: RunResult, scalars, t_span) -> None:
+    """The frictional grasp per gripper (experiments/sim/gripper.py): the pads' slip over the
+    object (mm, with the slip tolerance) and the grasp margin (1 - the used fraction of the
+    friction capacity; 0: the limit), grasp/<side>/slip and grasp/<side>/margin."""
+    if "grasp_slip_L_m" not in result.extra:
+        return
+    g = result.scenario.grasp
+    for side in ("L", "R"):
+        scalars(f"grasp/slip/{side}", 1e3 * result.extra[f"grasp_slip_{side}_m"],
+                [f"slip {side} (mm)"])  # fmt: skip
+        scalars(f"grasp/margin/{side}", result.extra[f"grasp_margin_{side}"],
+                [f"margin {side}"])  # fmt: skip
+        scalars(f"grasp/force/{side}", result.extra[f"grasp_force_{side}_N"],
+                [f"|F| transmitted {side} (N)"])  # fmt: skip
+    if len(result.t):
+        tol = 1e3 * g.slip_tolerance_m
+        scalars("grasp/slip/tolerance", np.full(2, tol), [f"slip tolerance {tol:g} mm"],
+                index=t_span, colors=[C_LIMIT])  # fmt: skip
+        scalars("grasp/margin/limit", np.zeros(2), ["capacity (margin 0)"], index=t_span,
+                colors=[C_LIMIT])  # fmt: skip
+        cap = 2.0 * g.friction * g.grip_force_N
+        scalars("grasp/force/capacity", np.full(2, cap), [f"2 μ F_g = {cap:g} N"],
+                index=t_span, colors=[C_LIMIT])  # fmt: skip
 
 
 def _send_controller(rec, result: RunResult, scalars) -> None:
@@ -536,6 +562,10 @@ def _blueprint(result: RunResult):
                     ts("energy", "energy so far (J)"),
                     *([ts("controller", "controller's diagnostics (its own claims)")]
                       if "controller" in result.extra_summary else []),
+                    *([ts("grasp/slip", "grasp: slip of the object per gripper (mm)"),
+                       ts("grasp/margin", "grasp: margin per gripper (0 = friction limit)"),
+                       ts("grasp/force", "grasp: force each gripper transmits (N)")]
+                      if "grasp_slip_L_m" in result.extra else []),
                 ),
                 row_shares=[3, 2],
             ),

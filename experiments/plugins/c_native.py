@@ -400,7 +400,9 @@ def run_c_native(
     plant = cr.MujocoPlant(scenario, record_dt=record_dt, t_end=t_end)
     mj = _mujoco_functions() if AVAILABLE else None
     off = mjdata_time_offset(plant.data) if mj is not None else None
-    if mj is None or off is None or _build() is None:
+    # the frictional grasp's judge runs in the Python loop (the compiled loop does not call
+    # it yet): the same results, at the Python loop's speed
+    if mj is None or off is None or scenario.grasp.model == "friction" or _build() is None:
         if timing is not None:
             timing["native"] = 0.0
         return cr.run_contract(scenario, record_dt=record_dt, t_end=t_end, progress=progress,

@@ -187,7 +187,7 @@ def run_batch(
     Returns:
         One RunResult per scenario, in order. Scenarios the kernel does not cover (method
         other than "none"/"paper", a redundant actuation set, a plant, controller
-        clock or sensors other than the ideal), and runs whose kernel reported a status or
+        clock or sensors other than the ideal, the frictional grasp), and runs whose kernel reported a status or
         whose state failed the health check, come from run_mujoco.
 
     Raises:
@@ -201,6 +201,7 @@ def run_batch(
     batched = [
         i for i, fl in enumerate(fls)
         if fl is not None and fl.supported and scenarios[i].ideal  # no plant, clock, sensors
+        and scenarios[i].grasp.model == "weld"  # the frictional grasp's judge: run_mujoco
     ]  # fmt: skip
     results: list[RunResult | None] = [None] * len(scenarios)
     tm: dict[str, float] = {"step_s": 0.0, "sample_s": 0.0, "result_s": 0.0}

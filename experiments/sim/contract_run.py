@@ -46,7 +46,8 @@ from controller.realtime.sensors import (
 from controller.result import LAMBDA_NAMES, RunResult
 from controller.verdict import CALL_SIZE, Monitor, call_peaks, clip_and_count
 from experiments.plugins.base import Supplier, make_spec, open_controller
-from experiments.sim.model import QPOS_NAMES, build_model, home_state, set_state
+from experiments.sim.gripper import GraspMonitor, add_grasp
+from experiments.sim.model import QPOS_NAMES, build_model, start_state
 from experiments.sim.sampling import SampleBuffer
 from experiments.sim.simulate import _RUN_LOCK, _health_error, _integrator
 from experiments.sim.wrench import WRIST_SITES
@@ -255,12 +256,14 @@ class MujocoPlant(TickedPlant):
         buffers, the sensors' state."""
         model, data = self.model, self.data
         mujoco.mj_resetData(model, data)
-        q0, dq0 = home_state(self.scenario)
-        set_state(model, data, q0, dq0)
-        data.time = 0.0
-        with _RUN_LOCK:  # no other thread's control callback in this forward
+        with _RUN_LOCK:  # no other thread's control callback in these forwards
             mujoco.set_mjcb_control(None)
+            start_state(model, data, self.scenario)
             mujoco.mj_forward(model, data)  # the sensors of the start state (the first wrench)
+        self.grasp = None  # the frictional grasp's judge (experiments/sim/gripper.py)
+        if self.scenario.grasp.model == "friction":
+            self.grasp = GraspMonitor(model, self.scenario, self.n_steps // self.every + 2)
+            self.grasp.start(data)
         self.k = 0
         self.error: str | None = None
         self.sst = np.zeros(max(S_SIZE, 3 * self.nj + 1))
@@ -359,6 +362,9 @@ class MujocoPlant(TickedPlant):
                 ts = time.perf_counter()
                 j = self.samples.record()
                 self.sample_f0[j] = judge_force(sens, *jargs)
+                if self.grasp is not None:  # this state's grasp, judged and sampled
+                    self.grasp.judge(data.time, data)
+                    self.grasp.record()
                 if last and abs(self.sample_f0[j]) > self.f_peak:  # the final state's too
                     self.f_peak = abs(self.sample_f0[j])
                 self.sample_s += time.perf_counter() - ts
@@ -377,6 +383,10 @@ class MujocoPlant(TickedPlant):
             f = abs(judge_force(sens, *jargs))
             if f > self.f_peak and math.isfinite(f):
                 self.f_peak = f
+            if self.grasp is not None and self.grasp.judge(data.time - model.opt.timestep,
+                                                           data):  # fmt: skip
+                self.error = self.grasp.error
+                break
             code = step_verdict(data.time, qpos, qvel, warn, self.qadr_arr, WORKSPACE_LIMIT_M,
                                 mp, mwin, mst, active)  # fmt: skip
             if code != CHECK_OK and code != CHECK_ASC:
@@ -388,9 +398,12 @@ class MujocoPlant(TickedPlant):
         """The run's RunResult (see :func:`run_contract`)."""
         self.stats[6] = self.f_peak
         n = self.samples.n
-        return _result(self.scenario, self.spec, name, diagnostics, self.samples,
-                       self.sample_f0[:n], self.tick_cmd, self.tick_diag, self.D, self.error,
-                       self.stats, self.mon)  # fmt: skip
+        result = _result(self.scenario, self.spec, name, diagnostics, self.samples,
+                         self.sample_f0[:n], self.tick_cmd, self.tick_diag, self.D,
+                         self.error, self.stats, self.mon)  # fmt: skip
+        if self.grasp is not None:
+            add_grasp(result, self.grasp, n)
+        return result
 
 
 def clock_ring(D: int, L: int) -> int:

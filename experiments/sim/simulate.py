@@ -80,8 +80,9 @@ from controller.verdict import (
     uncovered_error,
     update_call_peaks,
 )
-from experiments.sim.model import QPOS_NAMES, RUN_LOCK, build_model, home_state, set_state
+from experiments.sim.model import QPOS_NAMES, RUN_LOCK, build_model, start_state
 from experiments.sim.native_control import native_context
+from experiments.sim.gripper import GraspMonitor, add_grasp
 from experiments.sim.sampling import SampleBuffer
 
 __all__ = ["run_mujoco", "TorqueSource"]
@@ -216,9 +217,12 @@ class _Run:
         self.state_window = bool(getattr(law, "state_window", False))
         self.integrate = _integrator(model)
 
-        q0, dq0 = home_state(scenario)  # the plant's own configuration at the planned pose
-        set_state(model, data, q0, dq0)
-        data.time = 0.0
+        start_state(model, data, scenario)  # the plant's own configuration at the planned pose
+        self.grasp = None  # the frictional grasp's judge (experiments/sim/gripper.py)
+        if scenario.grasp.model == "friction":
+            mujoco.mj_forward(model, data)
+            self.grasp = GraspMonitor(model, scenario, n_steps // every + 2)
+            self.grasp.start(data)
 
         self.state: dict[str, object] = {"out": None, "error": None}
         self.sampling = False  # a sample's forward (the Python callback keeps its output)
@@ -277,6 +281,9 @@ class _Run:
         mujoco.mj_forward(model, data)
         self.sampling = False
         ts = time.perf_counter()
+        if self.grasp is not None:  # this state's grasp, judged and sampled
+            self.grasp.judge(data.time, data)
+            self.grasp.record()
         if self.nctx is not None:
             _native_outcome(self.nctx, self.fl, self.state)
         if self.state["error"] is not None:
@@ -312,6 +319,10 @@ class _Run:
         """The step's health check and ASC verdict (controller.verdict); True: the run ends
         here (self.error)."""
         data = self.data
+        # the grasp of the state the step started from (the sensors of the step's forward)
+        if self.grasp is not None and self.grasp.judge(data.time - self.dt, data):
+            self.error = self.grasp.error
+            return True
         code = step_verdict(data.time, self.qpos, self.qvel, self.warn, self.qadr_arr,
                             WORKSPACE_LIMIT_M, self.mp, self.mwin, self.mst, self.active())
         if code == CHECK_OK:
@@ -349,6 +360,8 @@ class _Run:
             samples.wrist_lambda(), samples.weld_violation(), self.error,
             _peaks(self.stats, self.law, self.mon), samples.ctrl[:n], law_rows,
         )
+        if self.grasp is not None:
+            add_grasp(result, self.grasp, n)
         if timing is not None:
             timing.update(
                 wall_s=self.wall1 - self.wall0,

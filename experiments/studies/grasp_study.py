@@ -1,0 +1,167 @@
+"""Measure the frictional grasp's honesty for contact and integrator settings (docs/grasp.md).
+
+Three measurements per setting, each against an independent reference:
+
+- **creep**: a static hold of the object (the paper's arms at the start pose, planned
+  velocity 0, method "none" holding it, 2 s): the pads' slip over the object grows at a
+  steady rate, µm/s. MuJoCo's soft friction has no stiction: in steady state the friction
+  rows' reference acceleration -b v balances the regularised share of the unconstrained
+  acceleration, v = R/A a₀ / b with R/A = (1 - d)/(d impratio) and b = 2/(d_max t_c)
+  (MuJoCo's solref/solimp), so creep ∝ (1 - d) t_c / impratio.
+- **force onset** and **moment onset**: the grasp alone on a rig (experiments.sim.gripper
+  .rig_xml: the object between two free hands, gravity off) pulled apart by an internal force
+  (or twisted by an internal moment) that rises at a constant rate; the load at which a
+  pad's slip first exceeds ONSET_SLIP_M, against the closed forms 2 μ F_g and μ F_g s
+  (controller/grasp.py).
+- **step time** of the full model, µs per step (mj_step of the static hold).
+
+Usage: ``python -m experiments.studies.grasp_study [--quick]`` (prints a markdown table; the
+chosen defaults of [grasp] and of the friction model's [sim] are its first row).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+
+from controller.grasp import force_capacity, moment_capacity, pad_slip
+from controller.params import ControlParams, GraspParams, Scenario, SimParams, TrajectoryParams
+from experiments.sim import gripper
+
+__all__ = ["ONSET_SLIP_M", "pull_onset", "static_scenario", "static_creep", "SETTINGS", "main"]
+
+ONSET_SLIP_M = 2e-5
+"""The slip that marks the onset in the pull tests, m: 100 times the creep of the whole ramp
+at the chosen settings, and reached within 0.1 % of the load past the capacity (past it the
+hand accelerates away: slip ≈ ṙ Δt³ / 6 m)."""
+
+
+def _rig_slip(model, data, a: float, start) -> float:
+    """The larger slip of the rig's two grippers since start (pad_slip in world coordinates:
+    G sites, the object body)."""
+    out = 0.0
+    ob = data.body("object")
+    th = math.atan2(ob.xmat[3], ob.xmat[0])
+    now = []
+    for side in ("L", "R"):
+        site = data.site(f"G_{side}")
+        phi = math.atan2(site.xmat[3], site.xmat[0])
+        now.append((site.xpos[0], site.xpos[1], phi, ob.xpos[0], ob.xpos[1], th))
+    if start is None:
+        return now
+    for s0, s1 in zip(start, now, strict=True):
+        out = max(out, pad_slip(*s0, *s1, a))
+    return out
+
+
+def pull_onset(sc: Scenario, kind: str = "force", rate: float | None = None,
+               threshold: float = ONSET_SLIP_M) -> tuple[float, float]:  # fmt: skip
+    """(onset load, capacity): the internal force (N, kind "force": the hands pulled apart
+    along the object's axis through G) or moment (N m, kind "moment": the hands twisted in
+    opposite senses about G) at which the rig's grasp first slips by threshold, and the
+    closed-form capacity. rate: load per second (default: the capacity in 4 s)."""
+    g = sc.grasp
+    cap = (force_capacity(g.grip_force_N, g.friction) if kind == "force"
+           else moment_capacity(g.grip_force_N, g.friction, g.pad_separation_m))  # fmt: skip
+    rate = cap / 4.0 if rate is None else rate
+    model = mujoco.MjModel.from_xml_string(gripper.rig_xml(sc))
+    data = mujoco.MjData(model)
+    gripper.settle_fingers(model, data)
+    a = 0.5 * g.pad_separation_m
+    start = _rig_slip(model, data, a, None)
+    hands = [model.body(f"{s}_hand").id for s in ("L", "R")]
+    n = int(round(1.5 * cap / rate / model.opt.timestep))
+    for _ in range(n):
+        load = rate * data.time
+        data.xfrc_applied[:] = 0.0
+        if kind == "force":  # apart: the left hand to -x, the right one to +x (world)
+            data.xfrc_applied[hands[0], 0] = -load
+            data.xfrc_applied[hands[1], 0] = load
+        else:
+            data.xfrc_applied[hands[0], 5] = load
+            data.xfrc_applied[hands[1], 5] = -load
+        mujoco.mj_step(model, data)
+        mujoco.mj_kinematics(model, data)
+        if _rig_slip(model, data, a, start) > threshold:
+            return rate * data.time, cap
+    return math.inf, cap
+
+
+def static_scenario(grasp: GraspParams, sim: SimParams, duration: float = 2.0) -> Scenario:
+    """The static hold: the paper's start pose at rest, method "none" (its PD on the plan
+    and computed torque hold the pose), the frictional grasp."""
+    return Scenario(
+        trajectory=TrajectoryParams(velocity=(0.0, 0.0, 0.0), duration=duration),
+        control=ControlParams(method="none"),
+        sim=sim,
+        grasp=replace(grasp, model="friction"),
+    )
+
+
+def static_creep(sc: Scenario) -> tuple[float, float]:
+    """(creep µm/s, µs per step): the slip rate of a static hold over its second half (the
+    larger of the two grippers; the run's own per-step slip), and the step time."""
+    from experiments.sim.simulate import run_mujoco
+
+    timing: dict[str, float] = {}
+    r = run_mujoco(sc, record_dt=0.01, timing=timing)
+    if not r.completed:
+        raise RuntimeError(f"static hold failed: {r.error}")
+    slip = np.maximum(r.extra["grasp_slip_L_m"], r.extra["grasp_slip_R_m"])
+    h = len(r.t) // 2
+    rate = (slip[-1] - slip[h]) / (r.t[-1] - r.t[h])
+    return 1e6 * float(rate), 1e6 * timing["wall_s"] / max(timing["steps"], 1.0)
+
+
+SETTINGS: list[tuple[str, dict, dict]] = [
+    ("chosen", {}, {}),
+    ("MuJoCo's default contact solimp (0.9, 0.95)", {"pad_solimp": (0.9, 0.95, 0.001)}, {}),
+    ("solimp (0.99, 0.999)", {"pad_solimp": (0.99, 0.999, 0.001)}, {}),
+    ("impratio 1", {"impratio": 1.0}, {}),
+    ("impratio 10", {"impratio": 10.0}, {}),
+    ("pyramidal cone", {"cone": "pyramidal"}, {}),
+    ("noslip 20 iterations", {"noslip_iterations": 20}, {}),
+    ("implicitfast, 0.25 ms", {}, {"integrator": "implicitfast"}),
+    ("RK4, 0.5 ms", {"pad_solref": (0.002, 1.0)}, {"timestep": 0.0005}),
+    ("implicitfast, 1 ms", {"pad_solref": (0.002, 1.0)},
+     {"integrator": "implicitfast", "timestep": 0.001, "solref": (0.002, 1.0)}),
+]
+"""(label, [grasp] changes, [sim] changes) of the table (docs/grasp.md)."""
+
+
+def measure(label: str, gkw: dict, skw: dict, quick: bool = False) -> dict:
+    """One row: creep, the two onsets against their capacities, step time."""
+    from controller.scenario import friction_sim
+
+    grasp = replace(GraspParams(model="friction"), **gkw)
+    sim = replace(friction_sim(SimParams()), **skw)
+    sc = static_scenario(grasp, sim, 1.0 if quick else 2.0)
+    creep, us = static_creep(sc)
+    fo, fcap = pull_onset(sc, "force")
+    mo, mcap = pull_onset(sc, "moment")
+    return {"setting": label, "creep_um_s": creep, "force_onset_N": fo, "force_cap_N": fcap,
+            "force_err": fo / fcap - 1.0, "moment_onset_Nm": mo, "moment_cap_Nm": mcap,
+            "moment_err": mo / mcap - 1.0, "us_per_step": us}  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="1 s static holds")
+    args = parser.parse_args(argv)
+    print("| setting | creep µm/s | force onset / 2μF_g | moment onset / μF_g s | µs/step |")
+    print("|---|---|---|---|---|")
+    for label, gkw, skw in SETTINGS:
+        r = measure(label, gkw, skw, args.quick)
+        print(f"| {r['setting']} | {r['creep_um_s']:.3g} | {r['force_onset_N']:.2f} / "
+              f"{r['force_cap_N']:.0f} N ({100 * r['force_err']:+.2f} %) | "
+              f"{r['moment_onset_Nm']:.3f} / {r['moment_cap_Nm']:.2f} N m "
+              f"({100 * r['moment_err']:+.2f} %) | {r['us_per_step']:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

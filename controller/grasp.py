@@ -54,6 +54,11 @@ __all__ = [
 ]
 
 
+USED_MAX = 1000.0
+"""The largest used fraction reported (margin -999): a gripper without normal force (a
+finger off the object) needs an unbounded fraction; the summary stays finite JSON."""
+
+
 def force_capacity(grip_force: float, mu: float) -> float:
     """F_max = 2 μ F_g, N: the in-plane force a gripper holds without slip (no moment)."""
     return 2.0 * mu * grip_force
@@ -76,17 +81,17 @@ def used_fraction(fx: float, fy: float, m: float, normal: float, mu: float, a: f
         a: half the pad separation, m.
     """
     c = 0.5 * mu * normal
-    if c <= 0.0:
-        return math.inf
+    if c <= 0.0:  # no contact: nothing can be held
+        return USED_MAX
     yp = 0.5 * (fy + m / a)
     ym = 0.5 * (fy - m / a)
     big = max(abs(yp), abs(ym))
     small = min(abs(yp), abs(ym))
     gap = big * big - small * small
     if fx * fx <= gap:
-        return big / c
+        return min(big / c, USED_MAX)
     xb = 0.5 * (fx - gap / fx)
-    return math.sqrt(big * big + xb * xb) / c
+    return min(math.sqrt(big * big + xb * xb) / c, USED_MAX)
 
 
 def pad_slip(g0x: float, g0y: float, phi0: float, p0x: float, p0y: float, th0: float,

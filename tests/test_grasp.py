@@ -206,21 +206,27 @@ def test_strong_grasp_gives_the_weld_run():
     assert fr["max_path_deviation_m"] == pytest.approx(weld["max_path_deviation_m"], rel=0.02)
 
 
-def test_weak_grasp_drops_the_object_and_the_checks_see_it():
+def test_weak_grasp_slips_then_drops_and_the_checks_see_it():
     from experiments.sim.simulate import run_mujoco
 
     # the paper's method at F0* = 50 N on a grasp of 60 N capacity: the passage's other loads
-    # (the moment at G, the weight share, the PD) take the rest of the capacity
-    sc = load_scenario(overrides=[FRICTION, "grasp.grip_force_N=30", "trajectory.duration=3.5",
-                                  "checks.max_slip_m=0.001", "checks.min_grasp_margin=0.1"])
-    r = run_mujoco(sc)
+    # (the moment at G, the weight share, the feedback) take the rest, and it slips
+    ov = [FRICTION, "grasp.grip_force_N=30", "trajectory.duration=3.3",
+          "checks.max_slip_m=0.001", "checks.min_grasp_margin=0.1"]
+    sc = load_scenario(overrides=ov)
+    r = run_mujoco(sc, record_dt=0.01)
+    s = r.summary()
+    assert s["slipped"] and s["max_slip_m"] > 0.005 and s["min_grasp_margin"] < 0.0
+    assert 2.9 < s["slip_onset_s"] < 3.2 and s["slip_gripper"] in ("L", "R")
+    checks = evaluate_checks(sc.checks, s, mujoco=True)
+    assert {c["name"]: c["passed"] for c in checks}["max_slip_m"] is False
+    assert {c["name"]: c["passed"] for c in checks}["min_grasp_margin"] is False
+    assert not checks_passed(checks)
+    # beyond drop_slip_m the object counts as dropped: the run ends there, with the error
+    r = run_mujoco(load_scenario(overrides=[*ov, "grasp.drop_slip_m=0.003"]), record_dt=0.01)
     s = r.summary()
     assert not r.completed and s["dropped"] and "gripper dropped the object" in r.error
-    assert s["min_grasp_margin"] < 0.0
-    checks = evaluate_checks(sc.checks, s, mujoco=True)
-    assert not checks_passed(checks)
-    names = {c["name"]: c["passed"] for c in checks}
-    assert names["min_grasp_margin"] is False
+    assert s["drop_s"] > s["slip_onset_s"] and r.t[-1] == pytest.approx(s["drop_s"], abs=0.011)
     # a weld run has no grasp: the grasp checks do not apply
     assert evaluate_checks(ChecksParams(max_slip_m=1e-3), {"completed": True},
                            mujoco=False)[0]["passed"] is None  # fmt: skip

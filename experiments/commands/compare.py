@@ -171,7 +171,13 @@ def table_row(method: str, result: RunResult) -> dict[str, object]:
         "rms_path_deviation_m": float(np.sqrt(np.mean(dev**2))) if dev.size else nan,
         "max_abs_F0_N": nan if s["max_abs_F0_N"] is None else float(s["max_abs_F0_N"]),
         "checks_passed": bool(s["checks_passed"]),
+        **({k: s[k] for k in GRASP_COLUMNS} if "max_slip_m" in s else {}),
     }
+
+
+GRASP_COLUMNS = ("max_slip_m", "min_grasp_margin", "slip_onset_s", "dropped")
+"""The frictional grasp's columns (docs/grasp.md), added to the rows and compare.csv when
+[grasp] model = "friction": peak slip (m), least margin, first slip (s), object dropped."""
 
 
 def compare(
@@ -246,7 +252,8 @@ def _dead_row(method: str, reason: str) -> dict[str, object]:
 def _write_csv(path: Path, rows: list[dict[str, object]]) -> None:
     from experiments.output.folders import write_rows_csv
 
-    write_rows_csv(path, rows, list(COLUMNS))
+    grasp = any("max_slip_m" in r for r in rows)
+    write_rows_csv(path, rows, list(COLUMNS) + (list(GRASP_COLUMNS) if grasp else []))
 
 
 def format_table(rows: list[dict[str, object]]) -> str:
@@ -265,6 +272,17 @@ def format_table(rows: list[dict[str, object]]) -> str:
         )
         for r in rows
     ]
+    if any("max_slip_m" in r for r in rows):  # the frictional grasp
+        head = (*head, "slip mm", "margin", "slipped s", "dropped")
+
+        def g(r, k, fmt):
+            v = r.get(k)
+            return "–" if v is None or v != v else format(v, fmt)
+
+        body = [(*b, g(r, "max_slip_m", ".3g") if r.get("max_slip_m") is None
+                 else f"{1e3 * r['max_slip_m']:.3g}", g(r, "min_grasp_margin", ".3f"),
+                 g(r, "slip_onset_s", ".3f"), "yes" if r.get("dropped") else "no")
+                for b, r in zip(body, rows, strict=True)]  # fmt: skip
     w = [max(len(x[i]) for x in [head, *body]) for i in range(len(head))]
     return "\n".join("  ".join(c.rjust(w[i]) for i, c in enumerate(x)) for x in [head, *body])
 

@@ -187,8 +187,8 @@ def run_batch(
     Returns:
         One RunResult per scenario, in order. Scenarios the kernel does not cover (method
         other than "none"/"paper", a redundant actuation set, a plant, controller
-        clock or sensors other than the ideal, the frictional grasp), and runs whose kernel reported a status or
-        whose state failed the health check, come from run_mujoco.
+        clock or sensors other than the ideal, the frictional grasp), and runs whose kernel
+        reported a status or whose state failed the health check, come from run_mujoco.
 
     Raises:
         BatchUnavailable: no numba, or this MuJoCo's mjData layout is not the expected one.

@@ -318,8 +318,8 @@ def grasp_judge(t, sens, adr, par, start, cur, peak, reason) -> int:
     wrench, margin (controller.grasp.used_fraction), the peaks, the slip onset and the drop.
     adr: sensordata addresses of the four fingers' contact sensors (L top, L bottom, R top,
     R bottom), G_L pos, G_L x axis, G_R pos, G_R x axis, object pos, object x axis; par: (a,
-    μ, slip tolerance, drop slip, contact-loss time). Returns 1 if a gripper has dropped the object (now or
-    before), else 0. Idempotent: the same state judged twice changes nothing."""
+    μ, slip tolerance, drop slip, contact-loss time). Returns 1 if a gripper has dropped the
+    object (now or before), else 0. Idempotent: the same state judged twice changes nothing."""
     a, mu, tol, drop = par[0], par[1], par[2], par[3]
     px, py, th = _frame(sens, adr[8], adr[9])
     dropped = 0

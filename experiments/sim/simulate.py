@@ -80,9 +80,9 @@ from controller.verdict import (
     uncovered_error,
     update_call_peaks,
 )
+from experiments.sim.gripper import GraspMonitor, add_grasp
 from experiments.sim.model import QPOS_NAMES, RUN_LOCK, build_model, start_state
 from experiments.sim.native_control import native_context
-from experiments.sim.gripper import GraspMonitor, add_grasp
 from experiments.sim.sampling import SampleBuffer
 
 __all__ = ["run_mujoco", "TorqueSource"]

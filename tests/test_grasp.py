@@ -25,7 +25,12 @@ from controller.params import ChecksParams, GraspParams, SimParams, SystemParams
 from controller.scenario import load_scenario
 from experiments.sim import gripper
 from experiments.sim.model import build_model, start_state, to_xml
-from experiments.studies.grasp_study import pull_onset, static_creep, static_scenario
+from experiments.studies.grasp_study import (
+    pull_onset,
+    spin_drift,
+    static_creep,
+    static_scenario,
+)
 
 FRICTION = 'grasp.model="friction"'
 
@@ -173,6 +178,17 @@ def test_slip_onset_of_a_rising_internal_load_is_the_capacity(kind, overrides):
                 else g.friction * g.grip_force_N * g.pad_separation_m)  # fmt: skip
     assert cap == pytest.approx(expected, rel=1e-12)
     assert onset == pytest.approx(cap, rel=0.02)
+
+
+@pytest.mark.parametrize("omega, timeconst", [(0.5, 0.0002), (2.0, 0.0002), (1.0, 0.001)])
+def test_a_turning_grasp_drifts_as_the_missing_jdot_qdot_predicts(omega, timeconst):
+    """MuJoCo's friction holds J q̇ = 0 at the acceleration level without J̇q̇: a grasp turning
+    as one rigid body slides at ω² ℓ d t_c / 2 (docs/grasp.md), whatever impratio."""
+    sc = load_scenario(overrides=[FRICTION, f"grasp.pad_solref=[{timeconst}, 1]",
+                                  "grasp.impratio=10"])  # fmt: skip
+    measured, predicted = spin_drift(sc, omega, 1.0)
+    assert predicted == pytest.approx(omega**2 * 0.2 * 0.9999 * timeconst / 2, rel=1e-12)
+    assert measured == pytest.approx(predicted, rel=0.01)
 
 
 def test_slip_measure_equals_the_kinematics_of_the_recorded_state():

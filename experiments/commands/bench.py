@@ -375,6 +375,32 @@ def controller_speeds(repeat: int = 1, duration: float | None = None) -> dict[st
     return out
 
 
+GRASP_SECONDS = 3.0
+"""Simulated seconds of the paper motion the grasp's speed is measured on (its first 3 s, up
+to the ASC; 30,000 steps of the friction model's 0.1 ms)."""
+
+
+def grasp_speeds(repeat: int = 1, duration: float | None = None) -> dict[str, float]:
+    """The frictional grasp ([grasp] model = "friction", its own 0.1 ms step) beside the
+    weld model (0.25 ms): bare mj_step and closed-loop steps/s of each, and what a user pays,
+    simulated seconds per wall second of the closed loop."""
+    from controller.scenario import load_scenario
+
+    T = min(GRASP_SECONDS, duration) if duration else GRASP_SECONDS
+    out: dict[str, float] = {}
+    for name, ov in (("weld", []), ("friction", ['grasp.model="friction"'])):
+        scn = load_scenario(overrides=[*ov, f"trajectory.duration={T!r}"])
+        law = ASCLaw(scn)
+        a = statistics.median(bare_steps_per_s(scn, law) for _ in range(repeat))
+        b = statistics.median(testbed_steps_per_s(scn, law) for _ in range(repeat))
+        out[f"{name}_bare_steps_per_s"] = a
+        out[f"{name}_steps_per_s"] = b
+        out[f"{name}_ratio"] = b / a
+        out[f"{name}_sim_s_per_wall_s"] = b * scn.sim.timestep
+        out[f"{name}_timestep_s"] = scn.sim.timestep
+    return out
+
+
 def _stats(xs: list[float]) -> dict[str, float | None]:
     if not xs:
         return {"median": None, "min": None, "max": None}
@@ -456,6 +482,7 @@ def run_bench(
     video_s = video_cost() if video else None
     methods = method_ratios(1 if repeat < 3 else 2, duration)
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
+    grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
     lf = [x["fraction"] for x in logs]
     e2e = [x["steps"] / x["run_wall_s"] / a_med for x in logs]
     report: dict[str, object] = {
@@ -481,6 +508,7 @@ def run_bench(
         "method_end_to_end_ratios": {m: v["end_to_end_ratio"] for m, v in methods.items()},
         "method_steps_per_s": methods,
         "controllers": controllers,
+        "grasp": grasp,
         "end_to_end_ratio": statistics.median(e2e),
         "realtime_1khz_steps_per_s": khz,
         "realtime_1khz_ratio": khz / a_med,
@@ -558,6 +586,14 @@ def format_report(r: dict) -> str:
         f"controllers of the contract at 1 kHz, steps/s over bare: C (native) "
         f"{fmt(c['c_1khz_ratio'], '.3f')}, Python {c['python_1khz_ratio']:.3f}; ZeroMQ "
         f"lockstep {fmt(c['zmq_ticks_per_s'], ',.0f')} ticks/s"
+    )
+    g = r["grasp"]
+    lines.append(
+        f"grasp (paper motion's first {GRASP_SECONDS:g} s): weld {g['weld_steps_per_s']:,.0f} "
+        f"steps/s at {1e3 * g['weld_timestep_s']:g} ms ({g['weld_ratio']:.3f} of its bare "
+        f"step, {g['weld_sim_s_per_wall_s']:.2f} simulated s per s); friction "
+        f"{g['friction_steps_per_s']:,.0f} steps/s at {1e3 * g['friction_timestep_s']:g} ms "
+        f"({g['friction_ratio']:.3f}, {g['friction_sim_s_per_wall_s']:.2f} simulated s per s)"
     )
     lines.append(
         f"end to end (run with samples every 1 ms, result, run folder, recording) over bare: "

@@ -283,7 +283,14 @@ def _run_row(spec: RunSpecR, grid_keys, params, res: dict) -> dict[str, Any]:
         saturated_fraction=max(sat) if sat else None,
         checks_passed=bool(s.get("checks_passed", False)) and res["error"] is None,
     )
+    if "max_slip_m" in s:  # the frictional grasp (docs/grasp.md)
+        row.update({k: s.get(k) for k in GRASP_RUN_COLUMNS})
     return row
+
+
+GRASP_RUN_COLUMNS = ("max_slip_m", "min_grasp_margin", "slipped", "dropped")
+"""runs.csv's columns of the frictional grasp; robustness.csv gets held_rate (the share of
+runs whose object did not slip) and max_slip_m_p95."""
 
 
 def summarise(rows: list[dict], grid_keys) -> list[dict]:
@@ -301,6 +308,10 @@ def summarise(rows: list[dict], grid_keys) -> list[dict]:
         for q in ("max_abs_torque_Nm", "max_path_deviation_m", "energy_J"):
             vals = [float(r[q]) for r in ok if r[q] is not None]
             row[f"{q}_p50"], row[f"{q}_p95"] = _p(vals, 50), _p(vals, 95)
+        if any("max_slip_m" in r for r in rs):
+            row["held_rate"] = sum(1 for r in rs if r.get("slipped") is False) / len(rs)
+            row["max_slip_m_p95"] = _p([float(r["max_slip_m"]) for r in rs
+                                        if r.get("max_slip_m") is not None], 95)  # fmt: skip
         out.append(row)
     return out
 
@@ -340,9 +351,11 @@ def run_robustness(
         cols = [*RUN_COLUMNS, *study.grid_keys, *(f"plant.{p}" for p in study.parameters),
                 "completed", "error", "energy_J", "max_abs_torque_Nm", "max_path_deviation_m",
                 "saturated_fraction", "checks_passed"]  # fmt: skip
-        write_rows_csv(out / "runs.csv", rows, cols)
+        grasp = any("max_slip_m" in r for r in rows)
+        write_rows_csv(out / "runs.csv", rows, cols + (list(GRASP_RUN_COLUMNS) if grasp else []))
         summary = summarise(rows, study.grid_keys)
-        scols = [*SUMMARY_COLUMNS[:2], *study.grid_keys, *SUMMARY_COLUMNS[2:]]
+        scols = [*SUMMARY_COLUMNS[:2], *study.grid_keys, *SUMMARY_COLUMNS[2:],
+                 *(("held_rate", "max_slip_m_p95") if grasp else ())]  # fmt: skip
         write_rows_csv(out / "robustness.csv", summary, scols)
         fig = _figure(summary, study, out / "robustness.png") if figures else None
     return RobustnessOutcome(out, rows, summary, ex.ran, ex.wall_s, fig)
@@ -409,6 +422,11 @@ def format_table(summary: list[dict], grid_keys) -> str:
              f(None if r["max_path_deviation_m_p95"] is None
                else 1e3 * r["max_path_deviation_m_p95"], ".3g"),
              f(r["energy_J_p50"], ".3g")] for r in summary]  # fmt: skip
+    if any("held_rate" in r for r in summary):  # the frictional grasp
+        head = [*head, "held", "p95 slip mm"]
+        body = [[*b, f"{100 * r['held_rate']:.0f} %" if "held_rate" in r else "-",
+                 f(None if r.get("max_slip_m_p95") is None else 1e3 * r["max_slip_m_p95"],
+                   ".3g")] for b, r in zip(body, summary, strict=True)]  # fmt: skip
     w = [max(len(x[i]) for x in [head, *body]) for i in range(len(head))]
     return "\n".join("  ".join(c.rjust(w[i]) for i, c in enumerate(x)) for x in [head, *body])
 

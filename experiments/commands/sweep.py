@@ -47,6 +47,10 @@ ROW_COLUMNS: tuple[str, ...] = (
 follow). width_s is the total length of the neighbourhood(s), s; window_s "t0-t1" in s;
 max_abs_torque_Nm over all actuated joints."""
 
+GRASP_COLUMNS: tuple[str, ...] = ("max_slip_m", "min_grasp_margin", "slip_onset_s", "dropped")
+"""Columns added to sweep.csv and the table when a run holds the object by friction: peak
+slip (m), least grasp margin, first slip (s), object dropped (docs/grasp.md)."""
+
 OVERLAY = "sweep.rrd"
 """The overlay of every run (experiments/output/overlay.py), opened first by view."""
 
@@ -94,6 +98,8 @@ def _row(spec: RunSpec, summary: dict[str, Any] | None, error: str | None = None
         "energy_abs_net_power_J": s.get("energy_abs_net_power_J"),
         "_checks": s.get("checks") or [],
     }
+    if "max_slip_m" in s or spec.scenario.grasp.model == "friction":  # docs/grasp.md
+        row.update({k: s.get(k) for k in GRASP_COLUMNS})
     for k, v in spec.params.items():
         if k not in ("F0_max_N", "window_s"):
             row[k] = v
@@ -161,11 +167,13 @@ def format_table(rows: Iterable[dict]) -> str:
     rows = list(rows)
     nw = max([24] + [len(r["name"]) for r in rows])
     grid = grid_keys(rows)  # the swept values beside the widths (kp with its kd, ...)
+    grasp = any("max_slip_m" in r for r in rows)
     gw = {k: max(len(k.rsplit(".", 1)[-1]), *(len(_cell(r.get(k))) for r in rows)) for k in grid}
     ghead = "".join(f" {k.rsplit('.', 1)[-1]:>{gw[k]}s}" for k in grid)
     head = (
         f"{'run':{nw}s} {'width s':>8s} {'F0* N':>6s}{ghead} {'window s':>15s} {'energy J':>9s} "
-        f"{'max|τ| N m':>10s} {'max dev mm':>10s} {'max|F0| N':>9s}  completed"
+        f"{'max|τ| N m':>10s} {'max dev mm':>10s} {'max|F0| N':>9s}"
+        + (f" {'slip mm':>8s} {'margin':>7s}" if grasp else "") + "  completed"
     )
     lines = [head, "-" * len(head)]
 
@@ -180,8 +188,10 @@ def format_table(rows: Iterable[dict]) -> str:
             + f" {(r['window_s'] or '-')[:15]:>15s} {f(r['energy_J'], '9.3f')} "
             f"{f(r['max_abs_torque_Nm'], '10.3f')} "
             f"{f(dev * 1e3 if dev is not None else None, '10.2f')} "
-            f"{f(r['max_abs_F0_N'], '9.2f')}  "
-            + ("yes" if r["completed"] else f"NO: {r['error']}")
+            f"{f(r['max_abs_F0_N'], '9.2f')}"
+            + (f" {f(None if r.get('max_slip_m') is None else 1e3 * r['max_slip_m'], '8.3f')}"
+               f" {f(r.get('min_grasp_margin'), '7.3f')}" if grasp else "")
+            + "  " + ("yes" if r["completed"] else f"NO: {r['error']}")
         )
     return "\n".join(lines)
 

@@ -32,7 +32,8 @@ from controller.grasp import force_capacity, moment_capacity, pad_slip
 from controller.params import ControlParams, GraspParams, Scenario, SimParams, TrajectoryParams
 from experiments.sim import gripper
 
-__all__ = ["ONSET_SLIP_M", "pull_onset", "static_scenario", "static_creep", "SETTINGS", "main"]
+__all__ = ["ONSET_SLIP_M", "pull_onset", "spin_drift", "static_scenario", "static_creep",
+           "SETTINGS", "main"]
 
 ONSET_SLIP_M = 2e-5
 """The slip that marks the onset in the pull tests, m: 100 times the creep of the whole ramp
@@ -89,6 +90,35 @@ def pull_onset(sc: Scenario, kind: str = "force", rate: float | None = None,
         if _rig_slip(model, data, a, start) > threshold:
             return rate * data.time, cap
     return math.inf, cap
+
+
+def spin_drift(sc: Scenario, omega: float = 1.0, duration: float = 1.0) -> tuple[float, float]:
+    """(measured, predicted) slip rate of the rig turning as one rigid body at omega rad/s
+    about the object's centre, no load, m/s.
+
+    Each body of the rig turns about its own joint origin, so the contact point's J̇q̇
+    differs between a hand and the object by ω² ℓ (ℓ = b3, the hand's hinge to the object's);
+    MuJoCo's friction rows ask J q̈ = -b J q̇ (no J̇q̇ term) with b = 2 / (d_max t_c), so the
+    grasp slides at v = ω² ℓ d_max t_c / 2 (the drift of docs/grasp.md)."""
+    g = sc.grasp
+    model = mujoco.MjModel.from_xml_string(gripper.rig_xml(sc))
+    data = mujoco.MjData(model)
+    gripper.settle_fingers(model, data)
+    b3 = sc.plant_system.b3
+    for side, sgn, x0 in (("L", 1.0, -b3), ("R", -1.0, b3)):  # the R hand's axes are turned
+        data.joint(f"{side}_x").qvel = 0.0
+        data.joint(f"{side}_y").qvel = sgn * omega * x0
+        data.joint(f"{side}_theta").qvel = omega
+    data.joint("obj_theta").qvel = omega
+    mujoco.mj_forward(model, data)
+    a = 0.5 * g.pad_separation_m
+    start = _rig_slip(model, data, a, None)
+    for _ in range(int(round(duration / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    mujoco.mj_kinematics(model, data)
+    measured = _rig_slip(model, data, a, start) / duration
+    predicted = omega**2 * b3 * g.pad_solimp[1] * g.pad_solref[0] / 2.0
+    return measured, predicted
 
 
 def static_scenario(grasp: GraspParams, sim: SimParams, duration: float = 2.0) -> Scenario:

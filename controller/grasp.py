@@ -55,8 +55,8 @@ __all__ = [
 
 
 USED_MAX = 1000.0
-"""The largest used fraction reported (margin -999): a gripper without normal force (a
-finger off the object) needs an unbounded fraction; the summary stays finite JSON."""
+"""The largest used fraction returned (margin -999): a gripper without normal force needs an
+unbounded fraction (the per-step judge reports no margin for such a state)."""
 
 
 def force_capacity(grip_force: float, mu: float) -> float:

@@ -91,17 +91,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = write_outputs(result, Path(args.out), record=not args.no_record, video=video)
     s = result.summary()
     print(summary_line(s, out))
+    from experiments.output.record import grasp_line
+
+    hold = grasp_line(s) or (f"weld violation max {_num(s['max_weld_violation_m']):.3g} m, "
+                             f"{_num(s['max_weld_violation_rad']):.3g} rad")  # fmt: skip
     if uses_contract(scn):
         print(f"  controller {s['controller']}: {s['controller_ticks']} ticks of "
-              f"{s['control_period_s'] * 1e3:g} ms; weld violation max "
-              f"{_num(s['max_weld_violation_m']):.3g} m")  # fmt: skip
+              f"{s['control_period_s'] * 1e3:g} ms; {hold}")  # fmt: skip
         return _status(result)
     # with a plant unlike the law's model the difference is the model error, by design
     against = ("MuJoCo vs the law's model, which differs from [plant]"
                if scn.plant != type(scn.plant)() else "MuJoCo vs the analytic model")  # fmt: skip
     print(
-        f"  weld violation max {_num(s['max_weld_violation_m']):.3g} m, "
-        f"{_num(s['max_weld_violation_rad']):.3g} rad; wrist forces, {against}: max rel. "
+        f"  {hold}; wrist forces, {against}: max rel. "
         f"difference {_num(s['wrist_force_max_rel_error']):.3g} (outside the neighbourhood)"
     )
     _print_passages(s)

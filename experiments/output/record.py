@@ -371,6 +371,18 @@ def _send_controller(rec, result: RunResult, scalars) -> None:
         scalars(f"controller/{name}", result.extra[key], [f"{name} (controller's own)"])
 
 
+def grasp_line(s: dict) -> str | None:
+    """The frictional grasp's verdict in one line (docs/grasp.md), or None for the welds."""
+    if "max_slip_m" not in s:
+        return None
+    what = ("dropped by " + str(s["drop_gripper"]) + f" at {s['drop_s']:.3f} s" if s["dropped"]
+            else f"slipped ({s['slip_gripper']}) at {s['slip_onset_s']:.3f} s" if s["slipped"]
+            else "held")  # fmt: skip
+    return (f"grasp {what}: max slip {1e3 * s['max_slip_m']:.3g} mm, min margin "
+            f"{s['min_grasp_margin']:.3f} (capacity {s['grasp_force_capacity_N']:g} N, "
+            f"{s['grasp_moment_capacity_Nm']:g} N m)")
+
+
 def summary_markdown(s: dict) -> str:
     """The run's summary as a short markdown document (the "run summary" view)."""
 
@@ -397,6 +409,8 @@ def summary_markdown(s: dict) -> str:
     ]
     if s.get("max_weld_violation_m") is not None and "simulator" in s:
         lines.append(f"- weld violation ≤ {s['max_weld_violation_m']:.2g} m")
+    if "max_slip_m" in s:
+        lines.append(f"- {grasp_line(s)}")
     checks = [c for c in s.get("checks", []) if c["name"] != "require_completed"]
     if checks:
         lines += ["", "| check | limit | value | passed |", "|---|---|---|---|"]
@@ -557,15 +571,16 @@ def _blueprint(result: RunResult):
                     visual_bounds=rrb.VisualBounds2D(x_range=x_range, y_range=y_range),
                 ),
                 rrb.Tabs(
+                    # a frictional grasp's slip and margin first: what such a run is about
+                    *([ts("grasp/slip", "grasp: slip of the object per gripper (mm)"),
+                       ts("grasp/margin", "grasp: margin per gripper (0 = friction limit)"),
+                       ts("grasp/force", "grasp: force each gripper transmits (N)")]
+                      if "grasp_slip_L_m" in result.extra else []),
                     ts("deviation", "path deviation |P − P*| (mm)"),
                     rrb.TextDocumentView(origin="summary", name="run summary"),
                     ts("energy", "energy so far (J)"),
                     *([ts("controller", "controller's diagnostics (its own claims)")]
                       if "controller" in result.extra_summary else []),
-                    *([ts("grasp/slip", "grasp: slip of the object per gripper (mm)"),
-                       ts("grasp/margin", "grasp: margin per gripper (0 = friction limit)"),
-                       ts("grasp/force", "grasp: force each gripper transmits (N)")]
-                      if "grasp_slip_L_m" in result.extra else []),
                 ),
                 row_shares=[3, 2],
             ),

@@ -277,10 +277,12 @@ C_SLIP, C_DISP, C_ROT, C_MARGIN, C_FX, C_FY, C_M, C_N, C_FOUND = range(9)
 displacement of G over the object m, relative rotation rad, margin, transmitted force in the
 gripper's axes N, moment about G N m, normal force N (both fingers), the fewer contacts of
 its two fingers."""
-P_SLIP, P_DISP, P_ROT, P_MARGIN, P_FORCE, P_MOMENT, P_ONSET, P_DROP, P_LOST = range(9)
+P_SLIP, P_DISP, P_ROT, P_MARGIN, P_FORCE, P_MOMENT, P_ONSET, P_DROP, P_LOST, P_OFF, P_LAST = \
+    range(11)
 """Columns of the monitor's peaks per gripper: max slip, max displacement, max rotation,
 min margin, max |F|, max |M|, slip onset time s (NaN: none), drop time s (NaN: none), the
-time a finger lost its last contact (NaN: every finger touches)."""
+time a finger lost its last contact (NaN: every finger touches), the number of judged states
+with a finger off the object, the time of the last judged state."""
 DROP_CONTACT_S = 0.005
 """A finger that has touched nothing for this long has let go, s: a squeezed finger that
 bounces off for a step or two under a sliding load comes back within a millisecond (50 N on
@@ -344,7 +346,9 @@ def grasp_judge(t, sens, adr, par, start, cur, peak, reason) -> int:
             m += sens[s0 + 6] + (sens[s0 + 7] - gx) * cfy - (sens[s0 + 8] - gy) * cfx
         c, s_ = math.cos(phi), math.sin(phi)
         fxg, fyg = c * fx + s_ * fy, -s_ * fx + c * fy
-        margin = 1.0 - used_fraction(fxg, fyg, m, n, mu, a)
+        # with a finger off the object (MuJoCo's convex contacts lift a sliding pad at about
+        # μ |v_t|, docs/grasp.md) the margin is undefined: NaN, and the state is counted
+        margin = 1.0 - used_fraction(fxg, fyg, m, n, mu, a) if found >= 0.5 else math.nan
         cur[j, C_SLIP], cur[j, C_DISP], cur[j, C_ROT] = slip, math.hypot(ug - start[j, 4],
                                                                          vg - start[j, 5]), rot
         cur[j, C_MARGIN], cur[j, C_FX], cur[j, C_FY], cur[j, C_M] = margin, fxg, fyg, m
@@ -352,7 +356,12 @@ def grasp_judge(t, sens, adr, par, start, cur, peak, reason) -> int:
         peak[j, P_SLIP] = max(peak[j, P_SLIP], slip)
         peak[j, P_DISP] = max(peak[j, P_DISP], cur[j, C_DISP])
         peak[j, P_ROT] = max(peak[j, P_ROT], rot)
-        peak[j, P_MARGIN] = min(peak[j, P_MARGIN], margin)
+        if margin == margin:
+            peak[j, P_MARGIN] = min(peak[j, P_MARGIN], margin)
+        if t > peak[j, P_LAST]:  # a new state (the same state may be judged twice)
+            peak[j, P_LAST] = t
+            if found < 0.5:
+                peak[j, P_OFF] += 1.0
         peak[j, P_FORCE] = max(peak[j, P_FORCE], math.hypot(fx, fy))
         peak[j, P_MOMENT] = max(peak[j, P_MOMENT], abs(m))
         if slip > tol and not peak[j, P_ONSET] <= t:
@@ -405,7 +414,9 @@ class GraspMonitor:
         self.system = scenario.plant_system
         self.start_ = np.zeros((2, 7))
         self.cur = np.zeros((2, 9))
-        self.peak = np.zeros((2, 9))
+        self.peak = np.zeros((2, 11))
+        self.peak[:, P_LAST] = -np.inf
+        self.dt = float(model.opt.timestep)
         self.peak[:, P_MARGIN] = np.inf
         self.peak[:, P_ONSET] = np.nan
         self.peak[:, P_DROP] = np.nan
@@ -478,7 +489,8 @@ class GraspMonitor:
                                                         g.pad_separation_m),
             "max_slip_m": float(p[:, P_SLIP].max()),
             "max_slip_rot_rad": float(p[:, P_ROT].max()),
-            "min_grasp_margin": float(p[:, P_MARGIN].min()),
+            "min_grasp_margin": _finite(p[:, P_MARGIN].min()),
+            "grasp_contact_lost_s": float(p[:, P_OFF].max()) * self.dt,
             "slipped": t_slip is not None,
             "slip_onset_s": t_slip,
             "slip_gripper": who_slip,
@@ -490,10 +502,16 @@ class GraspMonitor:
             out[f"max_slip_{side}_m"] = float(p[j, P_SLIP])
             out[f"max_slip_disp_{side}_m"] = float(p[j, P_DISP])
             out[f"max_slip_rot_{side}_rad"] = float(p[j, P_ROT])
-            out[f"min_grasp_margin_{side}"] = float(p[j, P_MARGIN])
+            out[f"min_grasp_margin_{side}"] = _finite(p[j, P_MARGIN])
             out[f"max_grasp_force_{side}_N"] = float(p[j, P_FORCE])
             out[f"max_grasp_moment_{side}_Nm"] = float(p[j, P_MOMENT])
+            out[f"grasp_contact_lost_{side}_s"] = float(p[j, P_OFF]) * self.dt
         return out
+
+
+def _finite(x: float) -> float | None:
+    """x, or None where no state had both fingers on the object (no margin)."""
+    return float(x) if np.isfinite(x) else None
 
 
 def add_grasp(result, monitor: GraspMonitor, n: int) -> None:

@@ -45,6 +45,7 @@ from controller.errors import ScenarioError
 from controller.params import GraspParams, SystemParams
 
 __all__ = [
+    "TABLE_KEYS",
     "force_capacity",
     "moment_capacity",
     "used_fraction",
@@ -53,6 +54,10 @@ __all__ = [
     "object_mass",
 ]
 
+
+TABLE_KEYS: tuple[str, ...] = ("max_slip_m", "min_grasp_margin", "slip_onset_s", "dropped")
+"""The grasp's summary keys the study tables show (compare, sweep, robustness): peak slip
+(m), least margin, first slip (s), object dropped."""
 
 USED_MAX = 1000.0
 """The largest used fraction returned (margin -999): a gripper without normal force needs an

@@ -37,6 +37,7 @@ import numpy as np
 
 from controller.actuation import ActuationSet
 from controller.errors import ScenarioError, TestbedError
+from controller.grasp import TABLE_KEYS
 from controller.law import PAPER_SET
 from controller.methods.redundant import best_extra_joint
 from controller.params import Scenario
@@ -175,9 +176,9 @@ def table_row(method: str, result: RunResult) -> dict[str, object]:
     }
 
 
-GRASP_COLUMNS = ("max_slip_m", "min_grasp_margin", "slip_onset_s", "dropped")
-"""The frictional grasp's columns (docs/grasp.md), added to the rows and compare.csv when
-[grasp] model = "friction": peak slip (m), least margin, first slip (s), object dropped."""
+GRASP_COLUMNS = TABLE_KEYS
+"""The frictional grasp's columns (controller.grasp.TABLE_KEYS, docs/grasp.md), added to the
+rows and compare.csv when [grasp] model = "friction"."""
 
 
 def compare(

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from controller.errors import ScenarioError
+from controller.grasp import TABLE_KEYS
 from controller.params import Scenario, SystemParams
 from controller.scenario import _toml_value, load_scenario, scenario_to_toml
 from experiments.commands.sweep_spec import RunSpec, _grid_label
@@ -288,7 +289,7 @@ def _run_row(spec: RunSpecR, grid_keys, params, res: dict) -> dict[str, Any]:
     return row
 
 
-GRASP_RUN_COLUMNS = ("max_slip_m", "min_grasp_margin", "slipped", "dropped")
+GRASP_RUN_COLUMNS = (*TABLE_KEYS, "slipped")
 """runs.csv's columns of the frictional grasp; robustness.csv gets held_rate (the share of
 runs whose object did not slip) and max_slip_m_p95."""
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from controller.grasp import TABLE_KEYS
 from experiments.commands.study import check_scheduler, execute, study_folder
 from experiments.commands.sweep_spec import RunSpec, SweepSpec
 
@@ -47,9 +48,9 @@ ROW_COLUMNS: tuple[str, ...] = (
 follow). width_s is the total length of the neighbourhood(s), s; window_s "t0-t1" in s;
 max_abs_torque_Nm over all actuated joints."""
 
-GRASP_COLUMNS: tuple[str, ...] = ("max_slip_m", "min_grasp_margin", "slip_onset_s", "dropped")
-"""Columns added to sweep.csv and the table when a run holds the object by friction: peak
-slip (m), least grasp margin, first slip (s), object dropped (docs/grasp.md)."""
+GRASP_COLUMNS: tuple[str, ...] = TABLE_KEYS
+"""Columns added to sweep.csv and the table when a run holds the object by friction
+(controller.grasp.TABLE_KEYS, docs/grasp.md)."""
 
 OVERLAY = "sweep.rrd"
 """The overlay of every run (experiments/output/overlay.py), opened first by view."""

@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from controller.errors import TestbedError  # noqa: E402
+from controller.grasp import TABLE_KEYS  # noqa: E402
 from controller.law import planned_F0  # noqa: E402
 from controller.params import Scenario  # noqa: E402
 
@@ -468,7 +469,7 @@ def tradeoff_plot(rows: Sequence[Mapping[str, object]]) -> Figure:
 
 SWEEP_ROW_KEYS = ("name", "neighbourhood", "width_s", "F0_max_N", "window_s", "energy_J",
                   "max_abs_torque_Nm", "max_path_deviation_m", "max_abs_F0_N", "completed",
-                  "error", "checks_passed", "energy_abs_net_power_J")
+                  "error", "checks_passed", "energy_abs_net_power_J", *TABLE_KEYS)
 """The columns of a sweep row that are not swept keys (experiments/commands/sweep.py)."""
 
 

@@ -264,3 +264,37 @@ def test_rig_has_no_gravity_by_default():
     m = mujoco.MjModel.from_xml_string(gripper.rig_xml(sc))
     assert np.all(m.opt.gravity == 0.0)
     assert replace(sc.sim, timestep=1.0).timestep == 1.0 and isinstance(sc.sim, SimParams)
+
+
+def test_tables_recording_and_run_line_carry_the_grasp(tmp_path):
+    """compare, sweep and robustness rows, the run's line and the recording show the grasp
+    (values read back equal the run's columns)."""
+    from rerun.chunk import RrdReader
+
+    from experiments.commands import compare, robustness, sweep
+    from experiments.output.record import RECORDING_NAME, grasp_line, write_recording
+    from experiments.sim.simulate import run_mujoco
+
+    r = run_mujoco(load_scenario(overrides=[FRICTION, "trajectory.duration=0.2"]))
+    s = r.summary()
+    row = compare.table_row("paper", r)
+    assert row["max_slip_m"] == s["max_slip_m"] and row["dropped"] is False
+    assert "slip mm" in compare.format_table([row]) and "margin" in compare.format_table([row])
+    assert "slip mm" not in compare.format_table([compare.table_row(
+        "paper", run_mujoco(load_scenario(overrides=["trajectory.duration=0.05"])))])
+    srow = {**{k: None for k in sweep.ROW_COLUMNS}, "name": "a", "completed": True,
+            "max_slip_m": 0.002, "min_grasp_margin": 0.5, "slip_onset_s": 1.0,
+            "dropped": False}  # fmt: skip
+    table = sweep.format_table([srow])
+    assert table.count("max_slip_m") == 0 and "slip mm" in table and "2.000" in table
+    rows = [{"method": "paper", "level": 0.1, "completed": True, "max_abs_torque_Nm": 1.0,
+             "max_path_deviation_m": 0.1, "energy_J": 1.0, "max_slip_m": x,
+             "slipped": x > 1e-3} for x in (1e-4, 5e-3, 2e-4, 3e-4)]  # fmt: skip
+    summ = robustness.summarise(rows, [])
+    assert summ[0]["held_rate"] == pytest.approx(0.75, abs=1e-15)
+    assert "held" in robustness.format_table(summ, [])
+    assert grasp_line(s).startswith("grasp held: max slip")
+    p = write_recording(r, tmp_path / RECORDING_NAME, {"grip_force_N": 50.0})
+    chunks = RrdReader(p).stream().to_chunks()
+    entities = {c.entity_path for c in chunks if not c.is_static}
+    assert {"/grasp/slip/L", "/grasp/slip/R", "/grasp/margin/L", "/grasp/force/R"} <= entities

@@ -13,7 +13,9 @@ Three measurements per setting, each against an independent reference:
   (or twisted by an internal moment) that rises at a constant rate; the load at which a
   pad's slip first exceeds ONSET_SLIP_M, against the closed forms 2 μ F_g and μ F_g s
   (controller/grasp.py).
-- **step time** of the full model, µs per step (mj_step of the static hold).
+- **paper run slip**: the peak slip of the paper's run (F_g 50 N, margin ≥ 0.37, so no
+  overload): the drift of MuJoCo's velocity-level friction, ∝ the pads' solref timeconst;
+- **step time** of the full model, µs per step (the static hold's closed loop).
 
 Usage: ``python -m experiments.studies.grasp_study [--quick]`` (prints a markdown table; the
 chosen defaults of [grasp] and of the friction model's [sim] are its first row).
@@ -148,23 +150,33 @@ def static_creep(sc: Scenario) -> tuple[float, float]:
 
 
 SETTINGS: list[tuple[str, dict, dict]] = [
-    ("chosen", {}, {}),
-    ("MuJoCo's default contact solimp (0.9, 0.95)", {"pad_solimp": (0.9, 0.95, 0.001)}, {}),
+    ("chosen: RK4 0.1 ms, t_c 0.2 ms, solimp 0.9999, impratio 100", {}, {}),
     ("solimp (0.99, 0.999)", {"pad_solimp": (0.99, 0.999, 0.001)}, {}),
-    ("impratio 1", {"impratio": 1.0}, {}),
     ("impratio 10", {"impratio": 10.0}, {}),
+    ("impratio 1", {"impratio": 1.0}, {}),
     ("pyramidal cone", {"cone": "pyramidal"}, {}),
-    ("noslip 20 iterations", {"noslip_iterations": 20}, {}),
-    ("implicitfast, 0.25 ms", {}, {"integrator": "implicitfast"}),
-    ("RK4, 0.5 ms", {"pad_solref": (0.002, 1.0)}, {"timestep": 0.0005}),
-    ("implicitfast, 1 ms", {"pad_solref": (0.002, 1.0)},
-     {"integrator": "implicitfast", "timestep": 0.001, "solref": (0.002, 1.0)}),
+    ("noslip 10 iterations", {"noslip_iterations": 10}, {}),
+    ("implicitfast", {}, {"integrator": "implicitfast"}),
+    ("t_c 0.5 ms at the weld model's 0.25 ms", {"pad_solref": (0.0005, 1.0)},
+     {"timestep": 0.00025, "solref": (0.0005, 1.0)}),
+    ("t_c 2 ms at 0.25 ms", {"pad_solref": (0.002, 1.0)},
+     {"timestep": 0.00025, "solref": (0.0005, 1.0)}),
 ]
 """(label, [grasp] changes, [sim] changes) of the table (docs/grasp.md)."""
 
 
+def passage_slip(grasp: GraspParams, sim: SimParams) -> float:
+    """The peak slip of the paper run (paper method, F0* = 50 N) under this grasp, m: with
+    the default 50 N grip its least margin is 0.37, so any slip is the model's drift."""
+    from experiments.sim.simulate import run_mujoco
+
+    r = run_mujoco(Scenario(sim=sim, grasp=grasp), record_dt=0.01)
+    return float(r.summary()["max_slip_m"])
+
+
 def measure(label: str, gkw: dict, skw: dict, quick: bool = False) -> dict:
-    """One row: creep, the two onsets against their capacities, step time."""
+    """One row: creep, the two onsets against their capacities, the paper run's slip, step
+    time."""
     from controller.scenario import friction_sim
 
     grasp = replace(GraspParams(model="friction"), **gkw)
@@ -175,21 +187,24 @@ def measure(label: str, gkw: dict, skw: dict, quick: bool = False) -> dict:
     mo, mcap = pull_onset(sc, "moment")
     return {"setting": label, "creep_um_s": creep, "force_onset_N": fo, "force_cap_N": fcap,
             "force_err": fo / fcap - 1.0, "moment_onset_Nm": mo, "moment_cap_Nm": mcap,
-            "moment_err": mo / mcap - 1.0, "us_per_step": us}  # fmt: skip
+            "moment_err": mo / mcap - 1.0, "passage_slip_m": passage_slip(grasp, sim),
+            "us_per_step": us}  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 s static holds")
     args = parser.parse_args(argv)
-    print("| setting | creep µm/s | force onset / 2μF_g | moment onset / μF_g s | µs/step |")
-    print("|---|---|---|---|---|")
+    print("| setting | creep µm/s | force onset / 2μF_g | moment onset / μF_g s | paper run "
+          "slip mm | µs/step |")
+    print("|---|---|---|---|---|---|")
     for label, gkw, skw in SETTINGS:
         r = measure(label, gkw, skw, args.quick)
         print(f"| {r['setting']} | {r['creep_um_s']:.3g} | {r['force_onset_N']:.2f} / "
               f"{r['force_cap_N']:.0f} N ({100 * r['force_err']:+.2f} %) | "
               f"{r['moment_onset_Nm']:.3f} / {r['moment_cap_Nm']:.2f} N m "
-              f"({100 * r['moment_err']:+.2f} %) | {r['us_per_step']:.1f} |", flush=True)
+              f"({100 * r['moment_err']:+.2f} %) | {1e3 * r['passage_slip_m']:.3g} | "
+              f"{r['us_per_step']:.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,154 @@
+"""A mechanism from a user's MJCF file, checked part by part (docs/mechanisms.md).
+
+What the file must contain:
+
+- hinge and slide joints only (every joint one degree of freedom; no free or ball joint), so
+  qpos and qvel have the same coordinates;
+- at least one active equality constraint of type ``weld`` or ``connect`` that closes a loop
+  (its rows of the constraint Jacobian are not all zero);
+- motors (actuators with a joint transmission) on the actuated joints, one per joint;
+- a site that names the task point (default ``task``), whose planned motion the
+  ``[trajectory]`` gives: position (x, y) for a chain with two motors, position and
+  orientation (x, y, θ) for three;
+- optionally a keyframe ``home`` close to the assembled start (else qpos0); the numerical
+  inverse kinematics closes the chain from there.
+
+Each missing part is one :class:`controller.errors.ScenarioError` naming the file and what is
+missing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from controller.errors import ScenarioError
+
+__all__ = ["Mechanism", "load_mechanism", "TASK_SITE"]
+
+TASK_SITE = "task"
+"""The default name of the task site."""
+
+_CLOSING = (mujoco.mjtEq.mjEQ_WELD, mujoco.mjtEq.mjEQ_CONNECT)
+
+
+@dataclass
+class Mechanism:
+    """A checked mechanism: its model, the joints, which are actuated, the task site."""
+
+    path: Path
+    model: mujoco.MjModel
+    joints: tuple[str, ...]
+    """Every joint, in qpos order."""
+    actuated: tuple[str, ...]
+    """The joints with a motor, in actuator order."""
+    passive: tuple[str, ...]
+    """The other joints, in qpos order."""
+    task_site: str
+    home: np.ndarray
+    """The start guess of qpos (keyframe "home", else qpos0)."""
+
+    @property
+    def n_task(self) -> int:
+        """Task coordinates: 2 (x, y) with two motors, 3 (x, y, θ) with three."""
+        return len(self.actuated)
+
+    def dofs(self, names) -> np.ndarray:
+        return np.array([int(self.model.joint(n).dofadr[0]) for n in names], dtype=np.int64)
+
+
+def _sides(model: mujoco.MjModel, i: int) -> tuple[int, int]:
+    """The bodies of equality constraint i's two sides (its sites' bodies for site-based
+    constraints)."""
+    ids = (int(model.eq_obj1id[i]), int(model.eq_obj2id[i]))
+    if mujoco.mjtObj(int(model.eq_objtype[i])) == mujoco.mjtObj.mjOBJ_SITE:
+        return tuple(int(model.site_bodyid[k]) for k in ids)  # type: ignore[return-value]
+    return ids
+
+
+def load_mechanism(path: str | Path, task_site: str = TASK_SITE) -> Mechanism:
+    """Read and check a mechanism file (module text).
+
+    Raises:
+        ScenarioError: the file is missing, not valid MJCF, or lacks a part.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such mechanism file")
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        spec.option.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+        model = spec.compile()
+    except (ValueError, mujoco.FatalError) as exc:
+        raise ScenarioError(f"{path}: not a valid MJCF model: {str(exc).strip()}") from None
+    names = tuple(model.joint(i).name for i in range(model.njnt))
+    if not names:
+        raise ScenarioError(f"{path}: no joints")
+    for i, n in enumerate(names):
+        kind = mujoco.mjtJoint(model.jnt_type[i])
+        if kind not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise ScenarioError(
+                f"{path}: joint {n!r} is a {kind.name[6:].lower()} joint; a mechanism has "
+                "hinge and slide joints only"
+            )
+        if not n:
+            raise ScenarioError(f"{path}: joint {i} has no name; every joint needs one")
+    closing = [i for i in range(model.neq)
+               if mujoco.mjtEq(int(model.eq_type[i])) in _CLOSING and model.eq_active0[i]]
+    if not closing:
+        raise ScenarioError(
+            f"{path}: no equality constraint closes a loop (an active <weld> or <connect> "
+            "in <equality>)"
+        )
+    for i in closing:
+        b1, b2 = _sides(model, i)
+        if b1 == b2:
+            raise ScenarioError(
+                f"{path}: equality constraint {model.eq(i).name or i!r} does not close a "
+                f"chain: both its sides are on body {model.body(b1).name!r}"
+            )
+    motors = []
+    for a in range(model.nu):
+        if mujoco.mjtTrn(int(model.actuator_trntype[a])) != mujoco.mjtTrn.mjTRN_JOINT:
+            raise ScenarioError(
+                f"{path}: actuator {model.actuator(a).name or a!r} does not act on a joint; "
+                "a mechanism's motors are joint actuators"
+            )
+        motors.append(names[int(model.actuator_trnid[a, 0])])
+    if not motors:
+        raise ScenarioError(f"{path}: no motor (an <actuator> <motor joint=...> per actuated "
+                            "joint)")  # fmt: skip
+    if len(set(motors)) != len(motors):
+        raise ScenarioError(f"{path}: two motors on one joint ({motors})")
+    if len(motors) not in (2, 3):
+        raise ScenarioError(
+            f"{path}: {len(motors)} motors; the numerical route takes a chain of 2 or 3 "
+            "degrees of freedom with one motor each (task x, y or x, y, θ)"
+        )
+    try:
+        model.site(task_site)
+    except KeyError:
+        raise ScenarioError(
+            f"{path}: no site named {task_site!r} (the task point; system.task_site names "
+            "another)"
+        ) from None
+    home = model.qpos0.copy()
+    for k in range(model.nkey):
+        if model.key(k).name == "home":
+            home = model.key_qpos[k].copy()
+    mech = Mechanism(path, model, names, tuple(motors),
+                     tuple(n for n in names if n not in motors), task_site, home)  # fmt: skip
+    from experiments.mechanism.route import constraint_rows
+
+    data = mujoco.MjData(model)
+    data.qpos[:] = home
+    _, J = constraint_rows(mech, data)
+    if J.shape[0] == 0:
+        raise ScenarioError(
+            f"{path}: the equality constraints do not close a chain (their rows of the "
+            "constraint Jacobian are all zero at the start pose)"
+        )
+    return mech

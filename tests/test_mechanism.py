@@ -1,0 +1,119 @@
+"""The numerical route for a mechanism from an MJCF file (experiments/mechanism/,
+docs/mechanisms.md): the paper's pair against its analytic route, the five-bar against its
+closed-form singularity, and one error line for each part a file lacks."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from controller.actuation import ActuationSet
+from controller.errors import KinematicsError, ScenarioError
+from controller.params import Scenario
+from controller.planner import planned_asc_times
+from experiments.mechanism.model import load_mechanism
+from experiments.mechanism.route import Plan, crossings, solve_ik
+
+MJCF = Path(__file__).resolve().parents[1] / "mjcf"
+
+
+def test_paper_pair_through_the_numerical_route_has_the_analytic_asc_times():
+    mech = load_mechanism(MJCF / "two_arm_3r.xml", task_site="P")
+    assert mech.actuated == ("L1", "L2", "R1") and mech.n_task == 3
+    for start in ((0.1582, 0.0498, 0.0), (0.12, 0.06, 0.1)):  # the paper's and another pose
+        sc = Scenario()
+        tr = sc.trajectory
+        from dataclasses import replace
+
+        sc = replace(sc, trajectory=replace(tr, start=start))
+        ref = planned_asc_times(sc, (ActuationSet(("L1", "L2", "R1")),))["L1-L2-R1"]
+        num = crossings(mech, Plan(start, tr.velocity, tr.duration), dt=0.01)
+        assert len(num) == len(ref)
+        np.testing.assert_allclose(num, ref, rtol=0, atol=1e-9)
+
+
+# the five-bar of mjcf/five_bar.xml, independently: each leg's closed-form inverse kinematics
+D, L1, L2 = 0.2, 0.15, 0.2
+
+
+def _leg(base, c, sign):
+    r = math.hypot(c[0] - base[0], c[1] - base[1])
+    phi = math.atan2(c[1] - base[1], c[0] - base[0])
+    t1 = phi + sign * math.acos((L1 * L1 + r * r - L2 * L2) / (2 * L1 * r))
+    return base[0] + L1 * math.cos(t1), base[1] + L1 * math.sin(t1)
+
+
+def _collinear(c):
+    """(C - B1) x (C - B2): zero where the passive elbows and C are in line (type 2)."""
+    b1, b2 = _leg((0.0, 0.0), c, +1.0), _leg((D, 0.0), c, -1.0)
+    return (c[0] - b1[0]) * (c[1] - b2[1]) - (c[1] - b1[1]) * (c[0] - b2[0])
+
+
+@pytest.mark.parametrize("start, velocity", [((0.06, 0.05), (0.02, 0.05)),
+                                             ((0.06, 0.05), (0.0, 0.05))])
+def test_five_bar_singularity_crossing_matches_its_closed_form(start, velocity):
+    mech = load_mechanism(MJCF / "five_bar.xml")
+    assert mech.actuated == ("A1", "A2") and mech.passive == ("B1", "B2")
+    plan = Plan(start, velocity, 2.0)
+
+    def g(t):
+        return _collinear(np.asarray(start) + np.asarray(velocity) * t)
+
+    ts = np.linspace(0.0, 2.0, 401)
+    vals = np.array([g(t) for t in ts])
+    ref = [brentq(g, ts[k], ts[k + 1], xtol=1e-14)
+           for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)]  # fmt: skip
+    assert len(ref) == 1
+    np.testing.assert_allclose(crossings(mech, plan, dt=0.01), ref, rtol=0, atol=1e-9)
+
+
+def test_ik_closes_the_loop_and_reaches_the_task():
+    mech = load_mechanism(MJCF / "five_bar.xml")
+    data = mujoco.MjData(mech.model)
+    q = solve_ik(mech, data, np.array([0.09, 0.12]), mech.home)
+    mujoco.mj_kinematics(mech.model, data)
+    a, b = data.site("task").xpos, data.site("tip_right").xpos
+    np.testing.assert_allclose(a[:2], [0.09, 0.12], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    # against the closed form of the left leg
+    t1 = math.atan2(*(np.array(_leg((0.0, 0.0), (0.09, 0.12), +1.0)))[::-1])
+    assert q[0] == pytest.approx(t1, abs=1e-10)
+    with pytest.raises(KinematicsError, match="cannot reach the planned task pose"):
+        solve_ik(mech, data, np.array([0.9, 0.9]), mech.home, t=1.5)
+
+
+BASE = """<mujoco><worldbody>
+  <body name="a"><joint name="j1" type="{kind}" axis="0 0 1"/>
+    <inertial pos="0.1 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
+    <body name="b" pos="0.2 0 0"><joint name="j2" axis="0 0 1"/>
+      <inertial pos="0.1 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
+      <site name="{site}" pos="0.2 0 0"/><site name="s2" pos="0.1 0 0"/></body></body>
+  <body name="c" pos="0.3 0 0"><joint name="j3" axis="0 0 1"/>
+    <inertial pos="0.1 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
+    <site name="tip" pos="0.1 0.1 0"/></body>
+</worldbody>{equality}{actuator}</mujoco>"""
+EQ = '<equality><connect site1="{a}" site2="{b}"/></equality>'
+ACT = '<actuator><motor joint="j1"/><motor joint="j3"/></actuator>'
+
+
+@pytest.mark.parametrize("kind, site, equality, actuator, message", [
+    ("hinge", "task", "", ACT, "no equality constraint closes a loop"),
+    ("hinge", "task", EQ.format(a="task", b="tip"), "", "no motor"),
+    ("hinge", "other", EQ.format(a="other", b="tip"), ACT, "no site named 'task'"),
+    ("ball", "task", EQ.format(a="task", b="tip"), ACT, "joint 'j1' is a ball joint"),
+    ("hinge", "task", EQ.format(a="task", b="s2"), ACT, "both its sides are on body 'b'"),
+])  # fmt: skip
+def test_a_file_that_lacks_a_part_gets_one_line(tmp_path, kind, site, equality, actuator,
+                                                message):  # fmt: skip
+    p = tmp_path / "m.xml"
+    p.write_text(BASE.format(kind=kind, site=site, equality=equality, actuator=actuator))
+    with pytest.raises(ScenarioError, match=message) as exc:
+        load_mechanism(p)
+    assert "\n" not in str(exc.value) and str(p) in str(exc.value)
+    with pytest.raises(ScenarioError, match="no such mechanism file"):
+        load_mechanism(tmp_path / "missing.xml")

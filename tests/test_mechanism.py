@@ -117,3 +117,49 @@ def test_a_file_that_lacks_a_part_gets_one_line(tmp_path, kind, site, equality, 
     assert "\n" not in str(exc.value) and str(p) in str(exc.value)
     with pytest.raises(ScenarioError, match="no such mechanism file"):
         load_mechanism(tmp_path / "missing.xml")
+
+
+# the 3-RRR of mjcf/three_rrr.xml, independently: each leg's closed-form inverse kinematics
+BASES = ((0.0, 0.0), (0.4, 0.0), (0.2, 0.35))
+ATTACH = tuple(math.radians(a) for a in (210.0, 330.0, 90.0))
+ELBOWS = (-1.0, 1.0, 1.0)
+RP, LP, LD = 0.05, 0.15, 0.15
+
+
+def _rrr_leg(k, c):
+    ax, ay = BASES[k]
+    r = math.hypot(c[0] - ax, c[1] - ay)
+    phi = math.atan2(c[1] - ay, c[0] - ax)
+    t1 = phi + ELBOWS[k] * math.acos((LP * LP + r * r - LD * LD) / (2 * LP * r))
+    return ax + LP * math.cos(t1), ay + LP * math.sin(t1)
+
+
+def _concurrency(pose):
+    """det of the three distal links' lines [n_i, n_i·B_i]: zero where they meet in one point
+    (the 3-RRR's type-2 singularity)."""
+    x, y, phi = pose
+    rows = []
+    for k in range(3):
+        c = (x + RP * math.cos(phi + ATTACH[k]), y + RP * math.sin(phi + ATTACH[k]))
+        b = _rrr_leg(k, c)
+        n = (c[1] - b[1], -(c[0] - b[0]))
+        rows.append([n[0], n[1], n[0] * b[0] + n[1] * b[1]])
+    return float(np.linalg.det(np.array(rows)))
+
+
+@pytest.mark.parametrize("velocity", [(0.005, 0.0, 0.6), (0.01, 0.005, 0.7)])
+def test_three_rrr_singularity_crossing_matches_its_closed_form(velocity):
+    mech = load_mechanism(MJCF / "three_rrr.xml")
+    assert mech.actuated == ("A1", "A2", "A3") and mech.passive == ("B1", "C1", "B2", "B3")
+    start = (0.2, 0.13, 0.0)
+
+    def g(t):
+        return _concurrency(np.asarray(start) + np.asarray(velocity) * t)
+
+    ts = np.linspace(0.0, 2.0, 401)
+    vals = np.array([g(t) for t in ts])
+    ref = [brentq(g, ts[k], ts[k + 1], xtol=1e-14)
+           for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)]  # fmt: skip
+    assert len(ref) == 1
+    np.testing.assert_allclose(crossings(mech, Plan(start, velocity, 2.0), dt=0.01), ref,
+                               rtol=0, atol=1e-9)  # fmt: skip

@@ -163,3 +163,72 @@ def test_three_rrr_singularity_crossing_matches_its_closed_form(velocity):
     assert len(ref) == 1
     np.testing.assert_allclose(crossings(mech, Plan(start, velocity, 2.0), dt=0.01), ref,
                                rtol=0, atol=1e-9)  # fmt: skip
+
+
+def test_numerical_computed_torque_on_the_plan_equals_the_analytic_route():
+    """The paper pair's torques from MuJoCo's M, bias and constraint Jacobians (finite
+    differences for Φ̇_q q̇) against controller.actuation's closed forms on the planned motion
+    (away from the ASC): 1e-9 relative."""
+    from controller.actuation import solve_torques
+    from controller.trajectory import PlannedMotion
+    from experiments.mechanism.law import dynamics, evaluate
+
+    sc = Scenario()
+    mech = load_mechanism(MJCF / "two_arm_3r.xml", task_site="P")
+    data = mujoco.MjData(mech.model)
+    plan = PlannedMotion(sc.system, sc.trajectory)
+    S = ActuationSet(("L1", "L2", "R1"))
+    for t in (0.0, 1.0, 2.5, 2.9, 3.5, 7.0):
+        q, qd, qdd = plan.joints(np.asarray(t))
+        out = evaluate(mech, dynamics(mech, data, q, qd), np.zeros(3))  # ẍ* = 0: the plan
+        ref, _ = solve_torques(sc.system, S, q, qd, qdd)
+        np.testing.assert_allclose(out.tau, ref, rtol=0, atol=1e-9 * np.max(np.abs(ref)))
+        np.testing.assert_allclose(out.qdd, qdd, rtol=0, atol=1e-8)
+
+
+def test_mujoco_runs_of_the_paper_pair_by_the_numerical_route():
+    """method "none" fails at the ASC with diverging torques; the paper's method in numerical
+    form passes it with |F0| <= F0* and bounded torques, and returns to the plan."""
+    from experiments.mechanism.run import run_mechanism
+
+    mech = load_mechanism(MJCF / "two_arm_3r.xml", task_site="P")
+    tr = Scenario().trajectory
+    # the paper motion from t = 2.5 s (its ASC at 3.038 s: 0.538 s into this plan) to 4.0 s
+    start = tuple(np.asarray(tr.start) + 2.5 * np.asarray(tr.velocity))
+    plan = Plan(start, tr.velocity, 1.5)
+    none = run_mechanism(mech, plan, "none")
+    assert not none.completed and "crossed the ASC of L1-L2-R1" in none.error
+    assert none.crossings[0] == pytest.approx(0.538, abs=0.01) and none.max_abs_tau > 1e3
+    paper = run_mechanism(mech, plan, "paper", F0_max=50.0)
+    assert paper.completed and len(paper.crossings) >= 1
+    assert paper.max_abs_F0 <= 50.0 * (1 + 1e-12) and paper.max_abs_tau < 20.0
+    assert paper.deviation[-1] < 1e-3  # back on the plan after the passage
+
+
+def test_five_bar_method_none_fails_at_its_singularity_and_paper_bounds_the_torques():
+    from experiments.mechanism.run import run_mechanism
+
+    mech = load_mechanism(MJCF / "five_bar.xml")
+    plan = Plan((0.06, 0.05), (0.02, 0.05), 2.0)
+    none = run_mechanism(mech, plan, "none")
+    # the closed-form crossing of the plan is 1.2039 s; the tracked motion lags it by ~5 ms
+    assert not none.completed and none.crossings[0] == pytest.approx(1.2039, abs=0.02)
+    assert none.max_abs_tau > 1e3
+    paper = run_mechanism(mech, plan, "paper", F0_max=20.0)
+    assert paper.completed and paper.max_abs_F0 <= 20.0 * (1 + 1e-12)
+    assert paper.max_abs_tau < 5.0
+
+
+def test_three_rrr_passes_its_singularity_with_the_paper_method_and_not_without():
+    from experiments.mechanism.run import run_mechanism
+
+    mech = load_mechanism(MJCF / "three_rrr.xml")
+    v = np.array([0.005, 0.0, 0.6])
+    # the plan from t = 1.0 s of (0.2, 0.13, 0) + v t: its closed-form crossing 1.4583 s is
+    # 0.4583 s in; 0.9 s long
+    plan = Plan(tuple(np.array([0.2, 0.13, 0.0]) + 1.0 * v), tuple(v), 0.9)
+    none = run_mechanism(mech, plan, "none")
+    assert not none.completed and none.crossings[0] == pytest.approx(0.4583, abs=0.02)
+    paper = run_mechanism(mech, plan, "paper", F0_max=20.0)
+    assert paper.completed and len(paper.crossings) == 1
+    assert paper.max_abs_F0 <= 20.0 * (1 + 1e-12) and paper.max_abs_tau < 10.0

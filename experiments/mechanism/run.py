@@ -50,7 +50,8 @@ def start_state(mech, plan: Plan) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_mechanism(mech, plan: Plan, method: str = "paper", F0_max: float = 5.0,
-                  kp: float = 100.0, kd: float = 20.0, record_every: int = 4) -> MechanismRun:  # fmt: skip
+                  kp: float = 100.0, kd: float = 20.0,
+                  record_every: int = 4) -> MechanismRun:  # fmt: skip
     """Simulate the plan in MuJoCo with the numerical law (module text)."""
     model = mech.model
     data = mujoco.MjData(model)

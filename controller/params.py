@@ -67,6 +67,14 @@ class SystemParams:
     """Gravitational acceleration along -y, m/s² (not in the paper: standard value)."""
     I3: float | None = None
     """Inertia of object + third links about P, kg m²; None means m3 a3² / 12 (paper, Ek B)."""
+    mjcf: str | None = None
+    """A mechanism of your own instead of the paper's pair: an MJCF file (relative to the
+    scenario file) with hinge/slide joints, an equality constraint closing the loop, motors on
+    the actuated joints and a task site (docs/mechanisms.md); the numerical route. Its plan is
+    [trajectory] start and velocity of the task site (x, y, or x, y, θ with three motors).
+    The commands asc and run take it so far."""
+    task_site: str = "task"
+    """The site of system.mjcf whose planned motion [trajectory] gives."""
 
     @property
     def a3(self) -> float:
@@ -408,7 +416,7 @@ class Scenario:
         sys_ = self.system
         values = {}
         for f in _fields(SystemParams):
-            v = getattr(self.plant, f.name)
+            v = getattr(self.plant, f.name, None)  # (the mechanism keys have no plant twin)
             values[f.name] = getattr(sys_, f.name) if v is None else v
         return SystemParams(**values)
 

@@ -184,6 +184,20 @@ def _solimp(where: str, v: Any) -> tuple[float, float, float]:
     return out
 
 
+@_rule("a path to an MJCF file (relative to the scenario file), or absent")
+def _mechanism_file(where: str, v: Any) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise ScenarioError(f"{where} must be a path to an MJCF file, got {v!r}")
+    return v
+
+
+@_rule("a non-empty name")
+def _name(where: str, v: Any) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise ScenarioError(f"{where} must be a non-empty name, got {v!r}")
+    return v
+
+
 @_rule('a number > 0 (N), or "grasp" (from [grasp]: controller/grasp.py)')
 def _F0_max(where: str, v: Any) -> float | str:
     if v == "grasp":
@@ -346,6 +360,8 @@ _CONVERTERS: dict[str, dict[str, Callable[[str, Any], Any]]] = {
         **{k: _positive for k in ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3")},
         "g": _nonneg,
         "I3": _optional_positive,
+        "mjcf": _mechanism_file,
+        "task_site": _name,
     },
     "trajectory": {
         "start": _vec(3),
@@ -566,6 +582,8 @@ def load_scenario(
     scn = Scenario(**parts)
     scn = _resolve_controller_path(scn, source, given)
     scn = _resolve_launch_dir(scn, source, given)
+    if scn.system.mjcf is not None:  # a mechanism of the user's: the numerical route's checks
+        return _resolve_mechanism(scn, source, given)
     _check_consistency(scn, source, given)
     scn = _normalise_torque_limit(scn, source, given)
     scn = _resolve_grasp(scn, source, given)
@@ -609,6 +627,25 @@ def _resolve_grasp(scn: Scenario, source: str, given) -> Scenario:
             f"{_sources(source, given, 'grasp.pad_solref')}: [grasp] pad_solref[0] = "
             f"{g.pad_solref[0]:g} s is below 2 timesteps ({2 * scn.sim.timestep:g} s), where "
             "MuJoCo would silently raise it to 2 timesteps (refsafe)"
+        )
+    return scn
+
+
+def _resolve_mechanism(scn: Scenario, source: str, given) -> Scenario:
+    """system.mjcf: the file taken from the scenario file's folder (the working directory for
+    --set); the paper pair's own checks do not apply (the file and the plan are checked by
+    experiments.mechanism.model.check_scenario, where the commands load it)."""
+    origin = given.get(("system", "mjcf"), "")
+    path = Path(scn.system.mjcf)
+    if not path.is_absolute() and origin and not origin.startswith("--set") and \
+            Path(origin).is_file():
+        path = Path(origin).resolve().parent / path
+    scn = replace(scn, system=replace(scn.system, mjcf=str(path.resolve())))
+    if scn.control.method not in ("none", "paper"):
+        raise ScenarioError(
+            f"{_sources(source, given, 'control.method', 'system.mjcf')}: control.method = "
+            f"{scn.control.method!r}: a mechanism of system.mjcf takes method \"none\" or "
+            "\"paper\" so far (docs/mechanisms.md)"
         )
     return scn
 

@@ -232,3 +232,39 @@ def test_three_rrr_passes_its_singularity_with_the_paper_method_and_not_without(
     paper = run_mechanism(mech, plan, "paper", F0_max=20.0)
     assert paper.completed and len(paper.crossings) == 1
     assert paper.max_abs_F0 <= 20.0 * (1 + 1e-12) and paper.max_abs_tau < 10.0
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_commands_asc_and_run_take_a_mechanism_and_the_others_refuse_it(tmp_path, capsys):
+    import json
+
+    from experiments.cli import main
+
+    scn = ROOT / "examples" / "three-rrr" / "scenario.toml"
+    assert main(["asc", str(scn), "--json"]) == 0
+    times = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(times["A1-A2-A3"], [1.458293204], rtol=0, atol=1e-9)
+    out = tmp_path / "run"
+    # method none: fails at the crossing (exit 1), the folder holds the result
+    assert main(["run", str(scn), "--set", 'control.method="none"', "--set",
+                 "trajectory.duration=1.6", "--out", str(out)]) == 1  # fmt: skip
+    s = json.loads((out / "summary.json").read_text())
+    assert s["completed"] is False and s["asc_crossings_s"][0] == pytest.approx(1.458, abs=0.02)
+    head = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert head[:2] == ["t", "q_A1"] and "tau_A3" in head and head[-1] == "dev_task_m"
+    capsys.readouterr()
+    for cmd in (["plan", str(scn), "--out", str(tmp_path / "p")],
+                ["compare", str(scn), "--out", str(tmp_path / "c")],
+                ["sweep", "--set", f"system.mjcf={ROOT / 'mjcf' / 'five_bar.xml'}",
+                 "--out", str(tmp_path / "s")]):  # fmt: skip
+        assert main(cmd) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "does not take a mechanism of your own yet" in err[0]
+        assert not (tmp_path / cmd[-1]).exists()
+    # a plan out of reach: one line, exit 2, nothing written
+    assert main(["run", str(scn), "--set", "trajectory.velocity=[0.5, 0.5, 0]",
+                 "--out", str(tmp_path / "far")]) == 2  # fmt: skip
+    assert "the planned motion is not feasible" in capsys.readouterr().err
+    assert not (tmp_path / "far").exists()

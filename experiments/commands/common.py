@@ -31,9 +31,12 @@ def add_scenario_args(p: argparse.ArgumentParser, what: str = "scenario TOML") -
     )
 
 
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
+def scenario_from_args(args: argparse.Namespace, mechanism: bool = False) -> Scenario:
     """Load SCENARIO (or the embedded paper scenario) with the --set overrides
-    (load_scenario also checks that the planned motion stays in both arms' workspaces)."""
+    (load_scenario also checks that the planned motion stays in both arms' workspaces).
+
+    A scenario with system.mjcf (a mechanism of the user's, docs/mechanisms.md) is refused
+    unless the command takes one (mechanism=True); then its file and plan are checked."""
     text, source = None, "<paper scenario>"
     if args.scenario is not None:
         from experiments.output.folders import read_text
@@ -47,7 +50,27 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             )
         text = read_text(args.scenario, "scenario")
         source = str(Path(args.scenario))
-    return load_scenario(text, source, args.set or [])
+    scn = load_scenario(text, source, args.set or [])
+    if scn.system.mjcf is not None:
+        if not mechanism:
+            refuse_mechanism(scn, source, getattr(args, "command", None) or "this command")
+        from experiments.mechanism.model import check_scenario
+
+        try:
+            check_scenario(scn)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{source}: {exc}") from None
+    return scn
+
+
+def refuse_mechanism(scn: Scenario, source: str, command: str) -> None:
+    """ScenarioError (one line, exit 2) for a scenario with system.mjcf in a command that does
+    not take a mechanism of the user's yet (docs/mechanisms.md)."""
+    if scn.system.mjcf is not None:
+        raise ScenarioError(
+            f"{source}: system.mjcf: {command} does not take a mechanism of your own yet; "
+            "asc and run do (docs/mechanisms.md)"
+        )
 
 
 MAX_RUNS = 10_000

@@ -155,6 +155,9 @@ def build_robustness(body: dict, base_text: str | None, base_source: str,
         base = load_scenario(base_text, base_source, sets + extra_sets)
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: base scenario: {exc}") from None
+    from experiments.commands.common import refuse_mechanism
+
+    refuse_mechanism(base, source, "robustness")
     methods = body.get("methods", DEFAULT["methods"])
     if not isinstance(methods, list) or not methods or not all(isinstance(m, str) for m in methods):
         raise ScenarioError(f"{source}: [robustness] methods must be a non-empty list of names")

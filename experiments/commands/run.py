@@ -82,8 +82,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     wrist forces and the weld violation."""
     from experiments.output.folders import check_out_dir, write_outputs
 
-    scn = scenario_from_args(args)
+    scn = scenario_from_args(args, mechanism=True)
     check_out_dir(args.out)
+    if scn.system.mjcf is not None:
+        return _run_mechanism(scn, args)
     video = prepare_video(args)  # before mujoco is imported: it picks its GL backend then
     from experiments.sim.dispatch import run_scenario, uses_contract
 
@@ -108,6 +110,31 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     _print_passages(s)
     return _status(result)
+
+
+def _run_mechanism(scn, args) -> int:
+    """run for a mechanism of system.mjcf (docs/mechanisms.md): the numerical law in MuJoCo,
+    the run folder's timeseries.csv and summary.json (no recording or video yet)."""
+    from experiments.mechanism.model import load_mechanism
+    from experiments.mechanism.route import mechanism_plan
+    from experiments.mechanism.run import run_mechanism, write_run
+
+    mech = load_mechanism(scn.system.mjcf, scn.system.task_site)
+    c = scn.control
+    run = run_mechanism(mech, mechanism_plan(mech, scn.trajectory), c.method, float(c.F0_max),
+                        c.kp, c.kd)  # fmt: skip
+    write_run(run, mech, scn, args.out)
+    cross = ", ".join(f"{t:.3f}" for t in run.crossings) or "none"
+    print(f"{args.out}: completed={run.completed} mechanism {mech.path.name} "
+          f"({'-'.join(mech.actuated)}, method {c.method}) ASC crossed: {cross}; max|tau| "
+          f"{run.max_abs_tau:.4g}, max|F0| {run.max_abs_F0:.4g}, max task deviation "
+          f"{1e3 * run.max_deviation:.3g} mm")  # fmt: skip
+    if not args.no_record and not args.quiet:
+        print("  (no recording or video for a mechanism yet: timeseries.csv and summary.json)")
+    if run.error:
+        print(f"  not completed: {run.error}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _status(result) -> int:

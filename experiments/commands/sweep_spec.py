@@ -149,13 +149,14 @@ def build_sweep(
     A sweep of more than max_runs runs is refused before anything is resolved; progress
     shows the resolution (experiments/output/progress.py, silent when it is quick).
     """
-    from experiments.commands.common import check_max_runs
+    from experiments.commands.common import check_max_runs, refuse_mechanism
     from experiments.output.progress import Progress
 
     try:
         base = load_scenario(base_text, base_source, base_sets)
     except ScenarioError as exc:
         raise ScenarioError(f"{source}: base scenario: {exc}") from None
+    refuse_mechanism(base, source, "sweep")
     widths = _widths(source, F0s, windows)
     if not widths and not (grid or zipped):
         raise ScenarioError(f"{source}: [sweep] needs an F0_max value, a window, a [sweep.grid] "

@@ -27,7 +27,7 @@ import numpy as np
 
 from controller.errors import ScenarioError
 
-__all__ = ["Mechanism", "load_mechanism", "TASK_SITE"]
+__all__ = ["Mechanism", "load_mechanism", "check_scenario", "TASK_SITE"]
 
 TASK_SITE = "task"
 """The default name of the task site."""
@@ -151,4 +151,26 @@ def load_mechanism(path: str | Path, task_site: str = TASK_SITE) -> Mechanism:
             f"{path}: the equality constraints do not close a chain (their rows of the "
             "constraint Jacobian are all zero at the start pose)"
         )
+    return mech
+
+
+def check_scenario(scenario) -> Mechanism:
+    """The mechanism of a scenario's system.mjcf, checked, with its plan in reach at 21
+    instants (experiments.mechanism.route.solve_ik by continuation).
+
+    Raises:
+        ScenarioError: a part is missing, or the plan is out of reach (naming the time).
+    """
+    from controller.errors import KinematicsError
+    from experiments.mechanism.route import mechanism_plan, solve_ik
+
+    mech = load_mechanism(scenario.system.mjcf, scenario.system.task_site)
+    plan = mechanism_plan(mech, scenario.trajectory)
+    data = mujoco.MjData(mech.model)
+    q = mech.home
+    try:
+        for t in np.linspace(0.0, plan.duration, 21):
+            q = solve_ik(mech, data, plan.target(float(t)), q, float(t))
+    except KinematicsError as exc:
+        raise ScenarioError(f"the planned motion is not feasible: {exc}") from None
     return mech

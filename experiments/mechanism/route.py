@@ -29,8 +29,8 @@ import numpy as np
 
 from controller.errors import KinematicsError
 
-__all__ = ["Plan", "constraint_rows", "task", "solve_ik", "asc_measure", "along_plan",
-           "crossings"]  # fmt: skip
+__all__ = ["Plan", "mechanism_plan", "constraint_rows", "task", "solve_ik", "asc_measure",
+           "along_plan", "crossings"]  # fmt: skip
 
 ROW_TOL = 1e-9
 """A constraint row whose Jacobian norm is below ROW_TOL times the largest is a planar
@@ -161,3 +161,11 @@ def crossings(mech, plan: Plan, dt: float = 0.01, tol: float = 1e-12) -> list[fl
                 b = c
         out.append(0.5 * (a + b))
     return out
+
+
+def mechanism_plan(mech, trajectory) -> Plan:
+    """The task site's plan from a scenario's [trajectory]: its first n_task components of
+    start and velocity (x, y [, θ]) and its duration."""
+    n = mech.n_task
+    return Plan(tuple(trajectory.start[:n]), tuple(trajectory.velocity[:n]),
+                float(trajectory.duration))

@@ -117,3 +117,42 @@ def run_mechanism(mech, plan: Plan, method: str = "paper", F0_max: float = 5.0,
         np.array([r[3] for r in rows]), np.array([r[4] for r in rows]), error is None, error,
         crossings, peak_tau, peak_F0, peak_dev,
     )
+
+
+def write_run(run: MechanismRun, mech, scenario, out) -> None:
+    """A mechanism run's folder: timeseries.csv (t, every joint's q, the motors' τ, F0, the
+    task deviation) and, last, summary.json (a folder without it is not a result)."""
+    from pathlib import Path
+
+    from experiments.output.atomic import atomic_write
+    from experiments.output.folders import write_json
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    head = ["t", *(f"q_{j}" for j in mech.joints), *(f"tau_{j}" for j in mech.actuated),
+            "F0", "dev_task_m"]  # fmt: skip
+    lines = [",".join(head)]
+    for k in range(len(run.t)):
+        vals = [run.t[k], *run.q[k], *run.tau[k], run.F0[k], run.deviation[k]]
+        lines.append(",".join(repr(float(v)) for v in vals))
+    atomic_write(out / "timeseries.csv", ("\n".join(lines) + "\n").encode())
+    write_json(out / "summary.json", run_summary(run, mech, scenario))
+
+
+def run_summary(run: MechanismRun, mech, scenario) -> dict:
+    """The summary of a mechanism run (JSON-ready; peaks over every step)."""
+    return {
+        "mechanism": str(mech.path),
+        "actuated": list(mech.actuated),
+        "method": scenario.control.method,
+        "F0_max_N": float(scenario.control.F0_max),
+        "completed": run.completed,
+        "error": run.error,
+        "asc_crossings_s": [round(t, 9) for t in run.crossings],
+        "max_abs_torque": run.max_abs_tau,
+        "max_abs_F0": run.max_abs_F0,
+        "max_task_deviation_m": run.max_deviation,
+        "t_end_s": float(run.t[-1]) if len(run.t) else 0.0,
+        "simulator": f"mujoco {mujoco.__version__}",
+        "timestep_s": float(mech.model.opt.timestep),
+    }

@@ -88,7 +88,9 @@ class PythonSupplier(Supplier):
 
 def _system_dict(scenario: Scenario) -> dict[str, float]:
     s = scenario.system
-    d = {k: float(v) for k, v in asdict(s).items() if v is not None}
+    # the paper pair's numbers (a mechanism's file and task site are not the spec's system)
+    d = {k: float(v) for k, v in asdict(s).items()
+         if v is not None and k not in ("mjcf", "task_site")}  # fmt: skip
     d["a3"], d["I3"] = float(s.a3), float(s.inertia3)
     return d
 

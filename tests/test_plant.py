@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from controller.kinematics import object_to_joints
-from controller.params import JOINTS, Scenario, SystemParams
+from controller.params import JOINTS, PlantParams, Scenario, SystemParams
 from controller.scenario import load_scenario, scenario_to_toml
 from experiments.sim.model import QPOS_NAMES, build_model, home_state
 from experiments.sim.simulate import run_mujoco
@@ -85,8 +85,11 @@ def test_plant_equal_to_the_system_is_bit_identical_to_no_plant():
     seed): the same run, bit for bit, as the scenario without those sections."""
     base = replace(Scenario(), trajectory=replace(Scenario().trajectory, duration=3.3))
     sys_ = base.system
+    # every [system] key with a [plant] twin (system.mjcf and task_site name a mechanism
+    # file, not the pair's numbers: they have none)
+    twins = {f.name for f in fields(PlantParams)}
     sets = [f"plant.{f.name}={getattr(sys_, f.name)!r}" for f in fields(SystemParams)
-            if getattr(sys_, f.name) is not None] + ["sensors.seed=7"]  # fmt: skip
+            if getattr(sys_, f.name) is not None and f.name in twins] + ["sensors.seed=7"]
     explicit = load_scenario(scenario_to_toml(base), "<base>", sets)
     assert explicit.plant != base.plant and explicit.plant_system == sys_
     a, b = run_mujoco(base), run_mujoco(explicit)

@@ -2,8 +2,14 @@
 
 MUJOCO_GL is set to egl (unless set) before anything imports mujoco, which picks its
 offscreen OpenGL backend at import: the video tests render headless. ASC_TESTBED_CACHE (the
-solved passages of method "optimal") points to a fresh temporary folder for the session, so
-the tests solve every passage themselves and leave the user's cache alone.
+solved passages of method "optimal", the LQR gains) points to a fresh temporary folder for the
+session, so the tests solve every passage themselves and leave the user's cache alone. The
+pytest-xdist workers share the folder of the process that started them (they inherit its
+environment): a passage solved by one worker is a hit for the other, as in one process.
+
+The tests are run slowest first (:data:`SLOW_FIRST`, :func:`pytest_collection_modifyitems`):
+xdist hands out tests in collection order, so a long test started last would leave the other
+worker idle at the end.
 """
 
 from __future__ import annotations
@@ -14,8 +20,13 @@ import shutil
 import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ["ASC_TESTBED_CACHE"] = tempfile.mkdtemp(prefix="asc-testbed-test-cache-")
-atexit.register(shutil.rmtree, os.environ["ASC_TESTBED_CACHE"], True)
+_OWNER = "ASC_TESTBED_TEST_CACHE_OWNER"
+"""Set by the process that made the session's cache folder (its pid), inherited by workers."""
+if not (os.environ.get("PYTEST_XDIST_WORKER") and os.environ.get(_OWNER)
+        and os.environ.get("ASC_TESTBED_CACHE")):  # fmt: skip
+    os.environ["ASC_TESTBED_CACHE"] = tempfile.mkdtemp(prefix="asc-testbed-test-cache-")
+    os.environ[_OWNER] = str(os.getpid())
+    atexit.register(shutil.rmtree, os.environ["ASC_TESTBED_CACHE"], True)
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -52,3 +63,40 @@ def paper_sys() -> SystemParams:
 @pytest.fixture
 def states(paper_sys):
     return random_states(paper_sys, 25)
+
+
+SLOW_FIRST = (
+    "tests/test_compiled_methods.py::test_native_run_equals_the_python_callback",
+    "tests/test_bench.py::test_bench_runs_across_the_asc_at_the_default_duration",
+    "tests/test_optimal_lqr.py::test_torque_limit_is_planned_for",
+    "tests/test_optimal_lqr.py::test_collocation_defect_shrinks",
+    "tests/test_compiled_methods.py::test_compiled_method_equals_its_python_law",
+    "tests/test_reproduce.py::test_reproduce_writes_the_table",
+    "tests/test_optimal_lqr.py::test_both_methods_pass_the_asc_in_mujoco",
+    "tests/test_optimal_lqr.py::test_passage_meets_the_dynamics",
+    "tests/test_sets.py::test_map_command_writes_every_set",
+    "tests/test_calibrate.py::test_quick_search_writes_every_combination",
+    "tests/test_compiled_methods.py::test_native_clock_equals_the_python_clock",
+    "tests/test_study_controllers.py",
+    "tests/test_sweep.py",
+    "tests/test_planner.py::test_compiled_planner_equals_the_python_loop",
+    "tests/test_viewer.py",
+    "tests/test_environment_faults.py::test_real_tiny_and_read_only_file_systems",
+    "tests/test_mujoco_runs.py::test_open_loop_analytic_torques",
+    "tests/test_robustness.py",
+)
+"""Node-id prefixes of the tests of more than about 5 s of CPU each (measured with -n 2,
+docs/performance.md "The test suite"), slowest first; the rest keep their order after them."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """Put the tests of :data:`SLOW_FIRST` first, in its order (stable otherwise). Every
+    xdist worker collects the same order, which xdist requires."""
+
+    def rank(item) -> int:
+        for i, prefix in enumerate(SLOW_FIRST):
+            if item.nodeid.startswith(prefix):
+                return i
+        return len(SLOW_FIRST)
+
+    items.sort(key=rank)

@@ -18,6 +18,10 @@ from experiments import cli
 from experiments.output import folders
 
 SHORT = ["--set", "trajectory.duration=0.05", "--quiet"]
+HANG_S = 180
+"""A run on the full tmpfs that has not ended after this many seconds hangs (alone it takes
+~10 s): it fails as TimeoutExpired instead of stopping the suite (rerun 0.41's file sink has
+been seen to block in flush for good after its writer thread died of ENOSPC)."""
 
 
 def _enospc(path):
@@ -133,7 +137,7 @@ def test_real_tiny_and_read_only_file_systems(tmp_path):
         for extra in ([], ["--no-record"]):
             p = subprocess.run([sys.executable, "-m", "experiments.cli", "run", "--out",
                                 str(point / "run"), "--quiet", *extra],
-                               capture_output=True, text=True)  # fmt: skip
+                               capture_output=True, text=True, timeout=HANG_S)  # fmt: skip
             lines = [x for x in p.stderr.splitlines() if x.startswith("error: ")]
             assert p.returncode == 3, p.stderr
             assert len(lines) == 1 and "No space left on device" in lines[0]
@@ -142,7 +146,7 @@ def test_real_tiny_and_read_only_file_systems(tmp_path):
         subprocess.run(["mount", "-o", "remount,ro", str(point)], check=True)
         p = subprocess.run([sys.executable, "-m", "experiments.cli", "run", "--out",
                             str(point / "run"), *SHORT],
-                           capture_output=True, text=True)  # fmt: skip
+                           capture_output=True, text=True, timeout=HANG_S)  # fmt: skip
         assert p.returncode == 3, p.stderr  # refused before the run: the environment
         assert p.stderr.startswith("error: ") and p.stderr.count("\n") == 1
         assert "is not writable" in p.stderr

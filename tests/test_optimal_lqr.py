@@ -347,6 +347,8 @@ def test_passages_are_cached_by_what_they_depend_on():
     (p2,) = passages(sc, PAPER)  # from the cache
     np.testing.assert_array_equal(p1.X, p2.X)
     assert p2.solve_s == p1.solve_s  # the stored solve, not a new one
+    (p4,) = passages(scenario('control.method="optimal"', "trajectory.duration=3.6"), PAPER)
+    assert p4.t1 == p1.t1 and p4.solve_s == p1.solve_s  # a shorter run, the same window: hit
     (p3,) = passages(scenario('control.method="optimal"', *SHORT,
                               "control.optimal_deviation=0.015"), PAPER)  # fmt: skip
     assert p3.max_deviation_m == pytest.approx(0.015, rel=1e-3)

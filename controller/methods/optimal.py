@@ -31,8 +31,11 @@ only when a passage is solved (the law itself is numpy).
 
 **Cache**: a solved passage is stored in the disk cache (controller/disk_cache.py, kind
 "optimal": ``$ASC_TESTBED_CACHE``, default ``~/.cache/asc-testbed``, /optimal), keyed by a
-SHA-256 of everything it depends on (the model, the motion, the set, the limits, these keys,
-the source of every file of the controller package and the package's version).
+SHA-256 of everything it depends on (the model, the motion, the set, the window, the limits,
+these keys, the source of every file of the controller package and the package's version).
+The motion's duration is not in it: the NLP sees the plan only on its window (the duration
+enters through the window's edges, which are in the key), so runs of other lengths through
+the same window share one solve.
 
 **The reference and the law**: between nodes the reference is a cubic Hermite interpolant of
 θR and of θ̇R (C2: θ̈R is continuous, and equal to the plan's at the joins), the torque a
@@ -215,7 +218,8 @@ def _plan_state(plan: PlannedMotion, t: npt.ArrayLike):
 def _cache_inputs(scenario: Scenario, S: ActuationSet, window, limits) -> dict:
     """What a passage depends on besides the controller's source (controller.disk_cache)."""
     c = scenario.control
-    data = {"system": asdict(scenario.system), "trajectory": asdict(scenario.trajectory),
+    motion = {k: v for k, v in asdict(scenario.trajectory).items() if k != "duration"}
+    data = {"system": asdict(scenario.system), "trajectory": motion,  # no duration: module text
             "set": S.name, "window": window, "limits": [float(x) for x in limits],
             "keys": [c.optimal_deviation, c.optimal_orientation_deviation, c.optimal_nodes,
                      c.optimal_deviation_weight]}  # fmt: skip

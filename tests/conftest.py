@@ -7,9 +7,11 @@ session, so the tests solve every passage themselves and leave the user's cache 
 pytest-xdist workers share the folder of the process that started them (they inherit its
 environment): a passage solved by one worker is a hit for the other, as in one process.
 
-The tests are run slowest first (:data:`SLOW_FIRST`, :func:`pytest_collection_modifyitems`):
-xdist hands out tests in collection order, so a long test started last would leave the other
-worker idle at the end.
+The tests are run slowest first (:data:`SLOW_FIRST`, :func:`pytest_collection_modifyitems`)
+and handed to the xdist workers one at a time (``--maxschedchunk 1``, :func:`pytest_configure`,
+unless given): xdist's default first chunk is a quarter of the suite per worker, which put
+every slow test on one worker (measured 502 against 275 CPU-s); one at a time, each long test
+goes to the worker that is free, and no long test starts last.
 """
 
 from __future__ import annotations
@@ -87,6 +89,11 @@ SLOW_FIRST = (
 )
 """Node-id prefixes of the tests of more than about 5 s of CPU each (measured with -n 2,
 docs/performance.md "The test suite"), slowest first; the rest keep their order after them."""
+
+
+def pytest_configure(config):
+    if config.pluginmanager.hasplugin("xdist") and config.getoption("maxschedchunk") is None:
+        config.option.maxschedchunk = 1
 
 
 def pytest_collection_modifyitems(config, items):

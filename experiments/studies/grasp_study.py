@@ -35,7 +35,7 @@ from controller.params import ControlParams, GraspParams, Scenario, SimParams, T
 from experiments.sim import gripper
 
 __all__ = ["ONSET_SLIP_M", "pull_onset", "spin_drift", "static_scenario", "static_creep",
-           "SETTINGS", "main"]
+           "strong_grasp_vs_weld", "SETTINGS", "main"]
 
 ONSET_SLIP_M = 2e-5
 """The slip that marks the onset in the pull tests, m: 100 times the creep of the whole ramp
@@ -209,3 +209,24 @@ def main(argv: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def strong_grasp_vs_weld(integrator: str = "RK4", grip_force: float = 2000.0) -> dict:
+    """The paper run with a very strong frictional grasp against the weld run at the same
+    0.1 ms step: the largest relative difference of the peak torques, of the peak path
+    deviation, the grasp's slip and least margin (docs/grasp.md)."""
+    from controller.scenario import load_scenario
+    from experiments.sim.simulate import run_mujoco
+
+    w = run_mujoco(load_scenario(overrides=["sim.timestep=0.0001",
+                                            "sim.solref=[0.0002, 1]"])).summary()
+    f = run_mujoco(load_scenario(overrides=['grasp.model="friction"',
+                                            f"grasp.grip_force_N={grip_force!r}",
+                                            f'sim.integrator="{integrator}"'])).summary()
+    return {
+        "torque_peak_rel_diff": max(abs(f["max_abs_torque_Nm"][j] / v - 1.0)
+                                    for j, v in w["max_abs_torque_Nm"].items()),
+        "path_peak_rel_diff": f["max_path_deviation_m"] / w["max_path_deviation_m"] - 1.0,
+        "max_slip_m": f["max_slip_m"],
+        "min_grasp_margin": f["min_grasp_margin"],
+    }

@@ -86,6 +86,10 @@ SLOW_FIRST = (
     "tests/test_environment_faults.py::test_real_tiny_and_read_only_file_systems",
     "tests/test_mujoco_runs.py::test_open_loop_analytic_torques",
     "tests/test_robustness.py",
+    "tests/test_grasp.py::test_strong_grasp_gives_the_weld_run",
+    "tests/test_grasp.py::test_slip_onset_of_a_rising_internal_load_is_the_capacity",
+    "tests/test_mechanism.py::test_commands_asc_and_run_take_a_mechanism",
+    "tests/test_mechanism.py::test_mujoco_runs_of_the_paper_pair_by_the_numerical_route",
 )
 """Node-id prefixes of the tests of more than about 5 s of CPU each (measured with -n 2,
 docs/performance.md "The test suite"), slowest first; the rest keep their order after them."""

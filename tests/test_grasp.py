@@ -118,6 +118,18 @@ def test_friction_model_defaults_and_the_weld_model_is_unchanged():
     assert "<weld" not in fr and 'contact="disable"' not in fr and fr.count("_pad_") == 8
 
 
+def test_a_scenario_built_in_python_keeps_its_sim_and_is_told_so():
+    """The friction model's [sim] comes from load_scenario; a Scenario built in Python with
+    the weld model's 0.25 ms cannot take the pads' 0.2 ms timeconst: one clear error."""
+    from controller.params import Scenario
+
+    with pytest.raises(ScenarioError, match="below 2 timesteps"):
+        to_xml(Scenario(grasp=GraspParams(model="friction")))
+    sc = Scenario(sim=SimParams(timestep=0.0001, solref=(0.0002, 1.0)),
+                  grasp=GraspParams(model="friction"))  # fmt: skip
+    assert to_xml(sc) == to_xml(load_scenario(overrides=[FRICTION]))
+
+
 def test_hand_with_fingers_keeps_the_model_mass_centre_and_inertia():
     sc = load_scenario(overrides=[FRICTION, "grasp.finger_mass_kg=0.02"])
     model = build_model(sc)

@@ -98,6 +98,13 @@ def hand_inertial(sc: Scenario) -> tuple[float, float, float]:
 
 def _check(sc: Scenario) -> None:
     g, b3 = sc.grasp, sc.plant_system.b3
+    if g.pad_solref[0] < 2 * sc.sim.timestep:  # a Scenario built in Python, not loaded
+        raise ScenarioError(
+            f"[grasp] pad_solref[0] = {g.pad_solref[0]:g} s is below 2 timesteps "
+            f"({2 * sc.sim.timestep:g} s), where MuJoCo would silently raise it (refsafe); "
+            "load the scenario (load_scenario gives the friction model its 0.1 ms [sim]) or "
+            "set sim.timestep"
+        )
     if not 0.0 < g.pad_separation_m < b3:
         raise ScenarioError(
             f"[grasp] pad_separation_m = {g.pad_separation_m:g} must lie in (0, b3 = {b3:g}) m: "

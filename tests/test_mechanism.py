@@ -253,7 +253,8 @@ def test_commands_asc_and_run_take_a_mechanism_and_the_others_refuse_it(tmp_path
     s = json.loads((out / "summary.json").read_text())
     assert s["completed"] is False and s["asc_crossings_s"][0] == pytest.approx(1.458, abs=0.02)
     head = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
-    assert head[:2] == ["t", "q_A1"] and "tau_A3" in head and head[-1] == "dev_task_m"
+    assert head[:2] == ["t", "q_A1"] and "tau_A3" in head
+    assert head[-2:] == ["dev_task_m", "closure_residual"] and s["max_closure_residual"] >= 0
     capsys.readouterr()
     for cmd in (["plan", str(scn), "--out", str(tmp_path / "p")],
                 ["compare", str(scn), "--out", str(tmp_path / "c")],
@@ -268,3 +269,31 @@ def test_commands_asc_and_run_take_a_mechanism_and_the_others_refuse_it(tmp_path
                  "--out", str(tmp_path / "far")]) == 2  # fmt: skip
     assert "the planned motion is not feasible" in capsys.readouterr().err
     assert not (tmp_path / "far").exists()
+
+
+def test_a_strangers_stumbles_motor_names_dof_and_the_start_guess(tmp_path):
+    """Found by a stranger writing a mechanism from docs/mechanisms.md: motors named unlike
+    their joints run; three motors on a two-degree-of-freedom chain and a missing start guess
+    get lines that say so."""
+    from experiments.mechanism.run import run_mechanism
+
+    text = (MJCF / "five_bar.xml").read_text()
+    renamed = tmp_path / "renamed.xml"
+    renamed.write_text(text.replace('<motor name="A1"', '<motor name="mA1"')
+                       .replace('<motor name="A2"', '<motor name="mA2"'))  # fmt: skip
+    r = run_mechanism(load_mechanism(renamed), Plan((0.06, 0.05), (0.02, 0.05), 0.05))
+    assert r.completed and r.tau.shape[1] == 2
+    three = tmp_path / "three.xml"
+    three.write_text(text.replace('<motor name="A2" joint="A2"/>',
+                                  '<motor name="A2" joint="A2"/><motor joint="B1"/>'))
+    with pytest.raises(ScenarioError, match="3 motors but the closed chain has 2 degrees"):
+        load_mechanism(three)
+    # without a keyframe the start guess is qpos0 (here all links straight: the rows that are
+    # zero there are kept); a start that fails names the guess
+    bare = tmp_path / "nohome.xml"
+    bare.write_text(text[:text.index("<keyframe>")] + "</mujoco>\n")
+    mech = load_mechanism(bare)
+    assert mech.home == pytest.approx(np.zeros(4), abs=0.0)
+    data = mujoco.MjData(mech.model)
+    with pytest.raises(KinematicsError, match='the start guess is the keyframe "home"'):
+        solve_ik(mech, data, np.array([0.9, 0.9]), mech.home, 0.0)

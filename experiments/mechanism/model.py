@@ -125,8 +125,9 @@ def load_mechanism(path: str | Path, task_site: str = TASK_SITE) -> Mechanism:
         raise ScenarioError(f"{path}: two motors on one joint ({motors})")
     if len(motors) not in (2, 3):
         raise ScenarioError(
-            f"{path}: {len(motors)} motors; the numerical route takes a chain of 2 or 3 "
-            "degrees of freedom with one motor each (task x, y or x, y, θ)"
+            f"{path}: {len(motors)} motor{'s' if len(motors) != 1 else ''}; the numerical "
+            "route takes a chain of 2 or 3 degrees of freedom with one motor each (task x, y "
+            "or x, y, θ)"
         )
     try:
         model.site(task_site)
@@ -141,15 +142,42 @@ def load_mechanism(path: str | Path, task_site: str = TASK_SITE) -> Mechanism:
             home = model.key_qpos[k].copy()
     mech = Mechanism(path, model, names, tuple(motors),
                      tuple(n for n in names if n not in motors), task_site, home)  # fmt: skip
-    from experiments.mechanism.route import constraint_rows
+    from experiments.mechanism.route import ROW_TOL, _equality_rows, constraint_rows
 
+    # the rows that are not a planar chain's zero rows: nonzero at the start guess or at one
+    # of three seeded poses near it (a start guess with straight links zeroes real rows too)
     data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    poses = [home] + [home + rng.normal(0.0, 0.3, model.nq) for _ in range(3)]
+    norms = None
+    for qk in poses:
+        data.qpos[:] = qk
+        eq = _equality_rows(model, data)
+        Jk = data.efc_J[: data.nefc * model.nv].reshape(data.nefc, model.nv)[eq]
+        nk = np.linalg.norm(Jk, axis=1)
+        norms = nk if norms is None else np.maximum(norms, nk)
+    mech._rows = np.flatnonzero(norms > ROW_TOL * max(float(norms.max(initial=0.0)), 1e-300))
     data.qpos[:] = home
     _, J = constraint_rows(mech, data)
     if J.shape[0] == 0:
         raise ScenarioError(
             f"{path}: the equality constraints do not close a chain (their rows of the "
             "constraint Jacobian are all zero at the start pose)"
+        )
+    # the chain's degrees of freedom: nv - the generic rank of Φ_q (the largest at the start
+    # pose and three seeded poses near it: the start guess may itself be a singular pose)
+    rank = 0
+    for qk in poses:
+        data.qpos[:] = qk
+        _, Jk = constraint_rows(mech, data)
+        sv = np.linalg.svd(Jk, compute_uv=False)
+        rank = max(rank, int(np.sum(sv > 1e-9 * sv[0])) if sv.size else 0)
+    dof = model.nv - rank
+    if dof != len(motors):
+        raise ScenarioError(
+            f"{path}: {len(motors)} motors but the closed chain has {dof} degree"
+            f"{'s' if dof != 1 else ''} of freedom (one motor per degree of "
+            "freedom: a redundant or an under-actuated chain is not taken yet)"
         )
     return mech
 

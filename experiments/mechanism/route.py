@@ -109,6 +109,9 @@ def solve_ik(mech, data: mujoco.MjData, target: np.ndarray, q0: np.ndarray,
         dq = np.linalg.lstsq(A, -F, rcond=None)[0]
         data.qpos[:] += dq
     when = "" if t is None else f" at t = {t:.4f} s"
+    if t == 0.0:  # the start guess: the keyframe "home", else qpos0
+        when += (' (the start guess is the keyframe "home", else qpos0: is it near an '
+                 "assembled pose at the plan's start?)")
     raise KinematicsError(
         f"{mech.path}: the closed chain cannot reach the planned task pose {np.round(target, 6)}"
         f"{when} (inverse kinematics did not converge: residual {np.max(np.abs(F)):.3g})"

@@ -19,7 +19,7 @@ import numpy as np
 
 from controller.errors import KinematicsError
 from experiments.mechanism.law import dynamics, evaluate
-from experiments.mechanism.route import Plan, asc_measure, solve_ik
+from experiments.mechanism.route import Plan, asc_measure, constraint_rows, solve_ik
 
 __all__ = ["MechanismRun", "run_mechanism"]
 
@@ -31,6 +31,9 @@ class MechanismRun:
     tau: np.ndarray
     F0: np.ndarray
     deviation: np.ndarray
+    closure: np.ndarray
+    """The largest closure residual |Φ| of MuJoCo's soft constraints at the sample, m (rad for
+    a weld's rotation rows)."""
     completed: bool
     error: str | None
     crossings: list[float] = field(default_factory=list)
@@ -60,11 +63,11 @@ def run_mechanism(mech, plan: Plan, method: str = "paper", F0_max: float = 5.0,
         q0, qd0 = start_state(mech, plan)
     except KinematicsError as exc:
         return MechanismRun(np.zeros(0), np.zeros((0, model.nq)), np.zeros((0, 0)),
-                            np.zeros(0), np.zeros(0), False, str(exc))  # fmt: skip
+                            np.zeros(0), np.zeros(0), np.zeros(0), False, str(exc))  # fmt: skip
     data.qpos[:], data.qvel[:] = q0, qd0
     mujoco.mj_forward(model, data)
     n = int(round(plan.duration / model.opt.timestep))
-    act = [model.actuator(j).id for j in mech.actuated]
+    act = np.arange(model.nu)  # mech.actuated is in actuator order (any motor names)
     rows: list[tuple] = []
     crossings: list[float] = []
     peak_tau = peak_F0 = peak_dev = 0.0
@@ -90,7 +93,9 @@ def run_mechanism(mech, plan: Plan, method: str = "paper", F0_max: float = 5.0,
         peak_F0 = max(peak_F0, abs(out.F0))
         peak_dev = max(peak_dev, dev)
         if k % record_every == 0:
-            rows.append((t, q, out.tau.copy(), out.F0, dev))
+            phi, _ = constraint_rows(mech, meas_data)  # (meas_data: the last step's state)
+            rows.append((t, q, out.tau.copy(), out.F0, dev,
+                         float(np.max(np.abs(phi))) if phi.size else 0.0))
         mujoco.mj_step(model, data)
         if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
             error = f"MuJoCo state is not finite at t = {data.time:.4f} s"
@@ -114,8 +119,9 @@ def run_mechanism(mech, plan: Plan, method: str = "paper", F0_max: float = 5.0,
     return MechanismRun(
         t, np.array([r[1] for r in rows]).reshape(len(rows), model.nq),
         np.array([r[2] for r in rows]).reshape(len(rows), len(act)),
-        np.array([r[3] for r in rows]), np.array([r[4] for r in rows]), error is None, error,
-        crossings, peak_tau, peak_F0, peak_dev,
+        np.array([r[3] for r in rows]), np.array([r[4] for r in rows]),
+        np.array([r[5] for r in rows]), error is None, error, crossings, peak_tau, peak_F0,
+        peak_dev,
     )
 
 
@@ -130,10 +136,10 @@ def write_run(run: MechanismRun, mech, scenario, out) -> None:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     head = ["t", *(f"q_{j}" for j in mech.joints), *(f"tau_{j}" for j in mech.actuated),
-            "F0", "dev_task_m"]  # fmt: skip
+            "F0", "dev_task_m", "closure_residual"]  # fmt: skip
     lines = [",".join(head)]
     for k in range(len(run.t)):
-        vals = [run.t[k], *run.q[k], *run.tau[k], run.F0[k], run.deviation[k]]
+        vals = [run.t[k], *run.q[k], *run.tau[k], run.F0[k], run.deviation[k], run.closure[k]]
         lines.append(",".join(repr(float(v)) for v in vals))
     atomic_write(out / "timeseries.csv", ("\n".join(lines) + "\n").encode())
     write_json(out / "summary.json", run_summary(run, mech, scenario))
@@ -152,6 +158,7 @@ def run_summary(run: MechanismRun, mech, scenario) -> dict:
         "max_abs_torque": run.max_abs_tau,
         "max_abs_F0": run.max_abs_F0,
         "max_task_deviation_m": run.max_deviation,
+        "max_closure_residual": float(run.closure.max()) if run.closure.size else None,
         "t_end_s": float(run.t[-1]) if len(run.t) else 0.0,
         "simulator": f"mujoco {mujoco.__version__}",
         "timestep_s": float(mech.model.opt.timestep),

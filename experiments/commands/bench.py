@@ -401,6 +401,40 @@ def grasp_speeds(repeat: int = 1, duration: float | None = None) -> dict[str, fl
     return out
 
 
+MECHANISM_SECONDS = 0.5
+"""Simulated seconds of the paper motion (from t = 2.5 s, through the ASC's approach) the
+numerical route's speed is measured on."""
+
+
+def mechanism_speeds(repeat: int = 1) -> dict[str, float]:
+    """The numerical route (experiments/mechanism: the law from MuJoCo's own functions in a
+    Python loop, docs/mechanisms.md) on the paper pair's MJCF against the analytic route's
+    compiled law (run_mujoco) on the same 0.5 s of the paper motion: closed-loop steps/s."""
+    import numpy as np
+
+    from controller.scenario import load_scenario
+    from experiments.mechanism.model import load_mechanism
+    from experiments.mechanism.route import Plan
+    from experiments.mechanism.run import run_mechanism
+    from experiments.sim.model import PAPER_MODEL_PATH
+
+    sc = load_scenario()
+    tr = sc.trajectory
+    start = tuple(np.asarray(tr.start) + 2.5 * np.asarray(tr.velocity))
+    mech = load_mechanism(PAPER_MODEL_PATH, task_site="P")
+    plan = Plan(start, tr.velocity, MECHANISM_SECONDS)
+    n = int(round(MECHANISM_SECONDS / mech.model.opt.timestep))
+    num = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        run_mechanism(mech, plan, "paper", 50.0)
+        num.append(n / (time.perf_counter() - t0))
+    ana_sc = load_scenario(overrides=[f"trajectory.duration={2.5 + MECHANISM_SECONDS!r}"])
+    ana = statistics.median(testbed_steps_per_s(ana_sc, ASCLaw(ana_sc)) for _ in range(repeat))
+    return {"numerical_steps_per_s": statistics.median(num), "analytic_steps_per_s": ana,
+            "ratio": statistics.median(num) / ana}  # fmt: skip
+
+
 def _stats(xs: list[float]) -> dict[str, float | None]:
     if not xs:
         return {"median": None, "min": None, "max": None}
@@ -483,6 +517,7 @@ def run_bench(
     methods = method_ratios(1 if repeat < 3 else 2, duration)
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
     grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
+    mechanism = mechanism_speeds(1)
     lf = [x["fraction"] for x in logs]
     e2e = [x["steps"] / x["run_wall_s"] / a_med for x in logs]
     report: dict[str, object] = {
@@ -509,6 +544,7 @@ def run_bench(
         "method_steps_per_s": methods,
         "controllers": controllers,
         "grasp": grasp,
+        "mechanism": mechanism,
         "end_to_end_ratio": statistics.median(e2e),
         "realtime_1khz_steps_per_s": khz,
         "realtime_1khz_ratio": khz / a_med,
@@ -594,6 +630,12 @@ def format_report(r: dict) -> str:
         f"step, {g['weld_sim_s_per_wall_s']:.2f} simulated s per s); friction "
         f"{g['friction_steps_per_s']:,.0f} steps/s at {1e3 * g['friction_timestep_s']:g} ms "
         f"({g['friction_ratio']:.3f}, {g['friction_sim_s_per_wall_s']:.2f} simulated s per s)"
+    )
+    mc = r["mechanism"]
+    lines.append(
+        f"numerical route (a mechanism from MJCF, the paper pair's file, Python loop): "
+        f"{mc['numerical_steps_per_s']:,.0f} steps/s against the analytic route's "
+        f"{mc['analytic_steps_per_s']:,.0f} ({mc['ratio']:.3f})"
     )
     lines.append(
         f"end to end (run with samples every 1 ms, result, run folder, recording) over bare: "

@@ -46,6 +46,7 @@ from controller.params import GraspParams, SystemParams
 
 __all__ = [
     "TABLE_KEYS",
+    "grasp_problem",
     "force_capacity",
     "moment_capacity",
     "used_fraction",
@@ -62,6 +63,20 @@ TABLE_KEYS: tuple[str, ...] = ("max_slip_m", "min_grasp_margin", "slip_onset_s",
 USED_MAX = 1000.0
 """The largest used fraction returned (margin -999): a gripper without normal force needs an
 unbounded fraction (the per-step judge reports no margin for such a state)."""
+
+
+def grasp_problem(grasp: GraspParams, b3: float, timestep: float) -> str | None:
+    """What makes a frictional grasp unbuildable, in words, or None: the pads must sit on the
+    hand (0 < s < b3: at b3/2 ± s/2 from the wrist), and the pads' solref timeconst must be at
+    least 2 timesteps (below it MuJoCo raises it silently, refsafe). One rule for the scenario
+    loader and the MJCF generator (experiments/sim/gripper.py)."""
+    if not 0.0 < grasp.pad_separation_m < b3:
+        return (f"[grasp] pad_separation_m = {grasp.pad_separation_m:g} must lie in (0, b3 = "
+                f"{b3:g}) m (the pads sit at b3/2 ± s/2 from the wrist, on the hand)")
+    if grasp.pad_solref[0] < 2 * timestep:
+        return (f"[grasp] pad_solref[0] = {grasp.pad_solref[0]:g} s is below 2 timesteps "
+                f"({2 * timestep:g} s), where MuJoCo would silently raise it (refsafe)")
+    return None
 
 
 def force_capacity(grip_force: float, mu: float) -> float:

@@ -615,19 +615,12 @@ def _resolve_grasp(scn: Scenario, source: str, given) -> Scenario:
         return scn
     sim_given = [k for (sec, k) in given if sec == "sim"]
     scn = replace(scn, sim=friction_sim(scn.sim, sim_given))
-    b3 = scn.plant_system.b3
-    if not g.pad_separation_m < b3:
-        raise ScenarioError(
-            f"{_sources(source, given, 'grasp.pad_separation_m')}: [grasp] "
-            f"pad_separation_m = {g.pad_separation_m:g} must be below b3 = {b3:g} m (the pads "
-            "sit at b3/2 ± s/2 from the wrist, on the hand)"
-        )
-    if g.pad_solref[0] < 2 * scn.sim.timestep:
-        raise ScenarioError(
-            f"{_sources(source, given, 'grasp.pad_solref')}: [grasp] pad_solref[0] = "
-            f"{g.pad_solref[0]:g} s is below 2 timesteps ({2 * scn.sim.timestep:g} s), where "
-            "MuJoCo would silently raise it to 2 timesteps (refsafe)"
-        )
+    from controller.grasp import grasp_problem
+
+    problem = grasp_problem(g, scn.plant_system.b3, scn.sim.timestep)
+    if problem is not None:
+        keys = ("grasp.pad_separation_m", "grasp.pad_solref", "sim.timestep")
+        raise ScenarioError(f"{_sources(source, given, *keys)}: {problem}")
     return scn
 
 

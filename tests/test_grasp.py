@@ -100,7 +100,7 @@ def test_grasp_rule_for_F0_and_its_errors():
     with pytest.raises(ScenarioError, match="does not carry the object's weight"):
         load_scenario(overrides=[FRICTION, "grasp.grip_force_N=0.1", "grasp.friction=0.1",
                                  'control.F0_max="grasp"'])  # fmt: skip
-    with pytest.raises(ScenarioError, match="pad_separation_m = 0.3 must be below b3"):
+    with pytest.raises(ScenarioError, match=r"pad_separation_m = 0.3 must lie in \(0, b3 = 0.2\)"):
         load_scenario(overrides=[FRICTION, "grasp.pad_separation_m=0.3"])
     with pytest.raises(ScenarioError, match="must be one of weld, friction"):
         load_scenario(overrides=['grasp.model="glue"'])

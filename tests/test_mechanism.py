@@ -37,6 +37,15 @@ def test_paper_pair_through_the_numerical_route_has_the_analytic_asc_times():
         np.testing.assert_allclose(num, ref, rtol=0, atol=1e-9)
 
 
+def _roots(g, duration: float) -> list[float]:
+    """The sign changes of a closed-form singularity function g(t) on [0, duration], each
+    refined by brentq to 1e-14 s (the reference crossing times)."""
+    ts = np.linspace(0.0, duration, 401)
+    vals = np.array([g(t) for t in ts])
+    return [brentq(g, ts[k], ts[k + 1], xtol=1e-14)
+            for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)]  # fmt: skip
+
+
 # the five-bar of mjcf/five_bar.xml, independently: each leg's closed-form inverse kinematics
 D, L1, L2 = 0.2, 0.15, 0.2
 
@@ -61,13 +70,7 @@ def test_five_bar_singularity_crossing_matches_its_closed_form(start, velocity):
     assert mech.actuated == ("A1", "A2") and mech.passive == ("B1", "B2")
     plan = Plan(start, velocity, 2.0)
 
-    def g(t):
-        return _collinear(np.asarray(start) + np.asarray(velocity) * t)
-
-    ts = np.linspace(0.0, 2.0, 401)
-    vals = np.array([g(t) for t in ts])
-    ref = [brentq(g, ts[k], ts[k + 1], xtol=1e-14)
-           for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)]  # fmt: skip
+    ref = _roots(lambda t: _collinear(np.asarray(start) + np.asarray(velocity) * t), 2.0)
     assert len(ref) == 1
     np.testing.assert_allclose(crossings(mech, plan, dt=0.01), ref, rtol=0, atol=1e-9)
 
@@ -153,13 +156,7 @@ def test_three_rrr_singularity_crossing_matches_its_closed_form(velocity):
     assert mech.actuated == ("A1", "A2", "A3") and mech.passive == ("B1", "C1", "B2", "B3")
     start = (0.2, 0.13, 0.0)
 
-    def g(t):
-        return _concurrency(np.asarray(start) + np.asarray(velocity) * t)
-
-    ts = np.linspace(0.0, 2.0, 401)
-    vals = np.array([g(t) for t in ts])
-    ref = [brentq(g, ts[k], ts[k + 1], xtol=1e-14)
-           for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)]  # fmt: skip
+    ref = _roots(lambda t: _concurrency(np.asarray(start) + np.asarray(velocity) * t), 2.0)
     assert len(ref) == 1
     np.testing.assert_allclose(crossings(mech, Plan(start, velocity, 2.0), dt=0.01), ref,
                                rtol=0, atol=1e-9)  # fmt: skip

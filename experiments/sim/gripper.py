@@ -28,7 +28,7 @@ import numpy as np
 
 from controller.compiled.fast import AVAILABLE, _jit
 from controller.errors import ScenarioError
-from controller.grasp import used_fraction
+from controller.grasp import grasp_problem, used_fraction
 from controller.params import Scenario
 
 __all__ = [
@@ -97,19 +97,11 @@ def hand_inertial(sc: Scenario) -> tuple[float, float, float]:
 
 
 def _check(sc: Scenario) -> None:
-    g, b3 = sc.grasp, sc.plant_system.b3
-    if g.pad_solref[0] < 2 * sc.sim.timestep:  # a Scenario built in Python, not loaded
-        raise ScenarioError(
-            f"[grasp] pad_solref[0] = {g.pad_solref[0]:g} s is below 2 timesteps "
-            f"({2 * sc.sim.timestep:g} s), where MuJoCo would silently raise it (refsafe); "
-            "load the scenario (load_scenario gives the friction model its 0.1 ms [sim]) or "
-            "set sim.timestep"
-        )
-    if not 0.0 < g.pad_separation_m < b3:
-        raise ScenarioError(
-            f"[grasp] pad_separation_m = {g.pad_separation_m:g} must lie in (0, b3 = {b3:g}) m: "
-            "the pads sit at b3/2 ± s/2 from the wrist, on the hand"
-        )
+    """controller.grasp.grasp_problem of the scenario, as a ScenarioError (a Scenario built in
+    Python, not loaded: load_scenario gives the friction model its 0.1 ms [sim])."""
+    problem = grasp_problem(sc.grasp, sc.plant_system.b3, sc.sim.timestep)
+    if problem is not None:
+        raise ScenarioError(f"{problem}; load the scenario or set sim.timestep")
 
 
 def gripper_xml(side: str, sc: Scenario) -> str:

@@ -12,6 +12,7 @@ Two independent tests of an ASC of a non-redundant set S:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -23,7 +24,7 @@ from controller.params import SystemParams
 
 __all__ = [
     "asc_measure", "asc_sine", "collinearity", "smallest_singular_value", "crossing_times",
-    "all_crossings", "reachable", "workspace_sine",
+    "all_crossings", "planned_crossings", "reachable", "workspace_sine",
 ]
 
 
@@ -137,6 +138,26 @@ def all_crossings(
             t, m, refine=lambda tt, S=S: float(asc_measure(sys, S, q_of_t(np.array([tt])))[0])
         )
     return out
+
+
+def planned_crossings(
+    system: SystemParams, trajectory, dt: float, sets: tuple[ActuationSet, ...] = NONREDUNDANT_SETS
+) -> dict[str, list[float]]:
+    """ASC crossing times of each set on the planned motion (controller.trajectory), sampled
+    every dt s and refined by bisection (:func:`all_crossings`). Computed once per process for
+    each (system, trajectory, dt, sets): a study's runs on random plants share the plan."""
+    found = _planned_crossings(system, trajectory, float(dt), tuple(S.joints for S in sets))
+    return {name: list(ts) for name, ts in found}
+
+
+@functools.lru_cache(maxsize=64)
+def _planned_crossings(system, trajectory, dt: float, sets: tuple[tuple[str, ...], ...]):
+    from controller.trajectory import PlannedMotion
+
+    plan = PlannedMotion(system, trajectory)
+    found = all_crossings(system, plan.times(dt), lambda tt: plan.joints(tt)[0],
+                          tuple(ActuationSet(j) for j in sets))  # fmt: skip
+    return tuple((name, tuple(ts)) for name, ts in found.items())
 
 
 def reachable(sys: SystemParams, pose: npt.ArrayLike) -> np.ndarray:

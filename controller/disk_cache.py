@@ -15,16 +15,24 @@ A missing, unreadable or corrupt entry is a miss; an unwritable folder only cost
 computation next time (:func:`store` never raises OSError). Entries are written to a
 temporary file and renamed, so concurrent runs never read half a file.
 
+:func:`memo` keeps values derived from an entry (or from any inputs) in the process, keyed the
+same way: a study's thousands of runs of one law on random plants build the law's tables once
+per process (the plant is not in the law's inputs).
+
 (numba's cache of the compiled kernels is a different thing: controller/compiled/cache.py.)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
 import os
+import threading
 import zipfile
+from collections import OrderedDict
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -32,7 +40,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["PACKAGE_ROOT", "cache_root", "source_digest", "package_version", "key", "path",
-           "load", "store"]  # fmt: skip
+           "load", "store", "memo"]  # fmt: skip
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 """The folder that holds controller/."""
@@ -63,8 +71,10 @@ def source_digest(root: Path = PACKAGE_ROOT) -> str:
     return _digest(str(Path(root).resolve()))
 
 
+@functools.cache
 def package_version() -> str:
-    """The installed asc-testbed version ("unknown" if the package is not installed)."""
+    """The installed asc-testbed version ("unknown" if the package is not installed; read
+    once per process)."""
     try:
         return metadata.version("asc-testbed")
     except metadata.PackageNotFoundError:
@@ -105,3 +115,43 @@ def store(kind: str, inputs: dict[str, Any], arrays: dict[str, Any]) -> Path | N
     except OSError:
         return None
     return p
+
+
+_MEMO: OrderedDict[str, Any] = OrderedDict()
+_MEMO_LOCK = threading.Lock()
+MEMO_SIZE = 64
+"""Entries :func:`memo` keeps (the least recently used beyond it are dropped)."""
+
+
+def _read_only(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        value.setflags(write=False)
+    elif isinstance(value, tuple | list):
+        for v in value:
+            _read_only(v)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _read_only(v)
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            _read_only(getattr(value, f.name))
+    return value
+
+
+def memo(kind: str, inputs: dict[str, Any], compute: Callable[[], Any]) -> Any:
+    """compute(), once per process for each (kind, inputs) and cache folder (:func:`key`,
+    :func:`cache_root`: what compute loads from the disk cache is of that folder); later calls
+    return the same value, its arrays made read-only so that no caller can change another's.
+    Two threads asking at once may both compute (the value is a pure function of the inputs,
+    so either is kept)."""
+    k = key(kind, {"inputs": inputs, "cache": str(cache_root())})
+    with _MEMO_LOCK:
+        if k in _MEMO:
+            _MEMO.move_to_end(k)
+            return _MEMO[k]
+    value = _read_only(compute())
+    with _MEMO_LOCK:
+        _MEMO[k] = value
+        while len(_MEMO) > MEMO_SIZE:
+            _MEMO.popitem(last=False)
+    return value

@@ -487,13 +487,22 @@ def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple
     """Neighbourhoods where |F0| (eq. 57; for another 3-joint set its internal force f of
     eq. 57', controller/internal_force.py) on the planned motion exceeds F0*, in s.
 
-    Sampled on the simulation grid, each edge refined by bisection to 1e-9 s.
+    Sampled on the simulation grid, each edge refined by bisection to 1e-9 s. Computed once
+    per process for each (system, motion, set, F0*, dt): the plant is not in it.
     """
-    F0_max = scenario.control.F0_max
     dt = scenario.sim.plan_timestep if dt is None else dt
-    T = scenario.trajectory.duration
+    return list(_threshold_windows(scenario.system, scenario.trajectory,
+                                   tuple(scenario.control.actuated),
+                                   float(scenario.control.F0_max), float(dt)))  # fmt: skip
+
+
+@functools.lru_cache(maxsize=256)
+def _threshold_windows(system, trajectory, joints: tuple[str, ...], F0_max: float,
+                       dt: float) -> tuple[tuple[float, float], ...]:  # fmt: skip
+    scenario = Scenario(system=system, trajectory=trajectory)
+    T = trajectory.duration
     t = np.arange(int(round(T / dt)) + 1) * dt
-    S = ActuationSet(tuple(scenario.control.actuated))
+    S = ActuationSet(joints)
     if S == PAPER_SET:
         force = planned_F0
     else:
@@ -528,4 +537,4 @@ def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple
         t1 = t[-1] if j == n - 1 else edge(t[j], t[j + 1], False)
         out.append((float(t0), float(t1)))
         i = j + 1
-    return out
+    return tuple(out)

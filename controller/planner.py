@@ -13,12 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.asc import all_crossings
 from controller.errors import TestbedError
 from controller.law import ASCLaw, LawOutput
 from controller.params import Scenario
 from controller.result import RunResult
-from controller.trajectory import PlannedMotion
 from controller.verdict import CALL_SIZE, Monitor, call_peaks, uncovered_error, update_call_peaks
 
 __all__ = ["simulate", "planned_asc_times", "active_asc_times"]
@@ -27,12 +25,11 @@ __all__ = ["simulate", "planned_asc_times", "active_asc_times"]
 def planned_asc_times(scenario: Scenario, sets=None) -> dict[str, list[float]]:
     """ASC crossing times of the actuation sets (default: all 20) on the planned motion, s."""
     from controller.actuation import NONREDUNDANT_SETS
+    from controller.asc import planned_crossings
 
-    plan = PlannedMotion(scenario.system, scenario.trajectory)
-    t = plan.times(min(scenario.sim.plan_timestep, 0.01))
-    return all_crossings(
-        scenario.system, t, lambda tt: plan.joints(tt)[0], sets or NONREDUNDANT_SETS
-    )
+    return planned_crossings(scenario.system, scenario.trajectory,
+                             min(scenario.sim.plan_timestep, 0.01),
+                             tuple(sets or NONREDUNDANT_SETS))  # fmt: skip
 
 
 def active_asc_times(scenario: Scenario, law: ASCLaw) -> list[float]:

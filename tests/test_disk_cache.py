@@ -150,3 +150,52 @@ def test_lqr_gains_go_through_the_same_cache(cache_dir, monkeypatch):
     assert lqr._load({**inputs, "grid": inputs["grid"] * 2}, n) is None
     monkeypatch.setattr(disk_cache, "source_digest", lambda root=None: "f" * 64)
     assert lqr._load(inputs, n) is None  # an edited controller: a miss
+
+
+def test_memo_computes_once_per_inputs_and_cache_folder_read_only(cache_dir, monkeypatch,
+                                                                 tmp_path):  # fmt: skip
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return {"a": np.arange(3.0)}, (np.ones(2), [np.zeros(1)])
+
+    first = disk_cache.memo("t", {"i": 1}, compute)
+    assert disk_cache.memo("t", {"i": 1}, compute) is first and calls == [1]
+    disk_cache.memo("t", {"i": 2}, compute)
+    assert calls == [1, 1]  # other inputs: computed
+    for arr in (first[0]["a"], first[1][0], first[1][1][0]):
+        assert not arr.flags.writeable
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+    monkeypatch.setenv("ASC_TESTBED_CACHE", str(tmp_path / "other"))
+    disk_cache.memo("t", {"i": 1}, compute)
+    assert calls == [1, 1, 1]  # another cache folder: what compute loads may differ
+
+
+def test_a_study_builds_the_optimal_and_lqr_tables_once_per_law():
+    """Two laws of one scenario on different plants share the passages' tables (one
+    reference_forces evaluation); the tables equal a fresh evaluation; another grid builds
+    its own. (The session's cache: the default passage is solved by other tests too.)"""
+    from controller.methods import lqr, make_law
+
+    s = _scenario()
+    a = make_law(s)
+    b = make_law(replace(s, plant=replace(s.plant, m3=0.66)))
+    assert a._tables and b._tables[0] is a._tables[0] and b.passages[0] is a.passages[0]
+    for (ts, f, mu), p in zip(a._tables, a.passages, strict=True):
+        f2, s2 = optimal.reference_forces(s, a.S, p, np.linspace(p.t0, p.t1, a.GRID + 1))
+        np.testing.assert_array_equal(f, f2)
+        assert mu == optimal.MU_FRACTION * float(np.abs(s2).max())
+    class Coarse(optimal.OptimalLaw):
+        GRID = 500
+
+    c = Coarse(s)  # another grid: its own tables (the same passage, from the disk)
+    assert len(c._tables[0][0]) == 501 and c._tables[0] is not a._tables[0]
+    np.testing.assert_array_equal(c.passages[0].X, a.passages[0].X)
+    ls = load_scenario(overrides=["control.method=lqr", 'control.lqr_reference="consistent"',
+                                  "trajectory.duration=1.0"])  # fmt: skip
+    la, lb = lqr.LqrLaw(ls), lqr.LqrLaw(replace(ls, plant=replace(ls.plant, m1=0.55)))
+    assert lb.K is la.K and lb.x_ref is la.x_ref and not la.K.flags.writeable
+    q, dq, _ = la.plan.joints(la.t_grid)  # x* is the reference's own state
+    np.testing.assert_array_equal(la.x_ref, np.concatenate([q[:, 3:6], dq[:, 3:6]], axis=1))

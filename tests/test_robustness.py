@@ -103,6 +103,36 @@ def test_study_files_aggregate_the_runs_and_resume_byte_identical(tmp_path):
     assert res2.ran == [lost] and _files(out) == before
 
 
+def test_no_timeseries_leaves_out_only_the_samples_and_resumes(tmp_path, capsys):
+    """--no-timeseries (a large study: 7.8 MB a 10 s run): the run folders have no
+    timeseries.csv, every other file (summaries, tables) is byte for byte the study's with
+    them; such a folder is complete for a study without samples and redone for one with."""
+    body = STUDY.replace("samples = 2", "samples = 1").replace('[0, 1000]', '[1000]')
+    f = tmp_path / "r.toml"
+    f.write_text(body)
+    study = load_robustness(f)
+    full, bare = tmp_path / "full", tmp_path / "bare"
+    run_robustness(study, full, workers=1, progress=False, figures=False, record=False)
+    assert main(["robustness", str(f), "--out", str(bare), "--no-record", "--no-figures",
+                 "--no-timeseries", "--workers", "1", "-q"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert not list(bare.rglob("timeseries.csv")) and len(list(full.rglob("timeseries.csv"))) == 4
+    with_ts = {k: v for k, v in _files(full).items() if not k.endswith("timeseries.csv")}
+    assert _files(bare) == with_ts
+    res = run_robustness(study, bare, workers=1, progress=False, figures=False, record=False,
+                         timeseries=False)  # fmt: skip
+    assert res.ran == []  # complete without samples
+    res = run_robustness(study, bare, workers=1, progress=False, figures=False, record=False)
+    assert len(res.ran) == 4 and _files(bare) == _files(full)  # asked with samples: redone
+
+
+def test_sweep_without_timeseries_needs_no_figures_and_no_record(tmp_path, capsys):
+    assert main(["sweep", "--out", str(tmp_path / "s"), "--no-timeseries"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--no-figures and --no-record" in err[0], err
+    assert not (tmp_path / "s").exists()
+
+
 @pytest.mark.parametrize(
     ("body", "message"),
     [

@@ -166,26 +166,35 @@ class LqrLaw(ASCLaw):
         T = scenario.trajectory.duration
         n = int(round(T / GRID_S)) + 1
         self.t_grid = np.linspace(0.0, T, n)
-        q, dq, _ = self.plan.joints(self.t_grid)
-        self.x_ref = np.concatenate([q[:, 3:6], dq[:, 3:6]], axis=1)
         qt, qv, r = c.lqr_weights
         self.Q = np.diag([qt] * 3 + [qv] * 3)
         self.Rw = r * np.eye(3)
-        inputs = _cache_inputs(scenario, self.S)
-        cached = _load(inputs, n)
-        if cached is not None:
-            self.tau_ref, self.K = cached
-        else:
-            self.tau_ref = np.array([self._reference_torque(float(t), self.x_ref[i])
-                                     for i, t in enumerate(self.t_grid)])  # fmt: skip
-            A, B = linearise(self.sys, self.S, self.sigma_L, self.x_ref, self.tau_ref)
-            self.K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
-            disk_cache.store("lqr", inputs, {"tau_ref": self.tau_ref, "K": self.K})
+        # x*, τ*, K: once per process (disk_cache.memo; the plant is not in the inputs), from
+        # the disk cache or solved and stored
+        self.x_ref, self.tau_ref, self.K = disk_cache.memo(
+            "lqr-law", {**_cache_inputs(scenario, self.S), "class": type(self).__qualname__},
+            self._tables)
         self.asc_verdict = False
         from controller.compiled import fast
 
         fl = fast.FastLaw(self)  # the compiled law (controller/compiled/lqr.py)
         self._fast = fl if fl.supported else None
+
+    def _tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x*, τ*, K) on t_grid: x* = (θR, θ̇R) of the reference, τ* and K from the disk cache
+        (:func:`_load`) or by :func:`linearise` and :func:`riccati_gains` (then stored)."""
+        q, dq, _ = self.plan.joints(self.t_grid)
+        x_ref = np.concatenate([q[:, 3:6], dq[:, 3:6]], axis=1)
+        inputs = _cache_inputs(self.scenario, self.S)
+        cached = _load(inputs, len(self.t_grid))
+        if cached is not None:
+            return (x_ref, *cached)
+        tau_ref = np.array([self._reference_torque(float(t), x_ref[i])
+                            for i, t in enumerate(self.t_grid)])  # fmt: skip
+        A, B = linearise(self.sys, self.S, self.sigma_L, x_ref, tau_ref)
+        K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
+        disk_cache.store("lqr", inputs, {"tau_ref": tau_ref, "K": K})
+        return x_ref, tau_ref, K
 
     def _default_windows(self) -> list[tuple[float, float]]:
         return []

@@ -149,13 +149,12 @@ _ARRAYS = ("t", "X", "A", "U", "Um")
 def passage_windows(scenario: Scenario, S: ActuationSet) -> list[tuple[float, float, float]]:
     """(t0, t1, t_c) around each ASC crossing of S on the plan, half-width W shrunk to fit the
     motion and half the gap to the neighbouring crossings."""
-    from controller.asc import all_crossings
+    from controller.asc import planned_crossings
 
     T = scenario.trajectory.duration
     W = float(scenario.control.optimal_half_width)
-    plan = PlannedMotion(scenario.system, scenario.trajectory)  # planner.planned_asc_times,
-    t_grid = plan.times(min(scenario.sim.plan_timestep, 0.01))  # without importing the planner
-    tc = all_crossings(scenario.system, t_grid, lambda tt: plan.joints(tt)[0], (S,))[S.name]
+    tc = planned_crossings(scenario.system, scenario.trajectory,  # planner.planned_asc_times'
+                           min(scenario.sim.plan_timestep, 0.01), (S,))[S.name]  # grid
     out = []
     for k, t in enumerate(tc):
         w = min(W, t, T - t)
@@ -439,6 +438,29 @@ def reference_forces(scenario: Scenario, S: ActuationSet, p: Passage,
     return f, s
 
 
+def law_tables(scenario: Scenario, S: ActuationSet, grid: int):
+    """(passages, tables) of the law: every window's passage (:func:`passages`) and its
+    (ts, f*(ts), μ) on grid + 1 points (:func:`reference_forces`), read-only, built once per
+    process for each passage's inputs (controller.disk_cache.memo: the runs of a study on
+    random plants share them; the plant is not in a passage's inputs)."""
+    from controller.realtime.clock import motor_limits
+
+    lim = motor_limits(scenario, S.joints)[:3]
+    inputs = {"passages": [_cache_inputs(scenario, S, w, lim)
+                           for w in passage_windows(scenario, S)], "grid": int(grid)}  # fmt: skip
+
+    def compute():
+        found = tuple(passages(scenario, S))
+        tables = []
+        for p in found:
+            ts = np.linspace(p.t0, p.t1, grid + 1)
+            f, s = reference_forces(scenario, S, p, ts)
+            tables.append((ts, f, MU_FRACTION * float(np.abs(s).max())))
+        return found, tuple(tables)
+
+    return disk_cache.memo("optimal-law", inputs, compute)
+
+
 class OptimalLaw(ASCLaw):
     r"""Computed torque plus PD on the optimised reference; in the windows F0 (f) is the
     damped solution of  min (s f − H)² + μ² (f − f*(t))²,
@@ -457,15 +479,12 @@ class OptimalLaw(ASCLaw):
         super().__init__(scenario)
         if self.S.redundant:
             raise ScenarioError(f"method 'optimal' needs a 3-joint set, got {self.S.name}")
-        self.passages = passages(scenario, self.S)
+        found, tables = law_tables(scenario, self.S, self.GRID)
+        self.passages = list(found)
         self.windows = [(p.t0, p.t1) for p in self.passages]
         self.plan = OptimalReference(self.plan, self.passages, self.sigma_L)
         self.guarded = bool(self.passages)
-        self._tables = []
-        for p in self.passages:
-            ts = np.linspace(p.t0, p.t1, self.GRID + 1)
-            f, s = reference_forces(scenario, self.S, p, ts)
-            self._tables.append((ts, f, MU_FRACTION * float(np.abs(s).max())))
+        self._tables = list(tables)
         peaks = [float(np.abs(f).max()) for _, f, _ in self._tables]
         self.F0_bound = GUARD_FACTOR * max(peaks) if peaks else self.F0_bound
         self.info = [{**p.info(), "planned_max_abs_F0_N": pk, "guard_F0_N": GUARD_FACTOR * pk,

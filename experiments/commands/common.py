@@ -17,7 +17,8 @@ from experiments.commands.sweep_spec import MAX_RUNS, check_max_runs  # (re-expo
 
 __all__ = [
     "add_scenario_args", "scenario_from_args", "add_exec_args", "check_workers",
-    "add_record_args", "add_video_args", "prepare_video", "early_video_backend", "MAX_RUNS",
+    "add_record_args", "add_timeseries_args", "add_video_args", "prepare_video",
+    "early_video_backend", "MAX_RUNS",
     "check_max_runs",
 ]
 
@@ -101,6 +102,15 @@ def add_exec_args(p: argparse.ArgumentParser, max_runs: bool = True) -> None:
 def add_record_args(p: argparse.ArgumentParser) -> None:
     """--no-record: skip the rerun recording that every run folder gets by default."""
     p.add_argument("--no-record", action="store_true", help="no rerun recording (recording.rrd)")
+
+
+def add_timeseries_args(p: argparse.ArgumentParser) -> None:
+    """--no-timeseries: a study's run folders without timeseries.csv (a 10 s run's is
+    7.8 MB: 78 GB for 10,000 runs); summaries, tables and verdicts are unchanged."""
+    p.add_argument("--no-timeseries", action="store_true",
+                   help="no timeseries.csv in the run folders (a large study: 7.8 MB a "
+                        "10 s run); summaries and verdicts are computed from every step "
+                        "either way")  # fmt: skip
 
 
 def add_video_args(p: argparse.ArgumentParser) -> None:

@@ -389,6 +389,7 @@ def run_robustness(
     study: RobustnessSpec, out: Path, *, workers: int | None = None,
     scheduler: str | None = None, force: bool = False, record: bool = True,
     figures: bool = True, progress: bool = True, retry_failed: bool = False,
+    timeseries: bool = True,
 ) -> RobustnessOutcome:  # fmt: skip
     """Run the study into out (resumable); write runs.csv, robustness.csv, robustness.png."""
     from experiments.commands.study import execute, study_folder
@@ -400,7 +401,7 @@ def run_robustness(
     with study_folder(out, root):
         ex = execute(runnable, root, workers=workers, scheduler=scheduler, force=force,
                      record=record, progress=progress, desc="robustness",
-                     retry_failed=retry_failed)  # fmt: skip
+                     retry_failed=retry_failed, timeseries=timeseries)  # fmt: skip
         by_name = {r["name"]: r for r in ex.results}
         rows = []
         for spec in study.runs:
@@ -494,7 +495,7 @@ def format_table(summary: list[dict], grid_keys, dev_key: str = "max_path_deviat
 
 def add_robustness_parser(sub) -> None:
     """Register ``robustness``."""
-    from experiments.commands.common import add_exec_args, add_record_args
+    from experiments.commands.common import add_exec_args, add_record_args, add_timeseries_args
 
     p = sub.add_parser(
         "robustness", help="every ASC method against random plants, clocks and motors",
@@ -508,6 +509,7 @@ def add_robustness_parser(sub) -> None:
     add_exec_args(p)
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     add_record_args(p)
+    add_timeseries_args(p)
     p.add_argument("--no-figures", action="store_true", help="no PNG figure")
     p.set_defaults(func=cmd_robustness)
 
@@ -527,7 +529,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     res = run_robustness(study, Path(args.out), workers=args.workers, scheduler=args.scheduler,
                          force=args.force, record=not args.no_record,
                          figures=not args.no_figures, progress=not args.quiet,
-                         retry_failed=args.retry_failed)  # fmt: skip
+                         retry_failed=args.retry_failed,
+                         timeseries=not args.no_timeseries)  # fmt: skip
     print(format_table(res.summary, study.grid_keys, study.deviation_key))
     for m, why in study.skipped.items():
         print(f"  {m}: left out: {why}")

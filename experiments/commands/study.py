@@ -35,7 +35,7 @@ from collections.abc import Callable, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from controller.errors import TestbedError
 from controller.scenario import scenario_to_toml
@@ -44,7 +44,7 @@ from experiments.output.progress import Progress
 
 __all__ = [
     "RECORDING", "LOCK", "run_one", "is_complete", "study_folder", "execute", "Execution",
-    "check_scheduler", "EXECUTORS", "set_default_executor", "threads_apply",
+    "check_scheduler", "EXECUTORS", "set_default_executor", "threads_apply", "Outputs",
 ]
 
 RECORDING = "recording.rrd"
@@ -57,6 +57,24 @@ _OUTPUT_LOCK = threading.Lock()
 from two threads at once)."""
 
 
+class Outputs(NamedTuple):
+    """The files each run folder of a study gets beside summary.json, scenario.toml and
+    provenance.json (the commands' --no-record, --video, --no-timeseries)."""
+
+    record: bool = True
+    """recording.rrd, the run's rerun recording."""
+    video: bool = False
+    """video.mp4, MuJoCo's frames."""
+    timeseries: bool = True
+    """timeseries.csv, the recorded samples (7.8 MB for a 10 s run at the default
+    recording rate: a 10,000-run study's would be 78 GB; a study's tables and robustness
+    figure are made from the summaries alone)."""
+
+
+ALL_OUTPUTS = Outputs()
+"""Every file but the video (the default of :func:`run_one`)."""
+
+
 def set_default_executor(name: str) -> None:
     """The executor of :func:`execute` calls that name none (the commands' ``--executor``)."""
     global _default_executor
@@ -65,8 +83,9 @@ def set_default_executor(name: str) -> None:
     _default_executor = name
 
 
-def is_complete(spec: RunSpec, folder: Path, record: bool) -> bool:
-    """True if folder holds a finished run of exactly this scenario."""
+def is_complete(spec: RunSpec, folder: Path, outputs: Outputs = ALL_OUTPUTS) -> bool:
+    """True if folder holds a finished run of exactly this scenario with the files outputs
+    asks for (a folder with more is complete too)."""
     folder = Path(folder)
     try:
         if not (folder / "summary.json").is_file():
@@ -75,7 +94,9 @@ def is_complete(spec: RunSpec, folder: Path, record: bool) -> bool:
             return False
     except OSError:
         return False
-    return not record or (folder / RECORDING).is_file()
+    if outputs.timeseries and not (folder / "timeseries.csv").is_file():
+        return False
+    return not outputs.record or (folder / RECORDING).is_file()
 
 
 def _check_controller_unchanged(spec: RunSpec, folder: Path) -> None:
@@ -102,7 +123,7 @@ def _check_controller_unchanged(spec: RunSpec, folder: Path) -> None:
         )
 
 
-def run_one(spec: RunSpec, root: str, record: bool = True, video: bool = False) -> dict[str, Any]:
+def run_one(spec: RunSpec, root: str, outputs: Outputs = ALL_OUTPUTS) -> dict[str, Any]:
     """Run one member of a study in MuJoCo and write its folder atomically.
 
     Returns ``{"name", "summary", "error"}``: the run's summary (completed or not), or None
@@ -120,13 +141,14 @@ def run_one(spec: RunSpec, root: str, record: bool = True, video: bool = False) 
         if spec.scenario.system.mjcf is not None:  # a mechanism (experiments/output/mechanism.py)
             from experiments.output.mechanism import write_study_member
 
-            write_study_member(spec, tmp, record=record, video=video)  # (never on threads)
+            write_study_member(spec, tmp, **outputs._asdict())  # (never on threads)
         else:
             result = run_scenario(spec.scenario)
             props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
             with _OUTPUT_LOCK:
-                write_outputs(result, tmp, record=record, properties=props, name=spec.name,
-                              video=video)  # fmt: skip
+                write_outputs(result, tmp, record=outputs.record, properties=props,
+                              name=spec.name, video=outputs.video,
+                              timeseries=outputs.timeseries)  # fmt: skip
         if final.exists():
             shutil.rmtree(final)
         os.rename(tmp, final)
@@ -263,7 +285,7 @@ def threads_apply(spec: RunSpec) -> bool:
             and sc.grasp.model == "weld" and sc.system.mjcf is None)  # fmt: skip
 
 
-def _executor_threads(todo, root, record, done, workers: int, video) -> None:
+def _executor_threads(todo, root, outputs: Outputs, done, workers: int) -> None:
     """A pool of threads in this process, each running whole runs (:func:`run_one`). An
     interruption cancels the runs not started and stops those in flight at their next chunk
     of steps (experiments.sim.native_loop.interrupt_runs); nothing of theirs is written."""
@@ -271,7 +293,7 @@ def _executor_threads(todo, root, record, done, workers: int, video) -> None:
 
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="asc-run")
     try:
-        futs = {pool.submit(run_one, spec, str(root), record, video): i for i, spec in todo}
+        futs = {pool.submit(run_one, spec, str(root), outputs): i for i, spec in todo}
         for fut in as_completed(futs):
             done(futs[fut], fut.result())
     except BaseException:
@@ -286,9 +308,9 @@ def _executor_threads(todo, root, record, done, workers: int, video) -> None:
     pool.shutdown(wait=True)
 
 
-def _executor_serial(todo, root, record, done, video) -> None:
+def _executor_serial(todo, root, outputs: Outputs, done) -> None:
     for i, spec in todo:
-        done(i, run_one(spec, str(root), record, video))
+        done(i, run_one(spec, str(root), outputs))
 
 
 def _worker_init() -> None:
@@ -300,15 +322,15 @@ def _worker_init() -> None:
 
 
 def _worker_main(conn) -> None:
-    """A pool worker: run the (index, spec, root, record, video) tasks it is sent, one at a
+    """A pool worker: run the (index, spec, root, outputs) tasks it is sent, one at a
     time, and send back (index, result); None ends it."""
     _worker_init()
     while True:
         task = conn.recv()
         if task is None:
             return
-        i, spec, root, record, video = task
-        conn.send((i, run_one(spec, root, record, video)))
+        i, spec, root, outputs = task
+        conn.send((i, run_one(spec, root, outputs)))
 
 
 def death_reason(spec: RunSpec, exitcode: int | None) -> str:
@@ -332,7 +354,7 @@ def death_reason(spec: RunSpec, exitcode: int | None) -> str:
     return f"worker died: {sig}"
 
 
-def _executor_pool(todo, root, record, done, workers: int, video) -> None:
+def _executor_pool(todo, root, outputs: Outputs, done, workers: int) -> None:
     """A pool of spawned worker processes that survives the death of any of them: the run
     the dead worker held is recorded as failed (:func:`death_reason`, a marker the next start
     honours, :func:`record_failure`), a new worker takes its place, the study goes on."""
@@ -353,7 +375,7 @@ def _executor_pool(todo, root, record, done, workers: int, video) -> None:
         if queue and entry[2] is None:
             i, spec = queue.pop(0)
             entry[2] = (i, spec)
-            entry[1].send((i, spec, str(root), record, video))
+            entry[1].send((i, spec, str(root), outputs))
 
     try:
         for _ in range(min(workers, len(queue))):
@@ -442,7 +464,7 @@ def recorded_failure(spec: RunSpec, root: Path) -> str | None:
     return str(body.get("error"))
 
 
-def _executor_dask(todo, root, record, done, scheduler: str, video) -> None:
+def _executor_dask(todo, root, outputs: Outputs, done, scheduler: str) -> None:
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -456,8 +478,8 @@ def _executor_dask(todo, root, record, done, scheduler: str, video) -> None:
     try:
         specs = [spec for _, spec in todo]
         futs = client.map(
-            run_one, specs, [str(root)] * len(specs), [record] * len(specs),
-            [video] * len(specs), pure=False, retries=0,
+            run_one, specs, [str(root)] * len(specs), [outputs] * len(specs),
+            pure=False, retries=0,
         )
         index = {f.key: i for f, (i, _) in zip(futs, todo, strict=True)}
         by_index = dict(todo)
@@ -510,6 +532,7 @@ def execute(
     record: bool = True,
     progress: bool = True,
     video: bool = False,
+    timeseries: bool = True,
     desc: str = "runs",
     status: Callable[[dict], bool] | None = None,
     retry_failed: bool = False,
@@ -518,6 +541,7 @@ def execute(
     """Run every spec not complete under root (call inside :func:`study_folder`).
 
     Args:
+        record, video, timeseries: the files of each run folder (:class:`Outputs`).
         status: whether a result counts as ok for the progress display (default: the run
             completed).
         retry_failed: run again the runs whose worker died and those that did not complete
@@ -532,6 +556,7 @@ def execute(
     if scheduler is not None:
         check_scheduler(scheduler)
     root = Path(root)
+    outputs = Outputs(record, video, timeseries)
     t0 = time.perf_counter()
     results: list[dict | None] = [None] * len(specs)
     todo = []
@@ -540,7 +565,7 @@ def execute(
         if died is not None:
             results[i] = {"name": spec.name, "summary": None,
                           "error": f"{died} (recorded; --retry-failed runs it again)"}  # fmt: skip
-        elif not force and is_complete(spec, root / spec.name, record):
+        elif not force and is_complete(spec, root / spec.name, outputs):
             _check_controller_unchanged(spec, root / spec.name)
             summary = read_summary(root / spec.name)
             if retry_failed and not (summary or {}).get("completed", True):
@@ -569,13 +594,13 @@ def execute(
         if not todo:
             pass
         elif scheduler:
-            _executor_dask(todo, root, record, done, scheduler, video)
+            _executor_dask(todo, root, outputs, done, scheduler)
         elif (n <= 1 or len(todo) == 1) and not any(_native_code(s) for _, s in todo):
-            _executor_serial(todo, root, record, done, video)
+            _executor_serial(todo, root, outputs, done)
         elif _use_threads(executor or _default_executor, todo, video):
-            _executor_threads(todo, root, record, done, max(1, min(n, len(todo))), video)
+            _executor_threads(todo, root, outputs, done, max(1, min(n, len(todo))))
         else:
-            _executor_pool(todo, root, record, done, max(1, min(n, len(todo))), video)
+            _executor_pool(todo, root, outputs, done, max(1, min(n, len(todo))))
     finally:
         bar.close()
     final = [r for r in results if r is not None]

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from controller.errors import TestbedError
 from controller.grasp import TABLE_KEYS
 from experiments.commands.study import check_scheduler, execute, study_folder
 from experiments.commands.sweep_spec import RunSpec, SweepSpec
@@ -159,6 +160,7 @@ def run_sweep(
     progress: bool = True,
     video: bool = False,
     retry_failed: bool = False,
+    timeseries: bool = True,
 ) -> SweepOutcome:
     """Run every member of the sweep that is not complete in out; write out/sweep.csv.
 
@@ -172,12 +174,18 @@ def run_sweep(
         figures: write the sweep's figures into out/figures.
         progress: a progress bar over runs on stderr.
         video: render each run to video.mp4 (experiments/output/video.py).
+        timeseries: write each run's timeseries.csv (the figures and the overlay recording
+            read them: without, figures and record must be False).
     """
+    if not timeseries and (figures or record):
+        raise TestbedError("--no-timeseries: the sweep's figures and its overlay recording "
+                           "are drawn from the runs' timeseries.csv; add --no-figures and "
+                           "--no-record")  # fmt: skip
     out = Path(out)
     with study_folder(out):
         ex = execute(sweep.runs, out, workers=workers, scheduler=scheduler, force=force,
                      record=record, progress=progress, video=video, desc="sweep",
-                     retry_failed=retry_failed)  # fmt: skip
+                     retry_failed=retry_failed, timeseries=timeseries)  # fmt: skip
         mech = sweep.base.system.mjcf is not None
         make = _mech_row if mech else _row
         rows = [make(spec, r["summary"], r["error"]) for spec, r in
@@ -352,7 +360,12 @@ def _figures(sweep: SweepSpec, out: Path, rows: list[dict]) -> list[Path]:
 
 def add_sweep_parser(sub) -> None:
     """Register ``sweep``."""
-    from experiments.commands.common import add_exec_args, add_record_args, add_video_args
+    from experiments.commands.common import (
+        add_exec_args,
+        add_record_args,
+        add_timeseries_args,
+        add_video_args,
+    )
 
     sw = sub.add_parser(
         "sweep",
@@ -372,6 +385,7 @@ def add_sweep_parser(sub) -> None:
     add_exec_args(sw)
     sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler, e.g. tcp://host:8786")
     add_record_args(sw)
+    add_timeseries_args(sw)
     add_video_args(sw)
     sw.add_argument("--no-figures", action="store_true", help="no PNG figures")
     sw.set_defaults(func=cmd_sweep)
@@ -401,6 +415,7 @@ def cmd_sweep(args) -> int:
         progress=not args.quiet,
         video=video,
         retry_failed=args.retry_failed,
+        timeseries=not args.no_timeseries,
     )
     print(format_table(res.rows))
     skipped = len(res.rows) - len(res.ran)

@@ -112,13 +112,15 @@ def run_contract_mechanism(scenario, controller=None, record_every: int = 4,
         sup.close()
 
 
-def write_run(run: MechanismRun, mech, scenario, out, summary: dict | None = None) -> None:
+def write_run(run: MechanismRun, mech, scenario, out, summary: dict | None = None, *,
+              timeseries: bool = True) -> None:
     """A mechanism run's folder: scenario.toml (the resolved scenario), provenance.json (the
     code version, the controller's reference and sha256), timeseries.csv (t, every joint's
     q, the motors' applied τ, F0, F0_judge, tau_cmd_<motor>, the controller's diag_<name>,
     the task deviation, the closure residual), the run's extra files
     (controller_traceback.txt) and, last, summary.json (summary, default
-    :func:`run_summary`; a folder without it is not a result)."""
+    :func:`run_summary`; a folder without it is not a result). timeseries=False leaves out
+    timeseries.csv (a large study's ``--no-timeseries``)."""
     from pathlib import Path
 
     from experiments.output.atomic import atomic_write
@@ -138,7 +140,10 @@ def write_run(run: MechanismRun, mech, scenario, out, summary: dict | None = Non
         vals += [c[k] for c in extra.values()]
         vals += [run.deviation[k], run.closure[k]]
         lines.append(",".join(repr(float(v)) for v in vals))
-    atomic_write(out / "timeseries.csv", ("\n".join(lines) + "\n").encode())
+    if timeseries:
+        atomic_write(out / "timeseries.csv", ("\n".join(lines) + "\n").encode())
+    else:
+        (out / "timeseries.csv").unlink(missing_ok=True)
     for name, data in run.files.items():
         atomic_write(out / name, data)
     from controller.scenario import scenario_to_toml

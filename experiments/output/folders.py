@@ -7,6 +7,7 @@ file is complete, so an interrupted write never leaves a folder that looks like 
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
 import platform
@@ -83,8 +84,10 @@ def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:
             )
 
 
+@functools.cache
 def git_commit() -> str | None:
-    """The current git commit of the source tree, or None."""
+    """The git commit of the source tree when first asked in this process (the code this
+    process runs was loaded then), or None."""
     here = Path(__file__).resolve().parent
     try:
         out = subprocess.run(
@@ -95,22 +98,25 @@ def git_commit() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
+@functools.cache
+def _version(name: str) -> str | None:
+    """The installed version of the distribution name, or None (read once per process)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return None
+
+
 def provenance(scenario=None) -> dict[str, object]:
     """Versions that a result depends on; with a scenario whose control.controller is set,
     the controller's reference, kind and the sha256 of its files."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    def ver(name: str) -> str | None:
-        try:
-            return version(name)
-        except PackageNotFoundError:
-            return None
-
     return {
-        "asc_testbed": ver("asc-testbed"),
+        "asc_testbed": _version("asc-testbed"),
         "git_commit": git_commit(),
-        "mujoco": ver("mujoco"),
-        "numpy": ver("numpy"),
+        "mujoco": _version("mujoco"),
+        "numpy": _version("numpy"),
         "python": platform.python_version(),
         **(_controller_provenance(scenario) if scenario is not None else {}),
     }
@@ -200,8 +206,12 @@ def _read_only(folder: Path) -> bool:
         return False
 
 
-def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None) -> Path:
+def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None, *,
+              timeseries: bool = True) -> Path:
     """Write a run's files into the folder out (created if needed). Returns the folder.
+
+    timeseries=False leaves out timeseries.csv (a large study's runs, ``--no-timeseries``:
+    the summary is computed from the whole run either way, never from the samples).
 
     summary.json marks a complete folder: an old one is removed first and the new one is
     written last, each file through a temporary name and an atomic rename, so an interrupted
@@ -212,15 +222,22 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
     (out / "summary.json").unlink(missing_ok=True)
     tmp = out / f".timeseries.csv.tmp-{os.getpid()}"
     try:
-        write_csv(tmp, result.columns())
-        os.replace(tmp, out / "timeseries.csv")
+        if timeseries:
+            write_csv(tmp, result.columns())
+        else:
+            (out / "timeseries.csv").unlink(missing_ok=True)  # none of another run's
+            tmp = None
+        if tmp is not None:
+            os.replace(tmp, out / "timeseries.csv")
     except OSError as exc:  # pyarrow's errors name no file
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         if exc.filename:
             raise
         raise OSError(exc.errno, exc.strerror or str(exc), str(out / "timeseries.csv")) from None
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
     atomic_write(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
     for name, data in {**result.files, **(extra_files or {})}.items():
@@ -238,10 +255,11 @@ def write_outputs(
     properties: dict[str, object] | None = None,
     name: str | None = None,
     video: bool = False,
+    timeseries: bool = True,
 ) -> Path:
     """Everything a run folder holds: the rerun recording (``recording.rrd``, unless
     record is False), the video (``video.mp4``, if video is True) and then :func:`write_run`
-    (summary.json last). Returns the folder.
+    (timeseries.csv unless timeseries is False; summary.json last). Returns the folder.
 
     Args:
         properties: the recording's ``parameters`` property (e.g. the swept values; default
@@ -267,7 +285,7 @@ def write_outputs(
 
             written.append(out / VIDEO_NAME)
             write_video(result, out / VIDEO_NAME)
-        return write_run(result, out)
+        return write_run(result, out, timeseries=timeseries)
     except BaseException:
         # a full disk or a vanished folder: nothing of this run is left (no summary.json is
         # ever written before the rest, so no half-written folder looks like a result)

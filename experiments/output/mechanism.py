@@ -81,7 +81,7 @@ def _extra(run, mech, planned: list[float], kind: str) -> dict[str, Any]:
 def write_mechanism_outputs(run, mech, scenario, out: Path, *, record: bool = True,
                             video: bool = False, planned: list[float] | None = None,
                             kind: str = "mujoco", properties: dict | None = None,
-                            name: str | None = None) -> dict:  # fmt: skip
+                            name: str | None = None, timeseries: bool = True) -> dict:  # fmt: skip
     """Write the run folder (module text); returns the summary written."""
     from experiments.mechanism.run import run_summary, write_run
 
@@ -105,7 +105,8 @@ def write_mechanism_outputs(run, mech, scenario, out: Path, *, record: bool = Tr
 
             written.append(out / VIDEO_NAME)
             write_mechanism_video(run, mech, scenario, out / VIDEO_NAME)
-        write_run(run, mech, scenario, out, summary=summary)  # summary.json last
+        write_run(run, mech, scenario, out, summary=summary,
+                  timeseries=timeseries)  # summary.json last
     except BaseException:
         for p in [*written, *(out / n for n in ("timeseries.csv", "scenario.toml",
                                                 "provenance.json", "summary.json"))]:
@@ -118,15 +119,16 @@ def write_mechanism_outputs(run, mech, scenario, out: Path, *, record: bool = Tr
     return summary
 
 
-def write_study_member(spec, folder: Path, record: bool = True, video: bool = False) -> dict:
+def write_study_member(spec, folder: Path, *, record: bool = True, video: bool = False,
+                       timeseries: bool = True) -> dict:
     """One member of a study (a sweep's width) for a scenario with system.mjcf: the MuJoCo
-    run written into folder (study.run_one writes it under a temporary name and renames it);
-    returns its summary."""
+    run written into folder with the files asked for (experiments.commands.study.Outputs;
+    study.run_one writes it under a temporary name and renames it); returns its summary."""
     mech, run, planned = mechanism_result(spec.scenario)
     props = {"run": spec.name, **{k: v for k, v in spec.params.items() if v is not None}}
     return write_mechanism_outputs(run, mech, spec.scenario, folder, record=record,
                                    video=video, planned=planned, properties=props,
-                                   name=spec.name)  # fmt: skip
+                                   name=spec.name, timeseries=timeseries)  # fmt: skip
 
 
 def summary_line(out, mech, run, summary: dict, what: str) -> str:

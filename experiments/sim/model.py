@@ -421,8 +421,8 @@ class SharedRunLock:
     threading.Lock) and a shared side (:meth:`shared`).
 
     Exclusive: a run owns MuJoCo's process-global hooks (a Python control callback, its
-    warning handler) or a model compiles (MuJoCo's compiler reports through the same
-    handlers). Shared: the compiled loops of experiments/sim/native_loop.py, which all use
+    warning handler). Shared: a model compiling (:func:`build_model`; the compiler calls the
+    installed hooks) and the compiled loops of experiments/sim/native_loop.py, which all use
     the one native control callback (it finds each run's context by its mjData,
     controller/compiled/native.py) and one warning hook that files each warning under the
     thread that raised it; any number of them step at once, none while an exclusive holder
@@ -478,15 +478,23 @@ class SharedRunLock:
 
 RUN_LOCK = SharedRunLock()
 """Held (exclusive) while MuJoCo's process-global hooks belong to one run (its control
-callback, its warning handler) and while a model compiles: runs in threads of one process
-take turns instead of sharing them (tests/test_threads.py); held shared by the compiled
-loops of experiments/sim/native_loop.py, which run at the same time."""
+callback, its warning handler): runs in threads of one process take turns instead of sharing
+them (tests/test_threads.py); held shared by the compiled loops of
+experiments/sim/native_loop.py, which run at the same time, and by a model compiling."""
 
 
 def build_model(scenario: Scenario | None = None) -> mujoco.MjModel:
-    """The compiled model of a scenario (default: the paper scenario)."""
+    """The compiled model of a scenario (default: the paper scenario).
+
+    The compiler runs MuJoCo's forward functions on an mjData of its own, so it calls
+    whatever mjcb_control is installed: it waits while a Python driver owns the hooks (RUN_LOCK's
+    exclusive side: a Python callback handed the compiler's mjData raised "Python exception
+    raised"), and compiles beside the compiled loops (the shared side: their native callback
+    does nothing for an mjData it does not know). Taking the exclusive side here made every
+    compile wait for the other threads' whole runs, which serialised a study whose runs each
+    compile a plant of their own (2 threads gave one core's speed)."""
     spec = build_spec(scenario)
-    with RUN_LOCK:
+    with RUN_LOCK.shared():
         return spec.compile()
 
 

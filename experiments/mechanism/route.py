@@ -95,27 +95,39 @@ def solve_ik(mech, data: mujoco.MjData, target: np.ndarray, q0: np.ndarray,
         KinematicsError: no convergence (the plan is out of reach, or the start guess is far
             from an assembly).
     """
-    data.qpos[:] = q0
-    for _ in range(IK_ITERATIONS):
-        phi, J = constraint_rows(mech, data)
-        x, Jx = task(mech, data)
-        e = x - target
-        if e.size == 3:
-            e[2] = math.atan2(math.sin(e[2]), math.cos(e[2]))
-        F = np.concatenate([phi, e])
-        if float(np.max(np.abs(F))) < IK_TOL:
-            return data.qpos.copy()
-        A = np.vstack([J, Jx])
-        dq = np.linalg.lstsq(A, -F, rcond=None)[0]
-        data.qpos[:] += dq
+    q, residual = newton_ik(mech, data, target, q0, IK_ITERATIONS)
+    if q is not None:
+        return q
     when = "" if t is None else f" at t = {t:.4f} s"
     if t == 0.0:  # the start guess: the keyframe "home", else qpos0
         when += (' (the start guess is the keyframe "home", else qpos0: is it near an '
                  "assembled pose at the plan's start?)")
     raise KinematicsError(
         f"{mech.path}: the closed chain cannot reach the planned task pose {np.round(target, 6)}"
-        f"{when} (inverse kinematics did not converge: residual {np.max(np.abs(F)):.3g})"
+        f"{when} (inverse kinematics did not converge: residual {residual:.3g})"
     )
+
+
+def newton_ik(mech, data: mujoco.MjData, target: np.ndarray, q0: np.ndarray,
+              iterations: int) -> tuple[np.ndarray | None, float]:  # fmt: skip
+    """Newton on F(q) = [Φ(q); x(q) − target] = 0 from q0 (the orientation error wrapped to
+    (−π, π]), q ← q − A⁺ F with A = [Φ_q; J_x] (least squares), at most iterations steps:
+    (q, residual) with max |F| < IK_TOL, else (None, the last max |F|). data.qpos is left at
+    the last iterate."""
+    data.qpos[:] = q0
+    residual = math.inf
+    for _ in range(iterations):
+        phi, J = constraint_rows(mech, data)
+        x, Jx = task(mech, data)
+        e = x - target
+        if e.size == 3:
+            e[2] = math.atan2(math.sin(e[2]), math.cos(e[2]))
+        F = np.concatenate([phi, e])
+        residual = float(np.max(np.abs(F)))
+        if residual < IK_TOL:
+            return data.qpos.copy(), residual
+        data.qpos[:] += np.linalg.lstsq(np.vstack([J, Jx]), -F, rcond=None)[0]
+    return None, residual
 
 
 def asc_measure(mech, data: mujoco.MjData, q: np.ndarray) -> float:

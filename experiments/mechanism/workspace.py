@@ -83,20 +83,9 @@ HALVINGS = 30
 
 def _newton(mech, data: mujoco.MjData, target: np.ndarray, q0: np.ndarray) -> np.ndarray | None:
     """route.solve_ik's Newton with GRID_ITERATIONS iterations; None if it does not converge."""
-    from experiments.mechanism.route import IK_TOL, constraint_rows, task
+    from experiments.mechanism.route import newton_ik
 
-    data.qpos[:] = q0
-    for _ in range(GRID_ITERATIONS):
-        phi, J = constraint_rows(mech, data)
-        x, Jx = task(mech, data)
-        e = x - target
-        if e.size == 3:
-            e[2] = math.atan2(math.sin(e[2]), math.cos(e[2]))
-        F = np.concatenate([phi, e])
-        if float(np.max(np.abs(F))) < IK_TOL:
-            return data.qpos.copy()
-        data.qpos[:] += np.linalg.lstsq(np.vstack([J, Jx]), -F, rcond=None)[0]
-    return None
+    return newton_ik(mech, data, target, q0, GRID_ITERATIONS)[0]
 
 
 def _reach(mech, data: mujoco.MjData) -> tuple[np.ndarray, float]:

@@ -159,6 +159,7 @@ __all__ = [
     "FastLaw",
     "law_kernel",
     "control_kernel",
+    "control_calls",
     "call_peaks",
     "compile_seconds",
     "output_from_row",
@@ -513,6 +514,16 @@ def control_kernel(t, qpos, qvel, p, win, idx, ctrl, buf, stats, lim):
     return st
 
 
+def control_calls(ts, Q, V, p, win, idx, ctrl, buf, stats, lim):
+    """:func:`control_kernel` at the times ts[k] on the states (Q[k], V[k]), k in order, with
+    the same p, win, idx, ctrl, buf, stats and lim; returns the sum of the statuses (the loop
+    of a kernel's timing, ``asc-testbed bench``: no Python per call)."""
+    s = 0
+    for k in range(ts.shape[0]):
+        s += control_kernel(ts[k], Q[k], V[k], p, win, idx, ctrl, buf, stats, lim)
+    return s
+
+
 CHECK_OK, CHECK_NOT_FINITE, CHECK_WARNING, CHECK_WORKSPACE = 0, 1, 2, 3
 """Codes of :func:`state_check`, in the order they are tested."""
 
@@ -538,7 +549,7 @@ def state_check(qpos, qvel, warn, ix, iy, limit):
 jit_all(
     globals(),
     "_set_sine _arow _rrow _r3 _rule_force _kappa _general _active _law law_kernel "
-    "call_peaks clip_motors apply_torques control_kernel state_check"
+    "call_peaks clip_motors apply_torques control_kernel control_calls state_check"
 )
 
 _compile_s: float | None = None

@@ -134,22 +134,12 @@ def law_us_per_call(scenario: Scenario, law: ASCLaw, n: int = 20001,
     on the planned states of the run, from a compiled loop (no Python per call; best of 5;
     clock: wall by default, time.process_time for CPU time); None where the kernel does not
     cover the law."""
-    import numba
-
     from controller.compiled import fast
 
     fl = fast.FastLaw(law)
     if not fl.supported:
         return None
-    kernel = fast.control_kernel
-
-    @numba.njit(cache=False, nogil=True)
-    def calls(ts, Q, V, p, win, idx, ctrl, buf, stats, lim):
-        s = 0
-        for k in range(ts.shape[0]):
-            s += kernel(ts[k], Q[k], V[k], p, win, idx, ctrl, buf, stats, lim)
-        return s
-
+    calls = fast.control_calls
     ts = np.linspace(0.0, scenario.trajectory.duration, n)
     q, dq, _ = law.plan.joints(ts)
     m = fast.N_TAU_MAX
@@ -295,21 +285,11 @@ def set_speeds(repeat: int = 3, duration: float | None = None) -> dict[str, obje
     the closed-loop MuJoCo steps/s (native callback; median of ``repeat`` rounds, the sets
     interleaved so that a slow stretch of the machine hits all alike). A run that stops early
     (the set's ASC outside its window, an arm out of reach) counts the steps it made."""
-    import numba
-
     from controller.actuation import NONREDUNDANT_SETS
     from controller.compiled import fast
     from controller.scenario import load_scenario
 
-    kernel = fast.control_kernel
-
-    @numba.njit(cache=False, nogil=True)
-    def calls(ts, Q, V, p, win, idx, ctrl, buf, stats, lim):
-        s = 0
-        for k in range(ts.shape[0]):
-            s += kernel(ts[k], Q[k], V[k], p, win, idx, ctrl, buf, stats, lim)
-        return s
-
+    calls = fast.control_calls
     base = _paper_scenario(duration)
     text = scenario_to_toml(base)
     cases = {}

@@ -13,7 +13,9 @@ the key is a SHA-256 of (kind, the inputs, :func:`source_digest`, :func:`package
 
 A missing, unreadable or corrupt entry is a miss; an unwritable folder only costs the
 computation next time (:func:`store` never raises OSError). Entries are written to a
-temporary file and renamed, so concurrent runs never read half a file.
+temporary file and renamed, so concurrent runs never read half a file; and a caller that
+misses computes under :func:`exclusive` (a lock file beside the entry), so that processes
+and threads that miss the same entry at once solve it once: the others wait and load it.
 
 :func:`memo` keeps values derived from an entry (or from any inputs) in the process, keyed the
 same way: a study's thousands of runs of one law on random plants build the law's tables once
@@ -24,6 +26,7 @@ per process (the plant is not in the law's inputs).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -40,7 +43,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["PACKAGE_ROOT", "cache_root", "source_digest", "package_version", "key", "path",
-           "load", "store", "memo"]  # fmt: skip
+           "load", "store", "exclusive", "memo"]  # fmt: skip
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 """The folder that holds controller/."""
@@ -115,6 +118,31 @@ def store(kind: str, inputs: dict[str, Any], arrays: dict[str, Any]) -> Path | N
     except OSError:
         return None
     return p
+
+
+@contextlib.contextmanager
+def exclusive(kind: str, inputs: dict[str, Any]):
+    """Held while the caller computes the entry (kind, inputs): an exclusive lock on
+    :func:`path` with the suffix ``.lock`` (filelock; the operating system releases it if
+    the holder dies). A caller that missed calls :func:`load` again inside it, since another
+    process or thread may have stored the entry while it waited. Where the lock cannot be
+    taken (an unwritable folder, filelock not installed) it holds nothing: the entry may
+    then be computed twice, as before."""
+    p = path(kind, inputs).with_suffix(".lock")
+    lock = None
+    try:
+        from filelock import FileLock
+
+        p.parent.mkdir(parents=True, exist_ok=True)
+        lock = FileLock(p)
+        lock.acquire()
+    except (ImportError, OSError):
+        lock = None
+    try:
+        yield
+    finally:
+        if lock is not None:
+            lock.release()
 
 
 _MEMO: OrderedDict[str, Any] = OrderedDict()

@@ -134,6 +134,71 @@ def test_passages_hit_on_same_inputs_miss_on_edit_and_version(cache_dir, counted
     assert len(counted_solve) == 3 * n  # another version: miss
 
 
+def test_threads_that_miss_the_same_passage_at_once_solve_it_once(cache_dir, counted_solve,
+                                                                   monkeypatch):  # fmt: skip
+    """Two threads ask for the same passages on an empty cache while the (counted, slowed)
+    solver runs: the second waits on the entry's lock and loads what the first stored."""
+    import threading
+    import time
+
+    fake = optimal.solve_passage
+
+    def slow(*args):
+        time.sleep(0.3)  # s: long enough for the other thread to miss too
+        return fake(*args)
+
+    monkeypatch.setattr(optimal, "solve_passage", slow)
+    s = _scenario()
+    got = []
+    threads = [threading.Thread(target=lambda: got.append(optimal.passages(s))) for _ in "ab"]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    n = len(got[0])
+    assert n >= 1 and len(counted_solve) == n  # once, not twice (2n without the lock)
+    for a, b in zip(*got, strict=True):
+        np.testing.assert_array_equal(a.X, b.X)
+
+
+def test_another_process_holding_the_entry_is_waited_for(cache_dir):
+    """exclusive() across processes: a child takes the lock, says so, stores the entry after
+    a second and releases; this process's exclusive() returns only after that, so the entry
+    is there when it gets in (without the lock it would get in at once and find nothing)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, time, numpy as np\n"
+            "from controller import disk_cache as d\n"
+            "with d.exclusive('t', {'i': 7}):\n"
+            "    print('held', flush=True)\n"
+            "    time.sleep(1.0)\n"
+            "    d.store('t', {'i': 7}, {'a': np.arange(4.0)})\n")  # fmt: skip
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
+                             cwd=disk_cache.PACKAGE_ROOT)  # fmt: skip
+    try:
+        assert child.stdout.readline().strip() == "held"
+        assert disk_cache.load("t", {"i": 7}) is None  # not stored yet
+        with disk_cache.exclusive("t", {"i": 7}):
+            got = disk_cache.load("t", {"i": 7})
+        assert got is not None
+        np.testing.assert_array_equal(got["a"], np.arange(4.0))
+    finally:
+        assert child.wait(timeout=60) == 0
+
+
+def test_exclusive_in_an_unwritable_folder_holds_nothing(tmp_path, monkeypatch):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    monkeypatch.setenv("ASC_TESTBED_CACHE", str(ro / "cache"))
+    try:
+        with disk_cache.exclusive("t", {"i": 1}):  # no error: computed without a lock
+            pass
+    finally:
+        ro.chmod(0o700)
+
+
 def test_lqr_gains_go_through_the_same_cache(cache_dir, monkeypatch):
     from controller.actuation import ActuationSet
     from controller.methods import lqr
@@ -183,7 +248,7 @@ def test_a_study_builds_the_optimal_and_lqr_tables_once_per_law():
     a = make_law(s)
     b = make_law(replace(s, plant=replace(s.plant, m3=0.66)))
     assert a._tables and b._tables[0] is a._tables[0] and b.passages[0] is a.passages[0]
-    for (ts, f, mu), p in zip(a._tables, a.passages, strict=True):
+    for (_ts, f, mu), p in zip(a._tables, a.passages, strict=True):
         f2, s2 = optimal.reference_forces(s, a.S, p, np.linspace(p.t0, p.t1, a.GRID + 1))
         np.testing.assert_array_equal(f, f2)
         assert mu == optimal.MU_FRACTION * float(np.abs(s2).max())

@@ -189,11 +189,15 @@ class LqrLaw(ASCLaw):
         cached = _load(inputs, len(self.t_grid))
         if cached is not None:
             return (x_ref, *cached)
-        tau_ref = np.array([self._reference_torque(float(t), x_ref[i])
-                            for i, t in enumerate(self.t_grid)])  # fmt: skip
-        A, B = linearise(self.sys, self.S, self.sigma_L, x_ref, tau_ref)
-        K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
-        disk_cache.store("lqr", inputs, {"tau_ref": tau_ref, "K": K})
+        with disk_cache.exclusive("lqr", inputs):
+            cached = _load(inputs, len(self.t_grid))  # stored by another process meanwhile
+            if cached is not None:
+                return (x_ref, *cached)
+            tau_ref = np.array([self._reference_torque(float(t), x_ref[i])
+                                for i, t in enumerate(self.t_grid)])  # fmt: skip
+            A, B = linearise(self.sys, self.S, self.sigma_L, x_ref, tau_ref)
+            K, _ = riccati_gains(self.t_grid, A, B, self.Q, self.Rw)
+            disk_cache.store("lqr", inputs, {"tau_ref": tau_ref, "K": K})
         return x_ref, tau_ref, K
 
     def _default_windows(self) -> list[tuple[float, float]]:

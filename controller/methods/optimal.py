@@ -339,17 +339,26 @@ def passages(scenario: Scenario, S: ActuationSet | None = None) -> list[Passage]
     out = []
     for w in passage_windows(scenario, S):
         inputs = _cache_inputs(scenario, S, w, lim)
-        z = disk_cache.load("optimal", inputs)
-        if z is not None and all(k in z for k in (*_ARRAYS, "meta")):
-            meta = json.loads(str(z["meta"]))
-            out.append(Passage(**{k: z[k] for k in _ARRAYS}, **meta))
-            continue
-        p = solve_passage(scenario, S, w, lim)
-        meta = {f.name: getattr(p, f.name) for f in fields(Passage) if f.name not in _ARRAYS}
-        disk_cache.store("optimal", inputs,
-                         {**{k: getattr(p, k) for k in _ARRAYS}, "meta": json.dumps(meta)})
+        p = _cached_passage(inputs)
+        if p is None:
+            with disk_cache.exclusive("optimal", inputs):
+                p = _cached_passage(inputs)  # solved by another process while this one waited
+                if p is None:
+                    p = solve_passage(scenario, S, w, lim)
+                    meta = {f.name: getattr(p, f.name) for f in fields(Passage)
+                            if f.name not in _ARRAYS}  # fmt: skip
+                    disk_cache.store("optimal", inputs, {**{k: getattr(p, k) for k in _ARRAYS},
+                                                         "meta": json.dumps(meta)})  # fmt: skip
         out.append(p)
     return out
+
+
+def _cached_passage(inputs: dict) -> Passage | None:
+    """The passage stored under these inputs, or None (a miss)."""
+    z = disk_cache.load("optimal", inputs)
+    if z is None or not all(k in z for k in (*_ARRAYS, "meta")):
+        return None
+    return Passage(**{k: z[k] for k in _ARRAYS}, **json.loads(str(z["meta"])))
 
 
 class OptimalReference:

@@ -51,8 +51,9 @@ CASES = {
     "consistent_masses": ['control.method="consistent"', "system.m3=0.9", "system.I3=0.01",
                           "control.consistent_deviation=0.01", *SHORT],
     "optimal": ['control.method="optimal"', *SHORT],
-    "optimal_L1-R1-R2": ['control.method="optimal"', L1R1R2, *SHORT],
-    "lqr_optimal": ['control.method="lqr"', *SHORT],
+    # on the motions of test_native_run_equals_the_python_callback: its passages, solved once
+    "optimal_L1-R1-R2": ['control.method="optimal"', L1R1R2, *from_time(1.2)],
+    "lqr_optimal": ['control.method="lqr"', *from_time(2.4)],
     "lqr_consistent": ['control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT],
     "lqr_L1-R1-R2": ['control.method="lqr"', L1R1R2, *SHORT],
     "redundant": ['control.method="redundant"', 'control.actuated=["L1","L2","R1","R2"]',
@@ -68,9 +69,18 @@ SWITCH = {
 }
 
 
+class _Laws(dict):
+    """The laws of CASES, each made when a test first asks for it: an xdist worker that runs
+    only some tests of this module makes (and solves the passages of) only their laws."""
+
+    def __missing__(self, name: str):
+        law = self[name] = make_law(load_scenario("", name, CASES[name]))
+        return law
+
+
 @pytest.fixture(scope="module")
 def laws():
-    return {k: make_law(load_scenario("", k, v)) for k, v in CASES.items()}
+    return _Laws()
 
 
 def _times(law, rng) -> np.ndarray:
@@ -193,7 +203,7 @@ def test_native_run_equals_the_python_callback(laws, name):
     a = run_mujoco(scn, law, record_dt=0.01)
     b = run_mujoco(scn, make_law(scn), record_dt=0.01, fast=False)
     assert a.completed and b.completed, (a.error, b.error)
-    if name in laws:  # through a window, inside the run
+    if name in CASES:  # through a window, inside the run
         assert bool(law.windows) != law.S.redundant
         assert all(0.1 < w0 < w1 < 1.19 for w0, w1 in law.windows), law.windows
     for x, y in ((a.q, b.q), (a.tau, b.tau), (a.F0, b.F0)):

@@ -26,7 +26,7 @@ from controller.f0 import h0_coefficients
 from controller.kinematics import right_arm_to_chain
 from controller.methods import make_law
 from controller.methods.lqr import linearise, riccati_gains
-from controller.methods.optimal import _symbolic, passage_windows, passages, solve_passage
+from controller.methods.optimal import _symbolic, passages
 from controller.planner import planned_asc_times
 from controller.reduced import forward_dynamics, inverse_dynamics, reduced_dynamics
 from controller.scenario import load_scenario
@@ -190,8 +190,8 @@ def test_H0_vanishes_at_the_passages_own_asc_crossing():
 
 def test_torque_limit_is_planned_for_and_holds_in_mujoco_within_one_percent():
     free = scenario('control.method="optimal"', *TIGHT, *SHORT)
-    (w,) = passage_windows(free, PAPER)
-    assert solve_passage(free, PAPER, w, [np.inf] * 3).max_abs_torque_Nm > 8.0  # N m (8.49)
+    (unlimited,) = passages(free, PAPER)  # no motor limit: the same solve as solve_passage's
+    assert unlimited.max_abs_torque_Nm > 8.0  # N m (8.49)       (cached between make tests)
     sc = scenario('control.method="optimal"', *TIGHT, *SHORT, "plant.torque_limit=7.5")
     (p,) = passages(sc, PAPER)
     u = np.array([p.sample(t)[3] for t in _fine(p)])

@@ -206,6 +206,22 @@ def _read_only(folder: Path) -> bool:
         return False
 
 
+def _write_timeseries(result: RunResult, out: Path) -> None:
+    """out/timeseries.csv through a temporary name and an atomic rename."""
+    tmp = out / f".timeseries.csv.tmp-{os.getpid()}"
+    try:
+        write_csv(tmp, result.columns())
+        os.replace(tmp, out / "timeseries.csv")
+    except OSError as exc:  # pyarrow's errors name no file
+        tmp.unlink(missing_ok=True)
+        if exc.filename:
+            raise
+        raise OSError(exc.errno, exc.strerror or str(exc), str(out / "timeseries.csv")) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
 def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None, *,
               timeseries: bool = True) -> Path:
     """Write a run's files into the folder out (created if needed). Returns the folder.
@@ -220,25 +236,10 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
-    tmp = out / f".timeseries.csv.tmp-{os.getpid()}"
-    try:
-        if timeseries:
-            write_csv(tmp, result.columns())
-        else:
-            (out / "timeseries.csv").unlink(missing_ok=True)  # none of another run's
-            tmp = None
-        if tmp is not None:
-            os.replace(tmp, out / "timeseries.csv")
-    except OSError as exc:  # pyarrow's errors name no file
-        if tmp is not None:
-            tmp.unlink(missing_ok=True)
-        if exc.filename:
-            raise
-        raise OSError(exc.errno, exc.strerror or str(exc), str(out / "timeseries.csv")) from None
-    except BaseException:
-        if tmp is not None:
-            tmp.unlink(missing_ok=True)
-        raise
+    if timeseries:
+        _write_timeseries(result, out)
+    else:
+        (out / "timeseries.csv").unlink(missing_ok=True)  # none of another run's
     atomic_write(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
     for name, data in {**result.files, **(extra_files or {})}.items():
         atomic_write(out / name, data)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import mujoco
 import numpy as np
@@ -57,9 +58,22 @@ def test_loads_and_steps_without_warnings(path):
     assert d.ncon == 0  # contacts are disabled
 
 
+# numpy's vectorised arctan2, sin and cos (SVML on AVX-512 CPUs, its own loops elsewhere) differ
+# by up to a few units in the last place between CPUs, so the keyframe that the generator solves
+# by inverse kinematics can differ from the checked-in one by that much on another machine
+# (measured: 2 ulp on an AVX-512 EPYC). Numbers are compared within MAX_ULP, the rest exactly.
+MAX_ULP = 4
+_NUMBER = re.compile(r"-?\d+\.?\d*(?:[eE][-+]?\d+)?")
+
+
 def test_checked_in_model_equals_generator(model):
-    assert PAPER_MODEL_PATH.read_text() == to_xml(Scenario()), (
-        "mjcf/two_arm_3r.xml is stale: run python -m experiments.sim.model"
+    checked_in, generated = PAPER_MODEL_PATH.read_text(), to_xml(Scenario())
+    stale = "mjcf/two_arm_3r.xml is stale: run python -m experiments.sim.model"
+    assert _NUMBER.sub("#", checked_in) == _NUMBER.sub("#", generated), stale
+    np.testing.assert_array_max_ulp(
+        np.array(_NUMBER.findall(checked_in), dtype=float),
+        np.array(_NUMBER.findall(generated), dtype=float),
+        maxulp=MAX_ULP,
     )
     fresh = build_model(Scenario())
     for field in ("body_mass", "body_inertia", "body_ipos", "body_pos", "site_pos", "site_quat",
@@ -68,7 +82,7 @@ def test_checked_in_model_equals_generator(model):
         a, b = fresh, model
         for part in field.split("."):
             a, b = getattr(a, part), getattr(b, part)
-        np.testing.assert_array_equal(a, b, err_msg=field)  # bit for bit: atol = rtol = 0
+        np.testing.assert_array_max_ulp(np.asarray(a), np.asarray(b), maxulp=MAX_ULP)
 
 
 def test_options_match_sim_params(model):
@@ -86,8 +100,8 @@ def test_options_match_sim_params(model):
 def test_keyframe_satisfies_welds_and_kinematics(model):
     d = _home(model)
     q, qd = home_state()
-    np.testing.assert_allclose(d.qpos, q, rtol=0, atol=0)
-    np.testing.assert_allclose(d.qvel, qd, rtol=0, atol=0)
+    np.testing.assert_array_max_ulp(d.qpos, q, maxulp=MAX_ULP)  # the file's, solved here again
+    np.testing.assert_array_max_ulp(d.qvel, qd, maxulp=MAX_ULP)
     pos, rot = weld_violation(model, d)
     assert pos < 1e-10 and rot < 1e-10, (pos, rot)
     np.testing.assert_allclose(d.efc_pos, 0.0, atol=1e-10)

@@ -310,12 +310,35 @@ except ImportError:  # pragma: no cover - exercised only in a broken install
 
 
 def _jit(fn):
-    """njit with cache=True, or without cache if numba finds no writable cache directory."""
+    """njit with cache=True, or without cache if numba finds no writable cache directory;
+    called from another kernel, it is compiled for the argument types without their literal
+    values (:func:`_unliteral_calls`)."""
     try:
-        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+        d = numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
     except RuntimeError as exc:  # "cannot cache function ...: no locator available"
         warnings.warn(f"numba cache unavailable ({exc}); compiling without cache", stacklevel=2)
-        return numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
+        d = numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
+    return _unliteral_calls(d)
+
+
+def _unliteral_calls(d):
+    """Type the calls to dispatcher d from other kernels by the types of their arguments, not
+    their values. numba compiles a callee once for every distinct constant a caller passes
+    (``_record(..., 0, -1, ...)`` is typed ``Literal[int](0), Literal[int](-1)``): 25 of the
+    106 compilations of the kernels were such copies (numba 0.68, counted in the cache's
+    index files), each a whole compile of the callee and its callees. The copies' code is
+    the same function of the same types; LLVM still folds the constants where it inlines
+    the callee. (numba's Dispatcher.get_call_template, not a public API; numba is pinned.)"""
+    from numba.core import types
+
+    generic = d.get_call_template
+
+    def get_call_template(args, kws):
+        return generic(tuple(types.unliteral(a) for a in args),
+                       {k: types.unliteral(v) for k, v in kws.items()})  # fmt: skip
+
+    d.get_call_template = get_call_template
+    return d
 
 
 def jit_all(ns, names: str) -> None:

@@ -13,7 +13,8 @@ The tests are run slowest first (:data:`SLOW_FIRST`, :func:`pytest_collection_mo
 and handed to the xdist workers one at a time (``--maxschedchunk 1``, :func:`pytest_configure`,
 unless given): xdist's default first chunk is a quarter of the suite per worker, which put
 every slow test on one worker (measured 502 against 275 CPU-s); one at a time, each long test
-goes to the worker that is free, and no long test starts last.
+goes to the worker that is free, and no long test starts last. The second worker starts
+with two tests that need no compiled kernel (:data:`KERNEL_FREE`).
 """
 
 from __future__ import annotations
@@ -106,6 +107,17 @@ SLOW_FIRST = (
 docs/performance.md "The test suite"), slowest first; the rest keep their order after them."""
 
 
+KERNEL_FREE = (
+    "tests/test_optimal_lqr.py::test_collocation_defect_shrinks",
+    "tests/test_optimal_lqr.py::test_passage_meets_the_dynamics",
+)
+"""Node-id prefixes of slow tests that call no numba kernel (IPOPT solves and numpy): the
+first two go third and fourth, which xdist hands to the second worker first (two tests to
+each at the start), so that on an empty kernel cache (a fresh clone, an edit of controller/)
+it solves passages while the first worker compiles the kernels, instead of waiting on their
+compile locks (controller/compiled/cache.py exclusive_compiles)."""
+
+
 def pytest_configure(config):
     if config.pluginmanager.hasplugin("xdist") and config.getoption("maxschedchunk") is None:
         config.option.maxschedchunk = 1
@@ -122,3 +134,7 @@ def pytest_collection_modifyitems(config, items):
         return len(SLOW_FIRST)
 
     items.sort(key=rank)
+    free = [it for it in items if it.nodeid.startswith(KERNEL_FREE)][:2]
+    for it in free:
+        items.remove(it)
+    items[2:2] = free

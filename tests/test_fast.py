@@ -194,6 +194,95 @@ def test_cache_fallback_compiles_without_cache(monkeypatch):
     assert calls == [True, False] and f(1.0) == 2.0
 
 
+_KERNELS = """
+from controller.compiled.fast import _jit
+
+
+def g(a, k):
+    return a[k] * 2.0
+
+
+g = _jit(g)
+
+
+def f(a):
+    return g(a, 0) + g(a, 1)
+
+
+f = _jit(f)
+"""
+
+
+def _kernels(folder):
+    import importlib.util
+
+    (folder / "kern.py").write_text(_KERNELS)
+    spec = importlib.util.spec_from_file_location("kern", folder / "kern.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_callee_is_compiled_once_for_the_constants_it_is_passed(tmp_path):
+    """f calls g(a, 0) and g(a, 1): numba alone compiles g twice (Literal[int](0) and (1))."""
+    kern = _kernels(tmp_path)
+    assert kern.f(np.array([1.0, 2.0, 3.0])) == 6.0
+    assert [str(t) for t in kern.g.signatures[0]] == ["array(float64, 1d, C)", "int64"]
+    assert len(kern.g.signatures) == 1, kern.g.signatures
+
+
+_HOLDER = """
+import pathlib, time
+from filelock import FileLock
+from numba.core import types
+import kern
+with FileLock(kern.f._cache._cache_file._index_path + ".lock"):
+    pathlib.Path("held").touch()
+    while not pathlib.Path("asking").exists():
+        time.sleep(0.01)
+    time.sleep(1.0)  # the other process is now in f's compile, or compiling it itself
+    type(kern.f).compile(kern.f, (types.float64[::1],))  # compiles and caches, past the lock
+"""
+_ASKER = """
+import json, pathlib, time
+import numpy as np
+import kern
+pathlib.Path("asking").touch()
+t0 = time.perf_counter()
+value = kern.f(np.array([1.0, 2.0, 3.0]))
+print(json.dumps({"value": value, "waited_s": time.perf_counter() - t0,
+                  "misses": sum(kern.f.stats.cache_misses.values()),
+                  "hits": sum(kern.f.stats.cache_hits.values())}))
+"""
+
+
+def test_processes_sharing_the_cache_compile_a_kernel_once(tmp_path):
+    """One process holds f's compile lock (as while it compiles f), another asks for f: it
+    waits, then loads f from the cache instead of compiling it a second time."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import time
+
+    from controller.compiled import cache
+
+    (tmp_path / "kern.py").write_text(_KERNELS)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(cache.PACKAGE_ROOT), str(tmp_path)])}
+    env.pop("NUMBA_CACHE_DIR", None)
+    holder = subprocess.Popen([sys.executable, "-c", _HOLDER], cwd=tmp_path, env=env)
+    deadline = time.monotonic() + 120
+    while not (tmp_path / "held").exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    out = subprocess.run([sys.executable, "-c", _ASKER], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert holder.wait(timeout=300) == 0 and out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert r["value"] == 6.0
+    assert (r["misses"], r["hits"]) == (0, 1), r  # loaded the holder's compile
+    assert r["waited_s"] > 0.9, r  # for the holder's lock (its 1.0 s after "asking")
+
+
 def _mj(**control):
     return Scenario(sim=MEASURED_SIM, control=ControlParams(**control))
 

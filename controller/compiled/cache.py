@@ -13,6 +13,9 @@ whose stamp is (numba's stamp of the file, a SHA-1 of every ``.py`` file under
 would cache (``NUMBA_CACHE_DIR``, the in-tree ``__pycache__``, the user-wide cache) is
 unchanged. This uses numba's cache locator classes (numba.core.caching, not a public API;
 numba is pinned, and tests/test_fast.py checks that the locator is the one in use).
+
+:func:`exclusive_compiles` makes processes that share the cache compile each kernel once:
+the first to miss it compiles it, the others wait and load it.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-__all__ = ["PACKAGE_ROOT", "source_hash", "install", "KERNEL_HASH"]
+__all__ = ["PACKAGE_ROOT", "source_hash", "install", "KERNEL_HASH", "exclusive_compiles"]
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 """The folder that holds controller/ and experiments/."""
@@ -77,3 +80,50 @@ def install() -> None:
         KernelUserProvidedLocator, KernelInTreeLocator, KernelUserWideLocator,
     ]
     _installed = True
+
+
+COMPILE_WAIT_S = 600.0
+"""How long a process waits for another one's compile of a kernel before it compiles the
+kernel itself (a compile takes up to ~25 s here; the lock is released if its holder dies)."""
+
+
+def exclusive_compiles(d):
+    """Compile dispatcher d under a lock file beside its cache index (``<index>.nbi.lock``,
+    filelock; the operating system releases it if the holder dies). Processes that start on
+    an empty cache at once (the test suite's xdist workers, a study's worker processes, a
+    Dask cluster) each compiled every kernel, in parallel: a whole second compile, ~45 CPU-s
+    per process here. With the lock, a process that misses a kernel another one is compiling
+    waits and then loads it from the cache (numba tries the cache again inside compile).
+
+    The lock is taken inside numba's own compiler lock, which a thread holds for the whole
+    of a compile and of the compiles it starts: within a process one thread at a time takes
+    these locks, always a caller's before its callees', and the callees of a kernel never
+    call it back, so no two processes can wait on each other. Where there is no cache file
+    (numba found no writable cache folder) or no filelock, d is left as it is; a lock that
+    cannot be taken in :data:`COMPILE_WAIT_S` is skipped (the kernel is compiled twice, as
+    before). (numba's Dispatcher.compile and its cache's index path: not public API; numba
+    is pinned.)"""
+    index = getattr(getattr(getattr(d, "_cache", None), "_cache_file", None), "_index_path", None)
+    if index is None:
+        return d
+    try:
+        from filelock import FileLock, Timeout
+        from numba.core.compiler_lock import global_compiler_lock
+    except ImportError:  # pragma: no cover - filelock is a dependency
+        return d
+    lock = FileLock(index + ".lock", thread_local=False, preserve_lock_file=True)
+    generic = d.compile
+
+    def compile(sig):
+        with global_compiler_lock:
+            try:
+                lock.acquire(timeout=COMPILE_WAIT_S)
+            except (Timeout, OSError):
+                return generic(sig)
+            try:
+                return generic(sig)
+            finally:
+                lock.release()
+
+    d.compile = compile
+    return d

@@ -312,13 +312,14 @@ except ImportError:  # pragma: no cover - exercised only in a broken install
 def _jit(fn):
     """njit with cache=True, or without cache if numba finds no writable cache directory;
     called from another kernel, it is compiled for the argument types without their literal
-    values (:func:`_unliteral_calls`)."""
+    values (:func:`_unliteral_calls`); processes sharing the cache compile it once
+    (cache.exclusive_compiles)."""
     try:
         d = numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
     except RuntimeError as exc:  # "cannot cache function ...: no locator available"
         warnings.warn(f"numba cache unavailable ({exc}); compiling without cache", stacklevel=2)
         d = numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
-    return _unliteral_calls(d)
+    return _cache.exclusive_compiles(_unliteral_calls(d))
 
 
 def _unliteral_calls(d):

@@ -327,9 +327,9 @@ def _unliteral_calls(d):
     their values. numba compiles a callee once for every distinct constant a caller passes
     (``_record(..., 0, -1, ...)`` is typed ``Literal[int](0), Literal[int](-1)``): 25 of the
     106 compilations of the kernels were such copies (numba 0.68, counted in the cache's
-    index files), each a whole compile of the callee and its callees. The copies' code is
-    the same function of the same types; LLVM still folds the constants where it inlines
-    the callee. (numba's Dispatcher.get_call_template, not a public API; numba is pinned.)"""
+    index files), each a whole compile of the callee and its callees. The kernels' speed
+    did not change measurably (docs/performance.md, "The test suite"). (numba's
+    Dispatcher.get_call_template, not a public API; numba is pinned.)"""
     from numba.core import types
 
     generic = d.get_call_template

@@ -82,7 +82,8 @@ def test_checked_in_model_equals_generator(model):
         a, b = fresh, model
         for part in field.split("."):
             a, b = getattr(a, part), getattr(b, part)
-        np.testing.assert_array_max_ulp(np.asarray(a), np.asarray(b), maxulp=MAX_ULP)
+        np.testing.assert_allclose(a, b, rtol=MAX_ULP * np.finfo(float).eps, atol=0,
+                                   err_msg=field)  # within MAX_ULP, naming the field; fmt: skip
 
 
 def test_options_match_sim_params(model):

@@ -47,7 +47,7 @@ import pytest  # noqa: E402
 
 from controller.errors import KinematicsError  # noqa: E402
 from controller.kinematics import object_to_joints  # noqa: E402
-from controller.params import SystemParams  # noqa: E402
+from controller.params import PAPER_START, SystemParams, TrajectoryParams  # noqa: E402
 
 
 def random_states(sys: SystemParams, n: int, seed: int = 0, elbows=None):
@@ -67,6 +67,14 @@ def random_states(sys: SystemParams, n: int, seed: int = 0, elbows=None):
             continue
         out.append((q, dq, ddq, el))
     return out
+
+
+def from_time(t0: float, duration: float = 1.2) -> list[str]:
+    """Overrides of the paper motion from t0 on, as a motion of its own: the same path started
+    at its pose at t0 (an ASC of the paper motion at t_a falls at t_a − t0). Tests that use
+    the same (t0, duration) share their passages of method "optimal" (one IPOPT solve)."""
+    start = np.array(PAPER_START) + t0 * np.array(TrajectoryParams().velocity)
+    return [f"trajectory.start={start.tolist()}", f"trajectory.duration={duration}"]
 
 
 @pytest.fixture

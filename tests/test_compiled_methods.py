@@ -21,9 +21,9 @@ from controller.compiled import fast, scalar
 from controller.dynamics import bias, mass_matrix
 from controller.internal_force import Consistency
 from controller.methods import make_law
-from controller.params import PAPER_START, TrajectoryParams
 from controller.scenario import load_scenario
 from experiments.sim.simulate import run_mujoco
+from tests.conftest import from_time
 
 pytestmark = pytest.mark.skipif(not fast.AVAILABLE, reason="numba not installed")
 
@@ -33,13 +33,6 @@ BEYOND = ["trajectory.velocity=[0.03, 0.025, 0.04]", "trajectory.duration=8.0", 
           "system.I3=0.01", "system.m1=0.7"]  # fmt: skip
 """Another motion, other masses and object inertia (tests/test_optimal_lqr.py)."""
 L1R1R2 = 'control.actuated=["L1","R1","R2"]'
-
-
-def from_time(t0: float, duration: float = 1.2) -> list[str]:
-    """The paper motion from t0 on, as a motion of its own: the same path started at its pose
-    at t0 (an ASC of the paper motion at t_a falls at t_a − t0)."""
-    start = np.array(PAPER_START) + t0 * np.array(TrajectoryParams().velocity)
-    return [f"trajectory.start={start.tolist()}", f"trajectory.duration={duration}"]
 
 
 PASSAGE_FROM = {"optimal_L1-R1-R2": 1.2}
@@ -55,7 +48,8 @@ CASES = {
     "optimal_L1-R1-R2": ['control.method="optimal"', L1R1R2, *from_time(1.2)],
     "lqr_optimal": ['control.method="lqr"', *from_time(2.4)],
     "lqr_consistent": ['control.method="lqr"', 'control.lqr_reference="consistent"', *SHORT],
-    "lqr_L1-R1-R2": ['control.method="lqr"', L1R1R2, *SHORT],
+    # the motion of optimal_L1-R1-R2: the same passage (tests/test_optimal_lqr.py's too)
+    "lqr_L1-R1-R2": ['control.method="lqr"', L1R1R2, *from_time(1.2)],
     "redundant": ['control.method="redundant"', 'control.actuated=["L1","L2","R1","R2"]',
                   "control.torque_weights=[1.0, 2.0, 0.5, 1.0, 4.0, 1.0]", *SHORT],
     "redundant_6": ['control.method="redundant"',

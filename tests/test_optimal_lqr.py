@@ -32,6 +32,7 @@ from controller.reduced import forward_dynamics, inverse_dynamics, reduced_dynam
 from controller.scenario import load_scenario
 from controller.trajectory import PlannedMotion
 from experiments.sim.simulate import run_mujoco
+from tests.conftest import from_time
 
 BEYOND = ["trajectory.velocity=[0.03, 0.025, 0.04]", "trajectory.duration=8.0", "system.m3=0.9",
           "system.I3=0.01", "system.m1=0.7"]  # fmt: skip
@@ -221,7 +222,7 @@ def _reference_peak(law) -> float:
 
 
 @pytest.mark.parametrize(("method", "extra"), [
-    ("optimal", SHORT), ("lqr", SHORT), ("optimal", [_set(L1R1R2), "trajectory.duration=2.5"]),
+    ("optimal", SHORT), ("lqr", SHORT), ("optimal", [_set(L1R1R2), *from_time(1.2)]),
     ("lqr", BEYOND[:1] + BEYOND[2:] + ["trajectory.duration=4.5"]),
 ], ids=["optimal-paper", "lqr-paper", "optimal-L1-R1-R2", "lqr-beyond"])  # fmt: skip
 def test_both_methods_pass_the_asc_in_mujoco_with_the_reference_torques(method, extra):

@@ -31,6 +31,7 @@ def test_bench_json_schema(capsys):
     assert 0.0 < r["output_overhead_fraction"] < 1.0
     assert r["sweep_wall_s"] is None and r["n_runs"] is None  # --no-sweep
     assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
+    assert r["method_motion_s"] == 0.05  # the method motion cut to --duration
     s = r["spread"]["ratio"]
     assert s["min"] <= s["median"] <= s["max"]
     from experiments.commands.compare import METHODS
@@ -43,7 +44,12 @@ def test_bench_json_schema(capsys):
     for m, v in r["method_steps_per_s"].items():
         assert r["method_ratios"][m] == pytest.approx(
             v["testbed_steps_per_s"] / v["bare_steps_per_s"], rel=1e-12)
-    assert 0.0 < r["end_to_end_ratio"] < r["ratio"]  # the outputs only add time
+    assert 0.0 < r["end_to_end_ratio"]
+    # the whole run's wall time holds the outputs' (not a comparison of two timings, which
+    # a 200-step run cannot resolve: measured e2e 0.37 against (b)/(a) 0.30 in one repeat)
+    lb = r["logging_breakdown_s"]
+    parts = lb["result_s"] + lb["write_run_s"] + (lb["write_recording_s"] or 0.0)
+    assert 0.0 < parts < lb["run_wall_s"]
     for m, v in r["method_steps_per_s"].items():  # every method runs compiled
         assert v["compiled"], m
         assert 0.0 < r["method_end_to_end_ratios"][m] == pytest.approx(
@@ -67,11 +73,18 @@ def test_bench_json_schema(capsys):
 
 
 def test_bench_table_and_bad_repeat(capsys):
-    assert main(["bench", "--repeat", "1", "--duration", "0.02", "--no-sweep"]) == 0
+    assert main(["bench", "--repeat", "1", "--duration", "0.02", "--no-sweep",
+                 "--method-duration", "0.03"]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "ratio (b)/(a)" in out and "bare mj_step" in out
+    assert "0.03 s motion through the ASC" in out  # --method-duration, not --duration
     assert main(["bench", "--repeat", "0"]) == 2
     assert capsys.readouterr().err.strip() == "error: --repeat must be ≥ 1, got 0"
+    for bad in ("0", "7.6"):
+        assert main(["bench", "--method-duration", bad]) == 2
+        assert capsys.readouterr().err.strip() == (
+            "error: --method-duration must be in (0, 7.5] s (the paper motion from 2.5 s to "
+            f"its end), got {float(bad):g}")
 
 
 def test_bench_runs_across_the_asc_at_the_default_duration(capsys):

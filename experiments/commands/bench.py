@@ -27,7 +27,8 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
 ``method_ratios``: for each method of ``compare`` but "none", steps/s of the closed loop with
     that method's law (compiled where the kernel covers it, else the Python law per RK4
     stage) over bare steps/s of the same model, both measured in this process, on a 1.4 s
-    motion through the ASC (:data:`METHOD_MOTION`); ``method_end_to_end_ratios`` the same for
+    motion through the ASC (:data:`METHOD_MOTION`; ``--method-duration`` up to 7.5 s, the rest
+    of the paper motion: ``method_motion_s``); ``method_end_to_end_ratios`` the same for
     the whole run of each method (as end_to_end_ratio);
 ``end_to_end_ratio``: the steps per second of the whole run as ``asc-testbed run`` makes it
     (samples every 1 ms, the result, the run folder and the recording) over bare steps/s
@@ -216,21 +217,36 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
 METHOD_MOTION = ("trajectory.start=[0.2622, 0.1018, 0.125]", "trajectory.duration=1.4")
 """The motion of method_ratios: the paper motion 2.5 s on (start + 2.5 v), whose ASC of
 L1-L2-R1 comes at 0.538 s (as in tests/test_methods.py), so that each method passes it."""
+METHOD_MOTION_MAX_S = 7.5
+"""The longest method motion (``--method-duration``): the rest of the paper motion, 2.5-10 s."""
 
 
-def method_ratios(repeat: int = 1, duration: float | None = None) -> dict[str, dict[str, float]]:
+def method_motion_seconds(duration: float | None = None,
+                          method_duration: float | None = None) -> float:  # fmt: skip
+    """Seconds of METHOD_MOTION that method_ratios runs: method_duration if given (in
+    (0, METHOD_MOTION_MAX_S]), else 1.4 s cut to duration if that is shorter."""
+    if method_duration is not None:
+        if not 0.0 < method_duration <= METHOD_MOTION_MAX_S:
+            raise TestbedError(f"--method-duration must be in (0, {METHOD_MOTION_MAX_S:g}] s "
+                               f"(the paper motion from 2.5 s to its end), got "
+                               f"{method_duration:g}")  # fmt: skip
+        return float(method_duration)
+    return 1.4 if duration is None or duration >= 1.4 else float(duration)
+
+
+def method_ratios(repeat: int = 1, duration: float | None = None,
+                  method_duration: float | None = None) -> dict[str, dict[str, float]]:  # fmt: skip
     """Per method of compare: closed-loop steps/s (each method's own law in the callback: the
     compiled kernel where it covers the law, else the Python law) over bare steps/s of the
-    same model, in this process, on METHOD_MOTION (cut to duration if shorter); medians over
-    repeat."""
+    same model, in this process, on METHOD_MOTION (its length: method_motion_seconds);
+    medians over repeat."""
     from controller.compiled import fast
     from controller.methods import make_law
     from controller.scenario import load_scenario
     from experiments.commands.compare import METHODS, method_scenarios
 
-    sets = list(METHOD_MOTION)
-    if duration is not None and duration < 1.4:
-        sets.append(f"trajectory.duration={float(duration)!r}")
+    sets = [*METHOD_MOTION,
+            f"trajectory.duration={method_motion_seconds(duration, method_duration)!r}"]
     base = load_scenario(None, "bench", sets)
     # "pd" is a controller of the contract, not a law of the callback: see controller_speeds
     scns, _ = method_scenarios(base, tuple(m for m in METHODS if m not in ("none", "pd")))
@@ -542,12 +558,14 @@ def run_bench(
     duration: float | None = None,
     python_law: bool = False,
     video: bool = False,
+    method_duration: float | None = None,
 ) -> dict[str, object]:
     """All measurements; returns the JSON-ready report (see the module docstring)."""
     from controller.compiled import fast
 
     if repeat < 1:
         raise TestbedError(f"--repeat must be ≥ 1, got {repeat}")
+    method_s = method_motion_seconds(duration, method_duration)  # bad input before any run
     load0 = os.getloadavg()
     t0 = time.perf_counter()
     first_call_s = fast.compile_seconds()
@@ -591,7 +609,7 @@ def run_bench(
     roll_med = statistics.median(khz_roll)
     monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
-    methods = method_ratios(1 if repeat < 3 else 2, duration)
+    methods = method_ratios(1 if repeat < 3 else 2, duration, method_duration)
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
     grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
     mechanism = mechanism_speeds(1)
@@ -619,6 +637,7 @@ def run_bench(
         "method_ratios": {m: v["ratio"] for m, v in methods.items()},
         "method_end_to_end_ratios": {m: v["end_to_end_ratio"] for m, v in methods.items()},
         "method_steps_per_s": methods,
+        "method_motion_s": method_s,
         "controllers": controllers,
         "grasp": grasp,
         "mechanism": mechanism,
@@ -698,7 +717,8 @@ def format_report(r: dict) -> str:
             f"steps/s, ratio {r['python_law_ratio']:.3f}"
         )
     lines.append(
-        "methods (each its own law in the callback, 1.4 s motion through the ASC), steps/s "
+        f"methods (each its own law in the callback, {r['method_motion_s']:g} s motion through "
+        "the ASC), steps/s "
         "over bare: " + ", ".join(f"{m} {v:.3f}" for m, v in r["method_ratios"].items())
     )
     lines.append(
@@ -808,6 +828,11 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
         "--duration", type=float, default=None, help="simulated seconds per run (default 10)"
     )
     p.add_argument(
+        "--method-duration", type=float, default=None,
+        help="simulated seconds of each method's motion (method_ratios; default 1.4, at most "
+             f"{METHOD_MOTION_MAX_S:g}: the paper motion from 2.5 s on)",
+    )
+    p.add_argument(
         "--python-law",
         action="store_true",
         help="also time the closed loop with the Python law in the callback (fast=False)",
@@ -868,7 +893,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 print(f"{r['n_runs']:5d} {r['workers']:8d} {r['wall_s']:8.1f} "
                       f"{r['per_run_s']:7.2f}")
         return 0
-    r = run_bench(args.repeat, args.sweep, args.duration, args.python_law, args.video)
+    r = run_bench(args.repeat, args.sweep, args.duration, args.python_law, args.video,
+                  args.method_duration)
     if args.json:
         print(json.dumps(r, indent=2))
     else:

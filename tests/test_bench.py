@@ -48,8 +48,8 @@ def test_bench_json_schema(capsys):
     # the whole run's wall time holds the outputs' (not a comparison of two timings, which
     # a 200-step run cannot resolve: measured e2e 0.37 against (b)/(a) 0.30 in one repeat)
     lb = r["logging_breakdown_s"]
-    parts = lb["result_s"] + lb["write_run_s"] + (lb["write_recording_s"] or 0.0)
-    assert 0.0 < parts < lb["run_wall_s"]
+    assert 0.0 < lb["result_s"] + lb["write_outputs_s"] < lb["run_wall_s"]
+    assert lb["write_run_s"] > 0.0 and lb["write_recording_s"] > 0.0  # the parts alone
     for m, v in r["method_steps_per_s"].items():  # every method runs compiled
         assert v["compiled"], m
         assert 0.0 < r["method_end_to_end_ratios"][m] == pytest.approx(

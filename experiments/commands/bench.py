@@ -14,8 +14,10 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     send_columns per entity, saved to the .rrd; rerun already imported in the process, as
     in every sweep worker after its first run) as a fraction of that run's wall time.
     ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
-    building the result, write_run (timeseries.csv ...) and the recording, as a fraction of
-    the run's total wall time including them;
+    building the result and the outputs as ``asc-testbed run`` writes them (write_outputs:
+    the run folder, its timeseries.csv formatted beside the recording), as a fraction of the
+    run's total wall time including them (``logging_breakdown_s`` also times write_run and
+    the recording each alone);
 ``realtime_1khz_steps_per_s`` (and ``realtime_1khz_ratio``): the same run with the law at
     1 kHz (control.rate_hz = 1000: one law call per 4 steps, held), the compiled path;
 (e) ``monitor_us_per_step``: the per-step monitor that decides the verdicts
@@ -182,8 +184,11 @@ def testbed_steps_per_s(
 
 
 def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str, float]:
-    """(c): a run with the default recording, then its outputs written into folder."""
-    from experiments.output.folders import write_run
+    """(c): a run with the default recording, then its outputs written into folder: the run
+    folder (write_run) and the recording each alone (the breakdown), then everything as
+    ``asc-testbed run`` writes it (write_outputs: the CSV beside the recording) into
+    folder/run, whose time is the outputs' in run_wall_s."""
+    from experiments.output.folders import write_outputs, write_run
     from experiments.sim.simulate import run_mujoco
 
     timing: dict[str, float] = {}
@@ -200,8 +205,12 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
         t0 = time.perf_counter()
         write_recording(r, folder / "recording.rrd", {"run": "bench"})
         rec_s = time.perf_counter() - t0
-    logging = timing["sample_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
-    total = timing["wall_s"] + timing["result_s"] + write_s + (rec_s or 0.0)
+    t0 = time.perf_counter()
+    write_outputs(r, folder / "run", record=write_recording is not None,
+                  properties={"run": "bench"})  # fmt: skip
+    outputs_s = time.perf_counter() - t0
+    logging = timing["sample_s"] + timing["result_s"] + outputs_s
+    total = timing["wall_s"] + timing["result_s"] + outputs_s
     return {
         "steps": timing["steps"],
         "fraction": (rec_s / timing["wall_s"]) if rec_s is not None else float("nan"),
@@ -211,6 +220,7 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
         "result_s": timing["result_s"],
         "write_run_s": write_s,
         "write_recording_s": rec_s,
+        "write_outputs_s": outputs_s,
     }
 
 
@@ -662,7 +672,8 @@ def run_bench(
         "python_law_ratio": statistics.median(slow) / a_med if slow else None,
         "logging_breakdown_s": {
             k: statistics.median([x[k] for x in logs]) if logs[0][k] is not None else None
-            for k in ("run_wall_s", "sample_s", "result_s", "write_run_s", "write_recording_s")
+            for k in ("run_wall_s", "sample_s", "result_s", "write_run_s", "write_recording_s",
+                      "write_outputs_s")
         },
         "sweep_note": sweep_note,
         "kernel_first_call_s": first_call_s,
@@ -771,8 +782,9 @@ def format_report(r: dict) -> str:
     lines.append(
         f"logging (median, s): samples {lb['sample_s']:.3f}, result {lb['result_s']:.3f}, "
         f"write_run {lb['write_run_s']:.3f}, recording "
-        f"{'-' if rec is None else format(rec, '.3f')} of a {lb['run_wall_s']:.3f} s run; "
-        f"all outputs together {r['output_overhead_fraction']:.3f} of it"
+        f"{'-' if rec is None else format(rec, '.3f')}, both as run writes them (the CSV "
+        f"beside the recording) {lb['write_outputs_s']:.3f} of a {lb['run_wall_s']:.3f} s "
+        f"run; all outputs together {r['output_overhead_fraction']:.3f} of it"
     )
     sweep_runs = "" if r["n_runs"] is None else f", {r['n_runs']} runs"
     lines.append(f"sweep: {r['sweep_note']}{sweep_runs}")

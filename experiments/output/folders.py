@@ -12,6 +12,8 @@ import json
 import os
 import platform
 import subprocess
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -222,6 +224,28 @@ def _write_timeseries(result: RunResult, out: Path) -> None:
         raise
 
 
+def _in_thread(fn: Callable[..., None], *args) -> Callable[[], None]:
+    """fn(*args) started in a thread of its own; returns the function that waits for it and
+    raises what it raised."""
+    box: list[BaseException] = []
+
+    def target() -> None:
+        try:
+            fn(*args)
+        except BaseException as exc:  # handed to the caller by join()
+            box.append(exc)
+
+    thread = threading.Thread(target=target, name="asc-testbed-timeseries", daemon=True)
+    thread.start()
+
+    def join() -> None:
+        thread.join()
+        if box:
+            raise box[0]
+
+    return join
+
+
 def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None = None, *,
               timeseries: bool = True) -> Path:
     """Write a run's files into the folder out (created if needed). Returns the folder.
@@ -240,6 +264,12 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
         _write_timeseries(result, out)
     else:
         (out / "timeseries.csv").unlink(missing_ok=True)  # none of another run's
+    return _write_rest(result, out, extra_files)
+
+
+def _write_rest(result: RunResult, out: Path, extra_files: dict[str, bytes] | None) -> Path:
+    """write_run after timeseries.csv: the scenario, the result's files, provenance, and
+    summary.json last."""
     atomic_write(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
     for name, data in {**result.files, **(extra_files or {})}.items():
         atomic_write(out / name, data)
@@ -259,8 +289,14 @@ def write_outputs(
     timeseries: bool = True,
 ) -> Path:
     """Everything a run folder holds: the rerun recording (``recording.rrd``, unless
-    record is False), the video (``video.mp4``, if video is True) and then :func:`write_run`
-    (timeseries.csv unless timeseries is False; summary.json last). Returns the folder.
+    record is False), the video (``video.mp4``, if video is True) and the files of
+    :func:`write_run` (timeseries.csv unless timeseries is False; summary.json last). Returns
+    the folder.
+
+    timeseries.csv is written in a thread beside the recording and the video: Arrow formats
+    it without holding the GIL (measured on the 10 s paper run: 0.054 s for the CSV and 0.064
+    s for the recording one after the other, 0.069-0.093 s together), and it is complete
+    before the other files of write_run, summary.json last, as there.
 
     Args:
         properties: the recording's ``parameters`` property (e.g. the swept values; default
@@ -272,7 +308,13 @@ def write_outputs(
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
     written: list[Path] = []
+    join = None
     try:
+        if timeseries:
+            result.planned()  # cached once here, not by both threads at once
+            join = _in_thread(_write_timeseries, result, out)
+        else:
+            (out / "timeseries.csv").unlink(missing_ok=True)  # none of another run's
         if record:
             from experiments.output.record import RECORDING_NAME, write_recording
 
@@ -286,8 +328,14 @@ def write_outputs(
 
             written.append(out / VIDEO_NAME)
             write_video(result, out / VIDEO_NAME)
-        return write_run(result, out, timeseries=timeseries)
+        if join is not None:
+            join, wait = None, join
+            wait()
+        return _write_rest(result, out, None)
     except BaseException:
+        if join is not None:  # the CSV's thread ends (and removes its temporary file) first
+            with contextlib.suppress(BaseException):
+                join()
         # a full disk or a vanished folder: nothing of this run is left (no summary.json is
         # ever written before the rest, so no half-written folder looks like a result)
         names = ["timeseries.csv", "scenario.toml", "provenance.json", *result.files]

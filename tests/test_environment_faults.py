@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from controller.scenario import load_scenario
 from experiments import cli
 from experiments.output import folders
 
@@ -186,3 +187,47 @@ def test_full_disk_at_the_video_and_at_the_study_table(tmp_path, monkeypatch, ca
     assert code == 3 and len(err) == 1 and "sweep.csv: No space left on device" in err[0]
     assert (tmp_path / "s" / "F0star_50" / "summary.json").is_file()  # the run is kept
     assert not (tmp_path / "s" / "sweep.csv").exists()
+
+
+def test_the_csv_beside_the_recording_is_complete_before_the_summary(tmp_path, monkeypatch):
+    """write_outputs formats timeseries.csv in a thread while the recording is written: the
+    folder's files equal write_run's byte for byte (but provenance.json, which holds the
+    time), and summary.json is written only after the CSV is complete, however slow it is."""
+    import threading
+    import time
+
+    from experiments.output import record
+    from experiments.sim.simulate import run_mujoco
+
+    result = run_mujoco(load_scenario("", "t", ["trajectory.duration=0.05"]))
+    folders.write_run(result, tmp_path / "plain")
+    real_csv = folders.write_csv
+    seen = {}
+
+    def slow_csv(path, cols):
+        seen["thread"] = threading.current_thread().name
+        time.sleep(0.5)  # far longer than the recording of a 0.05 s run
+        real_csv(path, cols)
+        seen["csv_done"] = time.monotonic()
+
+    def recording(result, path, *a, **k):
+        seen["recording"] = threading.current_thread().name
+        Path(path).write_bytes(b"rrd")
+
+    real_atomic = folders.atomic_write
+
+    def atomic(path, data):
+        if Path(path).name == "summary.json":
+            seen["summary"] = time.monotonic()
+        return real_atomic(path, data)
+
+    monkeypatch.setattr(folders, "write_csv", slow_csv)
+    monkeypatch.setattr(record, "write_recording", recording)
+    monkeypatch.setattr(folders, "atomic_write", atomic)
+    out = folders.write_outputs(result, tmp_path / "both")
+    assert seen["thread"] != seen["recording"] == threading.main_thread().name
+    assert seen["csv_done"] < seen["summary"]
+    for name in ("timeseries.csv", "summary.json", "scenario.toml"):
+        assert (out / name).read_bytes() == (tmp_path / "plain" / name).read_bytes(), name
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [*(p.name for p in (tmp_path / "plain").iterdir()), "recording.rrd"])

@@ -181,39 +181,41 @@ def _certify(A, d):
     return w, c_hi, imin, imax
 
 
-def _rotate(A, V, d, i, j):
-    """The Jacobi rotation of columns i < j of A (and of V) that makes them orthogonal, with
-    their squared norms d_i, d_j updated (d_i − t g, d_j + t g); none where |g| ≤ 1e-15 √(d_i
-    d_j)."""
-    g = 0.0
-    for r in range(9):
-        g += A[9 * r + i] * A[9 * r + j]
-    a, b = d[i], d[j]
-    if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a * b):
-        return
-    zeta = (b - a) / (2.0 * g)
-    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-    cs = 1.0 / math.sqrt(1.0 + t * t)
-    sn = cs * t
-    for r in range(9):
-        x, y = A[9 * r + i], A[9 * r + j]
-        A[9 * r + i] = cs * x - sn * y
-        A[9 * r + j] = sn * x + cs * y
-        x, y = V[9 * r + i], V[9 * r + j]
-        V[9 * r + i] = cs * x - sn * y
-        V[9 * r + j] = sn * x + cs * y
-    d[i], d[j] = a - t * g, b + t * g
-
-
 def _partial_sweep(A, V, d, imin, imax):
-    """The rotations of the pairs that hold column imin or imax (15 of the 36): what the
-    certificate needs (the residuals of the extremes); the others only enter ‖E‖_F."""
-    for j in range(9):
-        if j != imin:
-            _rotate(A, V, d, min(imin, j), max(imin, j))
-    for j in range(9):
-        if j != imax and j != imin:
-            _rotate(A, V, d, min(imax, j), max(imax, j))
+    """The Jacobi rotations of the pairs that hold column imin or imax (15 of the 36), first
+    (imin, j) for every j, then (imax, j) for j ≠ imin: what the certificate needs (the
+    residuals of the extremes); the others only enter ‖E‖_F. Each rotation of columns i < j
+    of A (and of V) makes them orthogonal, with their squared norms d_i, d_j updated (d_i − t
+    g, d_j + t g); none where |g| ≤ 1e-15 √(d_i d_j).
+
+    The rotation is written out here, not called: as a numba function of its own each call
+    cost ~75 ns (the call and its arrays' reference counts, not the 9-term dot product): the
+    sweep 1.24 µs against 0.095 µs inline, the same results bit for bit (a throw-away numba
+    loop, 2026-12-25)."""
+    for half in range(2):
+        e = imin if half == 0 else imax
+        for o in range(9):
+            if o == e or (half == 1 and o == imin):
+                continue
+            i, j = min(e, o), max(e, o)
+            g = 0.0
+            for r in range(9):
+                g += A[9 * r + i] * A[9 * r + j]
+            a, b = d[i], d[j]
+            if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a * b):
+                continue
+            zeta = (b - a) / (2.0 * g)
+            t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+            cs = 1.0 / math.sqrt(1.0 + t * t)
+            sn = cs * t
+            for r in range(9):
+                x, y = A[9 * r + i], A[9 * r + j]
+                A[9 * r + i] = cs * x - sn * y
+                A[9 * r + j] = sn * x + cs * y
+                x, y = V[9 * r + i], V[9 * r + j]
+                V[9 * r + i] = cs * x - sn * y
+                V[9 * r + j] = sn * x + cs * y
+            d[i], d[j] = a - t * g, b + t * g
 
 
 def inverse_condition(p, k, JT, A, buf, strict):
@@ -446,5 +448,5 @@ def switch_law(t, p, buf):
     return STATUS_OK
 
 
-jit_all(globals(), "_scaled _certify _rotate _partial_sweep inverse_condition _upper_bound "
+jit_all(globals(), "_scaled _certify _partial_sweep inverse_condition _upper_bound "
         "_measure _solve_set _record _switch switch_law")

@@ -188,10 +188,11 @@ def _partial_sweep(A, V, d, imin, imax):
     of A (and of V) makes them orthogonal, with their squared norms d_i, d_j updated (d_i − t
     g, d_j + t g); none where |g| ≤ 1e-15 √(d_i d_j).
 
-    The rotation is written out here, not called: as a numba function of its own each call
-    cost ~75 ns (the call and its arrays' reference counts, not the 9-term dot product): the
-    sweep 1.24 µs against 0.095 µs inline, the same results bit for bit (a throw-away numba
-    loop, 2026-12-25)."""
+    The rotation is written out here, not called: as a numba function of its own, 15 calls
+    cost 1.24 µs on columns that need no rotation against 0.095 µs inline, and
+    :func:`inverse_condition` over the plan's states 150 µs apart took 3.64 against 2.56 µs
+    (medians of 7 interleaved passes of the two versions in one process), the same c bit
+    for bit (throw-away numba loops, 2026-12-25; docs/performance.md)."""
     for half in range(2):
         e = imin if half == 0 else imax
         for o in range(9):

@@ -341,6 +341,14 @@ class ASCLaw:
         """Method-specific timeseries columns for the recorded outputs (none here)."""
         return {}
 
+    def kernel_columns(self, rows: np.ndarray) -> dict[str, np.ndarray] | None:
+        """:meth:`extra_columns` of samples that are all kernel rows (rows: (n, BUF_OUT),
+        as :meth:`kernel_output` reads one), read off the rows at once instead of through
+        n LawOutputs; None (here): build them from the LawOutputs. A run uses it only where
+        the same class defines both methods (a subclass that changes extra_columns alone
+        gets its own)."""
+        return None
+
     def extra_summary(self) -> dict[str, object]:
         """Method-specific summary keys (none here; see controller/methods.py)."""
         return {}

@@ -18,6 +18,7 @@ import pytest
 from kernel_checks import close, outcome, outputs_close
 
 from controller.compiled import fast, scalar
+from controller.compiled.chain import BUF_OUT
 from controller.dynamics import bias, mass_matrix
 from controller.internal_force import Consistency
 from controller.methods import make_law
@@ -128,7 +129,7 @@ def test_compiled_switching_equals_the_python_law(name):
     assert fl.supported
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     T = scn.trajectory.duration
-    n = 0
+    n, rows, outs = 0, [], []
     for t in np.linspace(0.0, T, 1500):
         qs, dqs, _ = py.plan.joints(np.asarray(t))
         thR, dthR = qs[3:6] + rng.normal(0, 0.003, 3), dqs[3:6] + rng.normal(0, 0.01, 3)
@@ -142,7 +143,20 @@ def test_compiled_switching_equals_the_python_law(name):
         for field in ("tau", "lam", "q", "ddq"):
             close(getattr(b, field), getattr(a, field))
         assert b.F0 == pytest.approx(a.F0, rel=1e-10, abs=1e-10 * np.abs(a.lam).max())
+        rows.append(fl.buf[:BUF_OUT].copy())
+        outs.append(a)
         n += 1
+    # the per-sample columns of a run read off its kernel rows at once (kernel_columns) are
+    # those of the LawOutputs of the same rows, exactly, and the Python law's sets and c
+    rows = np.array(rows)
+    got = twin.kernel_columns(rows)
+    ref = twin.extra_columns([fl.row_output(r) for r in rows])
+    assert set(got) == set(ref) == {"active_set", "conditioning"}
+    for k in got:
+        assert got[k].dtype == ref[k].dtype and np.array_equal(got[k], ref[k]), k
+    assert got["active_set"].tolist() == [o.active for o in outs]
+    np.testing.assert_allclose(got["conditioning"], [o.conditioning for o in outs],
+                               rtol=1e-10, atol=0)  # fmt: skip
     fl.sync()
     assert n > 1000 and len(py.events) >= 2, py.events  # it switches, and back
     assert len(twin.events) == len(py.events)
@@ -206,8 +220,11 @@ def test_native_run_equals_the_python_callback(laws, name):
     ea, eb = (r.extra_summary.get("switch_events", []) for r in (a, b))
     assert [e["to"] for e in ea] == [e["to"] for e in eb]
     np.testing.assert_allclose([e["t_s"] for e in ea], [e["t_s"] for e in eb], atol=1e-12)
-    if name == "switch":
+    if name == "switch":  # the native run's columns off its kernel rows (kernel_columns)
         assert len(ea) >= 1 and np.array_equal(a.extra["active_set"], b.extra["active_set"])
+        assert a.extra["conditioning"].dtype == b.extra["conditioning"].dtype
+        np.testing.assert_allclose(a.extra["conditioning"], b.extra["conditioning"],
+                                   rtol=1e-8, atol=0)  # fmt: skip
 
 
 REAL = ["control.rate_hz=1000", "control.delay_s=0.001",

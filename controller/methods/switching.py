@@ -255,6 +255,19 @@ class SwitchLaw(ASCLaw):
             "conditioning": np.array([o.conditioning for o in outputs]),
         }
 
+    def kernel_columns(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """extra_columns of kernel rows: the set of buf[BUF_SET] and c of buf[BUF_COND] of
+        each row, as :meth:`kernel_output` reads them (the same arrays, dtype included)."""
+        from controller.compiled.chain import BUF_COND, BUF_SET
+
+        if len(rows) == 0:
+            return {}
+        names = [S.name for S in self._sets]
+        return {
+            "active_set": np.array([names[int(i)] for i in rows[:, BUF_SET]]),
+            "conditioning": rows[:, BUF_COND].astype(float),
+        }
+
     def extra_summary(self) -> dict[str, object]:
         jumps = [abs(v) for e in self.events for v in e["torque_jump_Nm"].values()]
         used = [self.nominal.name]

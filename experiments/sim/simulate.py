@@ -532,6 +532,25 @@ def _law_columns(rec_out, law_rows, n: int, nS: int) -> dict[str, np.ndarray]:
             "tau": np.array([o.tau for o in rec_out]).reshape(n, nS)}  # fmt: skip
 
 
+def _defined_by(cls: type, name: str) -> type:
+    return next(c for c in cls.__mro__ if name in vars(c))
+
+
+def _extra_columns(law, rec_out, law_rows) -> dict[str, np.ndarray]:
+    """The law's extra columns of the samples: off the kernel rows at once where every
+    sample is one and the class that defines extra_columns defines kernel_columns too,
+    else from the LawOutputs (for a switch run of 1,400 samples 0.2 ms against 15 ms)."""
+    cls = type(law)
+    if cls.extra_columns is ASCLaw.extra_columns:
+        return {}
+    if law_rows is not None and _defined_by(cls, "kernel_columns") is _defined_by(
+            cls, "extra_columns"):  # fmt: skip
+        cols = law.kernel_columns(law_rows)
+        if cols is not None:
+            return cols
+    return law.extra_columns(list(rec_out))
+
+
 def _result(
     scenario, law, rec_t, rec_q, rec_dq, rec_out, rec_mj, rec_weld, error, peaks,
     rec_ctrl=None, law_rows=None,
@@ -586,8 +605,7 @@ def _result(
         t_asc=t_asc,
         completed=error is None,
         error=error,
-        extra={**extra, **(law.extra_columns(list(rec_out))
-                           if type(law).extra_columns is not ASCLaw.extra_columns else {})},
+        extra={**extra, **_extra_columns(law, rec_out, law_rows)},
         extra_summary={**extra_summary, **law.extra_summary()},
         joints=law.S.joints,
         peaks=peaks,

@@ -464,6 +464,17 @@ def recorded_failure(spec: RunSpec, root: Path) -> str | None:
     return str(body.get("error"))
 
 
+def _reachable(scheduler: str) -> None:
+    """Raise OSError at once if nothing listens at the scheduler's host and port (a refused
+    TCP connection, e.g. a wrong port): Dask's Client retries a refused connection until
+    its timeout (5 s) before it says so. Anything that accepts is left to the Client."""
+    import socket
+
+    host, port = scheduler.split("://", 1)[1].rsplit(":", 1)
+    with socket.create_connection((host.strip("[]"), int(port)), timeout=5.0):
+        pass
+
+
 def _executor_dask(todo, root, outputs: Outputs, done, scheduler: str) -> None:
     try:
         from distributed import Client, as_completed
@@ -472,6 +483,7 @@ def _executor_dask(todo, root, outputs: Outputs, done, scheduler: str) -> None:
             "--scheduler needs dask distributed: pip install -c constraints.txt -e '.[dask]'"
         ) from None
     try:
+        _reachable(scheduler)
         client = Client(scheduler, timeout="5s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None

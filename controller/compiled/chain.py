@@ -309,16 +309,17 @@ except ImportError:  # pragma: no cover - exercised only in a broken install
     AVAILABLE = False
 
 
-def _jit(fn):
+def _jit(fn, inline: str = "never"):
     """njit with cache=True, or without cache if numba finds no writable cache directory;
     called from another kernel, it is compiled for the argument types without their literal
     values (:func:`_unliteral_calls`); processes sharing the cache compile it once
-    (cache.exclusive_compiles)."""
+    (cache.exclusive_compiles). inline="always": numba inlines it into every kernel that
+    calls it, in its IR (the same arithmetic as written out there)."""
     try:
-        d = numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+        d = numba.njit(cache=True, nogil=True, error_model="numpy", inline=inline)(fn)
     except RuntimeError as exc:  # "cannot cache function ...: no locator available"
         warnings.warn(f"numba cache unavailable ({exc}); compiling without cache", stacklevel=2)
-        d = numba.njit(cache=False, nogil=True, error_model="numpy")(fn)
+        d = numba.njit(cache=False, nogil=True, error_model="numpy", inline=inline)(fn)
     return _cache.exclusive_compiles(_unliteral_calls(d))
 
 
@@ -342,13 +343,14 @@ def _unliteral_calls(d):
     return d
 
 
-def jit_all(ns, names: str) -> None:
+def jit_all(ns, names: str, inline: str = "never") -> None:
     """Compile in place, where numba is available, the functions ns[name] of a module's
     namespace ns (its globals()) for each name of the white-space separated names (the
-    kernels' callees are looked up there at compile time, so they get the compiled ones)."""
+    kernels' callees are looked up there at compile time, so they get the compiled ones);
+    inline as :func:`_jit`."""
     if AVAILABLE:
         for name in names.split():
-            ns[name] = _jit(ns[name])
+            ns[name] = _jit(ns[name], inline)
 
 
 jit_all(

@@ -181,18 +181,36 @@ def _certify(A, d):
     return w, c_hi, imin, imax
 
 
+def _rotate(A, V, i, j, a, b, g):
+    """The Jacobi rotation of columns i < j of A (9 x 9, row-major) and of V that makes A's
+    orthogonal: a, b their squared norms, g their inner product (≠ 0); returns t, the
+    tangent of its angle (the squared norms become a − t g and b + t g).
+
+    Inlined into its callers by numba (``inline="always"``, in numba's IR: the same
+    arithmetic as written out there): as a call of its own, the 15 rotations of a partial
+    sweep cost 1.24 µs on columns that need no rotation against 0.095 µs inline, and
+    :func:`inverse_condition` over the plan's states 150 µs apart took 3.64 against 2.56 µs
+    (throw-away numba loops, 2026-12-25; docs/performance.md)."""
+    zeta = (b - a) / (2.0 * g)
+    t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+    cs = 1.0 / math.sqrt(1.0 + t * t)
+    sn = cs * t
+    for r in range(9):
+        x, y = A[9 * r + i], A[9 * r + j]
+        A[9 * r + i] = cs * x - sn * y
+        A[9 * r + j] = sn * x + cs * y
+        x, y = V[9 * r + i], V[9 * r + j]
+        V[9 * r + i] = cs * x - sn * y
+        V[9 * r + j] = sn * x + cs * y
+    return t
+
+
 def _partial_sweep(A, V, d, imin, imax):
     """The Jacobi rotations of the pairs that hold column imin or imax (15 of the 36), first
     (imin, j) for every j, then (imax, j) for j ≠ imin: what the certificate needs (the
     residuals of the extremes); the others only enter ‖E‖_F. Each rotation of columns i < j
     of A (and of V) makes them orthogonal, with their squared norms d_i, d_j updated (d_i − t
-    g, d_j + t g); none where |g| ≤ 1e-15 √(d_i d_j).
-
-    The rotation is written out here, not called: as a numba function of its own, 15 calls
-    cost 1.24 µs on columns that need no rotation against 0.095 µs inline, and
-    :func:`inverse_condition` over the plan's states 150 µs apart took 3.64 against 2.56 µs
-    (medians of 7 interleaved passes of the two versions in one process), the same c bit
-    for bit (throw-away numba loops, 2026-12-25; docs/performance.md)."""
+    g, d_j + t g); none where |g| ≤ 1e-15 √(d_i d_j)."""
     for half in range(2):
         e = imin if half == 0 else imax
         for o in range(9):
@@ -205,17 +223,7 @@ def _partial_sweep(A, V, d, imin, imax):
             a, b = d[i], d[j]
             if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a * b):
                 continue
-            zeta = (b - a) / (2.0 * g)
-            t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-            cs = 1.0 / math.sqrt(1.0 + t * t)
-            sn = cs * t
-            for r in range(9):
-                x, y = A[9 * r + i], A[9 * r + j]
-                A[9 * r + i] = cs * x - sn * y
-                A[9 * r + j] = sn * x + cs * y
-                x, y = V[9 * r + i], V[9 * r + j]
-                V[9 * r + i] = cs * x - sn * y
-                V[9 * r + j] = sn * x + cs * y
+            t = _rotate(A, V, i, j, a, b, g)
             d[i], d[j] = a - t * g, b + t * g
 
 
@@ -268,17 +276,7 @@ def inverse_condition(p, k, JT, A, buf, strict):
                 if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a * b):
                     continue
                 rotated = True
-                zeta = (b - a) / (2.0 * g)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                cs = 1.0 / math.sqrt(1.0 + t * t)
-                sn = cs * t
-                for r in range(9):
-                    x, y = A[9 * r + i], A[9 * r + j]
-                    A[9 * r + i] = cs * x - sn * y
-                    A[9 * r + j] = sn * x + cs * y
-                    x, y = V[9 * r + i], V[9 * r + j]
-                    V[9 * r + i] = cs * x - sn * y
-                    V[9 * r + j] = sn * x + cs * y
+                _rotate(A, V, i, j, a, b, g)
         if not rotated:
             break
     smin, smax = math.inf, 0.0
@@ -449,5 +447,6 @@ def switch_law(t, p, buf):
     return STATUS_OK
 
 
+jit_all(globals(), "_rotate", inline="always")
 jit_all(globals(), "_scaled _certify _partial_sweep inverse_condition _upper_bound "
         "_measure _solve_set _record _switch switch_law")

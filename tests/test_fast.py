@@ -182,7 +182,9 @@ def test_cache_fallback_compiles_without_cache(monkeypatch):
     calls = []
     real = fast.numba.njit
 
-    def njit(**kw):
+    def njit(*args, **kw):  # numba's own modules call it too (with the function), lazily
+        if args:
+            return real(*args, **kw)
         calls.append(kw["cache"])
         if kw["cache"]:
             raise RuntimeError("cannot cache function 'f': no locator available")
@@ -192,6 +194,42 @@ def test_cache_fallback_compiles_without_cache(monkeypatch):
     with pytest.warns(UserWarning, match="numba cache unavailable"):
         f = fast._jit(lambda x: x + 1.0)
     assert calls == [True, False] and f(1.0) == 2.0
+
+
+def _plus_one(x):
+    return x + 1.0
+
+
+def _plus_two(x):
+    return x + 2.0
+
+
+def test_functions_hash_follows_the_sources():
+    """The key of the run-time kernels (the native loops) changes with any callee's source;
+    a numba dispatcher counts as its Python function."""
+    from controller.compiled.cache import functions_hash
+
+    a, b = functions_hash((_plus_one,)), functions_hash((_plus_two,))
+    assert a != b and a % 2 == 1 and 0 < a < 2**60
+    assert functions_hash((fast._jit(_plus_one),)) == a
+    assert functions_hash((_plus_one, _plus_two)) != functions_hash((_plus_two, _plus_one))
+
+
+def test_jit_passes_inline_to_numba(monkeypatch):
+    """``_jit(fn, inline="always")`` (switching._rotate) is numba's IR inlining; the default
+    stays a call."""
+    seen = []
+    real = fast.numba.njit
+
+    def njit(*args, **kw):  # numba's own modules call it too (with the function)
+        if not args:
+            seen.append(kw["inline"])
+        return real(*args, **kw)
+
+    monkeypatch.setattr(fast.numba, "njit", njit)
+    inl, call = fast._jit(_plus_two, inline="always"), fast._jit(_plus_two)
+    assert seen == ["always", "never"]
+    assert inl(0.25) == call(0.25) == 2.25
 
 
 _KERNELS = """

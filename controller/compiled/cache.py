@@ -23,7 +23,8 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-__all__ = ["PACKAGE_ROOT", "source_hash", "install", "KERNEL_HASH", "exclusive_compiles"]
+__all__ = ["PACKAGE_ROOT", "source_hash", "functions_hash", "install", "KERNEL_HASH",
+           "exclusive_compiles"]
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 """The folder that holds controller/ and experiments/."""
@@ -36,6 +37,18 @@ def source_hash(root: Path = PACKAGE_ROOT) -> str:
         h.update(str(f.relative_to(root)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()
+
+
+def functions_hash(funcs) -> int:
+    """A nonzero int (60 bits) of the sources of funcs (numba dispatchers or plain
+    functions): a key for a kernel made at run time that calls them (its closure does not
+    show them to numba's cache stamp)."""
+    import inspect
+
+    h = hashlib.sha256()
+    for f in funcs:
+        h.update(inspect.getsource(getattr(f, "py_func", f)).encode())
+    return int(h.hexdigest()[:15], 16) | 1
 
 
 KERNEL_HASH = source_hash()

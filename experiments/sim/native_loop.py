@@ -175,19 +175,14 @@ def _make_loop(deps: int):
 
 def _dependency_hash() -> int:
     """A nonzero int from the sources of the compiled functions the loop calls."""
-    import hashlib
-    import inspect
-
     from controller.compiled import fast, monitor
+    from controller.compiled.cache import functions_hash
     from experiments.sim import mj_c
 
     funcs = (monitor.step_verdict, monitor.monitor_step, monitor.passive_sine, monitor._point,
              monitor.covered, monitor._wrap, fast.state_check, copy_sample,
              mj_c.call_md, mj_c.call_mdi)  # fmt: skip
-    h = hashlib.sha256()
-    for f in funcs:
-        h.update(inspect.getsource(getattr(f, "py_func", f)).encode())
-    return int(h.hexdigest()[:15], 16) | 1
+    return functions_hash(funcs)
 
 
 def _build():

@@ -123,6 +123,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
     np.seterr(all="ignore")
+    if not getattr(args, "quiet", False):
+        from experiments.output.progress import announce_compiles
+
+        announce_compiles()  # on a terminal: a line when the kernels compile
     old = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
     for s in old:
         signal.signal(s, _raise_interrupted)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import subprocess
 import sys
@@ -166,6 +167,34 @@ def test_console_script_runs():
         timeout=120,
     )
     assert out.returncode == 0 and "L1-L2-R1" in out.stdout and "<- active" in out.stdout
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_a_compile_is_announced_once_on_a_terminal_only(monkeypatch):
+    """A first run on an empty numba cache compiles for ~30 s: on a terminal one line says
+    so at numba's first compile event of the process; captured or piped stderr (what the
+    tests and scripts read) gets nothing."""
+    from numba.core import event
+
+    from experiments.output import progress
+
+    monkeypatch.setattr(progress, "_announcing", False)
+    assert progress.announce_compiles(io.StringIO()) is None  # not a terminal
+    term = _Terminal()
+    listener = progress.announce_compiles(term)
+    try:
+        assert listener is not None and progress.announce_compiles(term) is None  # once
+        assert term.getvalue() == ""  # nothing before a compile
+        for _ in range(2):
+            with event.trigger_event("numba:compile", data={"dispatcher": None}):
+                pass
+        assert term.getvalue() == progress.COMPILE_NOTICE + "\n"
+    finally:
+        event.unregister("numba:compile", listener)
 
 
 @pytest.mark.parametrize("command", ["plan", "run"])

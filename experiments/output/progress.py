@@ -22,10 +22,50 @@ import sys
 import time
 from typing import TextIO
 
-__all__ = ["INTERVAL_S", "Progress", "format_duration"]
+__all__ = ["INTERVAL_S", "Progress", "format_duration", "announce_compiles", "COMPILE_NOTICE"]
 
 INTERVAL_S = 10.0
 """Seconds between two progress lines without a terminal."""
+
+
+COMPILE_NOTICE = ("compiling the testbed's numba kernels: once after a fresh checkout or an "
+                  "edit of controller/ (~25-35 s; later runs load them in under a second)")
+"""The line :func:`announce_compiles` prints (26.5 s for the first ``asc-testbed run`` on an
+empty cache, 2026-12-25; docs/performance.md)."""
+
+_announcing = False
+
+
+def announce_compiles(stream: TextIO | None = None):
+    """Print :data:`COMPILE_NOTICE` once on stream (stderr) when numba first compiles a
+    kernel in this process (numba's ``numba:compile`` event: a compile, not a load from the
+    cache), so a first run does not sit silent for half a minute. Only where stream is a
+    terminal: captured or piped output (tests, CI logs, scripts reading stderr) stays as it
+    was. Returns the listener it registered (once per process), else None."""
+    global _announcing
+    stream = sys.stderr if stream is None else stream
+    if _announcing or not stream.isatty():
+        return None
+    try:
+        from numba.core import event
+    except ImportError:  # no numba: nothing is compiled
+        return None
+
+    class _Once(event.Listener):
+        said = False
+
+        def on_start(self, ev) -> None:
+            if not self.said:
+                self.said = True
+                print(COMPILE_NOTICE, file=stream, flush=True)
+
+        def on_end(self, ev) -> None:
+            pass
+
+    listener = _Once()
+    event.register("numba:compile", listener)
+    _announcing = True
+    return listener
 
 
 def format_duration(s: float) -> str:

@@ -197,8 +197,10 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
                  "--scheduler", "tcp://127.0.0.1:9"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "Dask scheduler tcp://127.0.0.1:9" in err[0]
-    # said at once (a refused connection), not after Dask's Client retried it for 5 s
+    # said at once (a refused connection), not after Dask's Client retried it for 5 s, and
+    # before the study's folder is made: nothing is left behind
     assert "Connection refused" in err[0], err[0]
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize("address", ["foo", "tcp://host", "127.0.0.1:8786", "tcp://h:port"])

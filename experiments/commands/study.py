@@ -217,12 +217,18 @@ _SCHEDULER = re.compile(r"^(tcp|tls)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):\d{1
 
 
 def check_scheduler(address: str) -> None:
-    """Raise TestbedError unless address looks like a Dask scheduler, tcp://host:port."""
+    """Raise TestbedError unless address looks like a Dask scheduler, tcp://host:port, and
+    something listens there (:func:`_reachable`): checked before the study's folder is made,
+    so a wrong address leaves nothing behind."""
     if not _SCHEDULER.match(address):
         raise TestbedError(
             f"--scheduler {address!r}: expected a Dask scheduler address such as "
             "tcp://127.0.0.1:8786"
         )
+    try:
+        _reachable(address)
+    except OSError as exc:
+        raise TestbedError(f"cannot connect to the Dask scheduler {address}: {exc}") from None
 
 
 def _native_code(spec: RunSpec) -> bool:
@@ -483,7 +489,6 @@ def _executor_dask(todo, root, outputs: Outputs, done, scheduler: str) -> None:
             "--scheduler needs dask distributed: pip install -c constraints.txt -e '.[dask]'"
         ) from None
     try:
-        _reachable(scheduler)
         client = Client(scheduler, timeout="5s")
     except (OSError, TimeoutError, ValueError) as exc:
         raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None

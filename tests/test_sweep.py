@@ -203,7 +203,52 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("address", ["foo", "tcp://host", "127.0.0.1:8786", "tcp://h:port"])
+@pytest.mark.parametrize("answer", [None, b"HTTP/1.1 400 Bad Request\r\n\r\n" * 40])
+def test_a_listener_that_is_not_a_dask_scheduler_is_a_clear_error(tmp_path, capsys,
+                                                                   monkeypatch, answer):
+    """A port where something else listens: silent (Dask's Client waited for good) or
+    answering other bytes (the Client's read raised MemoryError, a traceback): one line
+    within the probe's deadline, before the study's folder is made."""
+    pytest.importorskip("distributed")
+    import socket
+    import threading
+
+    from experiments.commands import study
+
+    monkeypatch.setattr(study, "PROBE_S", 0.5)
+    srv = socket.create_server(("127.0.0.1", 0))
+    held = []
+
+    def serve() -> None:
+        while True:
+            try:
+                conn, _ = srv.accept()
+            except OSError:
+                return
+            held.append(conn)
+            if answer:
+                conn.sendall(answer)
+
+    threading.Thread(target=serve, daemon=True).start()
+    address = f"tcp://127.0.0.1:{srv.getsockname()[1]}"
+    f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
+    try:
+        code = main(["sweep", str(f), "--out", str(tmp_path / "o"), "--quiet",
+                     "--scheduler", address])  # fmt: skip
+    finally:
+        srv.close()
+        for conn in held:
+            conn.close()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert f"cannot connect to the Dask scheduler {address}" in err[0]
+    assert ("no Dask handshake within 0.5 s" if answer is None else "not a Dask scheduler") \
+        in err[0], err[0]
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("address", ["foo", "tcp://host", "127.0.0.1:8786", "tcp://h:port",
+                                     "tcp://127.0.0.1:99999"])  # fmt: skip
 def test_a_malformed_scheduler_address_is_bad_input(tmp_path, capsys, address):
     f = _sweep_file(tmp_path, 'set = ["trajectory.duration=0.3"]\nF0_max = [50]\n')
     out = tmp_path / "o"

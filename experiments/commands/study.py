@@ -220,7 +220,7 @@ def check_scheduler(address: str) -> None:
     """Raise TestbedError unless address looks like a Dask scheduler, tcp://host:port, and
     something listens there (:func:`_reachable`): checked before the study's folder is made,
     so a wrong address leaves nothing behind."""
-    if not _SCHEDULER.match(address):
+    if not _SCHEDULER.match(address) or int(address.rsplit(":", 1)[1]) > 65535:
         raise TestbedError(
             f"--scheduler {address!r}: expected a Dask scheduler address such as "
             "tcp://127.0.0.1:8786"
@@ -321,10 +321,16 @@ def _executor_serial(todo, root, outputs: Outputs, done) -> None:
 
 def _worker_init() -> None:
     """Pool workers leave SIGINT to the parent (a Ctrl-C in a terminal reaches the whole
-    process group; the parent stops them, so no worker prints a traceback)."""
+    process group; the parent stops them, so no worker prints a traceback); where the
+    command announces numba's compiles on its terminal, so does each worker (at most one
+    line each: experiments.output.progress.announce_compiles)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from experiments.output.progress import ANNOUNCE_ENV, announce_compiles
+
+    if os.environ.get(ANNOUNCE_ENV) == "1":
+        announce_compiles()
 
 
 def _worker_main(conn) -> None:
@@ -470,15 +476,45 @@ def recorded_failure(spec: RunSpec, root: Path) -> str | None:
     return str(body.get("error"))
 
 
+PROBE_S = 10.0
+"""How long the scheduler probe waits for Dask's handshake (seconds)."""
+
+
 def _reachable(scheduler: str) -> None:
-    """Raise OSError at once if nothing listens at the scheduler's host and port (a refused
-    TCP connection, e.g. a wrong port): Dask's Client retries a refused connection until
-    its timeout (5 s) before it says so. Anything that accepts is left to the Client."""
+    """Raise OSError unless a Dask scheduler answers at the address: a TCP connect first (a
+    refused connection, e.g. a wrong port, is said at once: Dask's Client retries it for
+    its whole timeout), then, for tcp://, Dask's own handshake within :data:`PROBE_S` (a
+    listener that is not a Dask scheduler made the Client wait for good, or raise a
+    MemoryError from the bytes it read). tls:// addresses are left to the Client (its
+    security settings)."""
+    import asyncio
+    import errno
     import socket
 
     host, port = scheduler.split("://", 1)[1].rsplit(":", 1)
-    with socket.create_connection((host.strip("[]"), int(port)), timeout=5.0):
+    with socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_S):
         pass
+    if not scheduler.startswith("tcp://"):
+        return
+    try:
+        from distributed.comm import connect
+    except ImportError:  # the executor says that dask is needed
+        return
+
+    async def handshake() -> None:
+        comm = await connect(scheduler, timeout=PROBE_S)
+        await comm.close()
+
+    try:
+        asyncio.run(asyncio.wait_for(handshake(), PROBE_S))
+    except TimeoutError:
+        raise OSError(errno.ETIMEDOUT, f"no Dask handshake within {PROBE_S:g} s (is a Dask "
+                      "scheduler listening there?)") from None  # fmt: skip
+    except OSError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - what a non-Dask server's bytes make of the read
+        raise OSError(errno.EPROTO, f"not a Dask scheduler ({type(exc).__name__} in Dask's "
+                      "handshake)") from None  # fmt: skip
 
 
 def _executor_dask(todo, root, outputs: Outputs, done, scheduler: str) -> None:
@@ -490,7 +526,7 @@ def _executor_dask(todo, root, outputs: Outputs, done, scheduler: str) -> None:
         ) from None
     try:
         client = Client(scheduler, timeout="5s")
-    except (OSError, TimeoutError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 - OSError, a timeout, a non-Dask server's bytes
         raise TestbedError(f"cannot connect to the Dask scheduler {scheduler}: {exc}") from None
     try:
         specs = [spec for _, spec in todo]

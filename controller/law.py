@@ -345,8 +345,8 @@ class ASCLaw:
         """:meth:`extra_columns` of samples that are all kernel rows (rows: (n, BUF_OUT),
         as :meth:`kernel_output` reads one), read off the rows at once instead of through
         n LawOutputs; None (here): build them from the LawOutputs. A run uses it only where
-        the same class defines both methods (a subclass that changes extra_columns alone
-        gets its own)."""
+        the class that defines it also defines extra_columns and kernel_output (a subclass
+        that changes either of those alone gets its own)."""
         return None
 
     def extra_summary(self) -> dict[str, object]:

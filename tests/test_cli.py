@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import subprocess
 import sys
 
@@ -183,6 +184,8 @@ def test_a_compile_is_announced_once_on_a_terminal_only(monkeypatch):
     from experiments.output import progress
 
     monkeypatch.setattr(progress, "_announcing", False)
+    monkeypatch.setattr(progress, "_listener", None)
+    monkeypatch.setenv(progress.ANNOUNCE_ENV, "0")  # restored (unset) after the test
     assert progress.announce_compiles(io.StringIO()) is None  # not a terminal
     term = _Terminal()
     listener = progress.announce_compiles(term)
@@ -195,6 +198,31 @@ def test_a_compile_is_announced_once_on_a_terminal_only(monkeypatch):
         assert term.getvalue() == progress.COMPILE_NOTICE + "\n"
     finally:
         event.unregister("numba:compile", listener)
+
+
+def test_the_cli_arms_the_notice_on_a_terminal_unless_quiet(monkeypatch, capsys):
+    """main() arms it (and hands it to spawned workers through the environment) unless -q;
+    a real compile then prints the one line, a second compile nothing."""
+    import numba
+    from numba.core import event
+
+    from experiments.output import progress
+
+    monkeypatch.setattr(progress, "_announcing", False)
+    monkeypatch.setattr(progress, "_listener", None)
+    monkeypatch.setenv(progress.ANNOUNCE_ENV, "0")  # restored (unset) after the test
+    monkeypatch.delenv(progress.ANNOUNCE_ENV)
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert main(["asc", "--json", "-q"]) == 0 and progress._listener is None
+    assert main(["asc", "--json"]) == 0 and progress._listener is not None
+    try:
+        assert os.environ[progress.ANNOUNCE_ENV] == "1" and term.getvalue() == ""
+        assert numba.njit(lambda x: x + 1.5)(1.0) == 2.5  # a compile (no cache)
+        assert numba.njit(lambda x: x * 3.0)(1.0) == 3.0
+        assert term.getvalue() == progress.COMPILE_NOTICE + "\n"
+    finally:
+        event.unregister("numba:compile", progress._listener)
 
 
 @pytest.mark.parametrize("command", ["plan", "run"])

@@ -169,6 +169,44 @@ def test_compiled_switching_equals_the_python_law(name):
     assert twin.active == py.active
 
 
+def test_a_run_reads_the_columns_off_the_kernel_rows_only_for_the_class_that_defines_them():
+    """experiments.sim.simulate._extra_columns: SwitchLaw's columns off the rows at once; a
+    subclass that changes extra_columns or kernel_output (what the columns are made of) gets
+    its own through the LawOutputs; without kernel rows, the LawOutputs too."""
+    from controller.methods.switching import SwitchLaw
+    from experiments.sim.simulate import _extra_columns
+
+    calls = []
+
+    class Spy(SwitchLaw):  # kernel_columns and extra_columns of SwitchLaw, counted
+        def kernel_columns(self, rows):
+            calls.append("rows")
+            return {"k": rows}
+
+        def extra_columns(self, outputs):
+            calls.append("outputs")
+            return {"o": outputs}
+
+        def kernel_output(self, out, row):
+            return SwitchLaw.kernel_output(self, out, row)
+
+    class OwnColumns(Spy):
+        def extra_columns(self, outputs):
+            calls.append("own")
+            return {}
+
+    class OwnOutput(Spy):
+        def kernel_output(self, out, row):
+            return out
+
+    rows = np.zeros((3, BUF_OUT))
+    for cls, law_rows, want in ((Spy, rows, "rows"), (Spy, None, "outputs"),
+                                (OwnColumns, rows, "own"), (OwnOutput, rows, "outputs")):
+        calls.clear()
+        _extra_columns(object.__new__(cls), [], law_rows)
+        assert calls == [want], (cls.__name__, calls)
+
+
 def test_kernel_scale_of_the_general_force_is_the_consistency_s(laws):
     """The damped force of "optimal" on another set sees the scale of s: the kernel's
     (H, s) = (c · r, det A) divided by |w_k| must be internal_force.Consistency's (up to the

@@ -230,6 +230,10 @@ def test_jit_passes_inline_to_numba(monkeypatch):
     inl, call = fast._jit(_plus_two, inline="always"), fast._jit(_plus_two)
     assert seen == ["always", "never"]
     assert inl(0.25) == call(0.25) == 2.25
+    from controller.compiled import switching  # jit_all hands inline on
+
+    assert switching._rotate.targetoptions["inline"] == "always"
+    assert switching._partial_sweep.targetoptions["inline"] == "never"
 
 
 _KERNELS = """

@@ -187,10 +187,10 @@ def _rotate(A, V, i, j, a, b, g):
     tangent of its angle (the squared norms become a − t g and b + t g).
 
     Inlined into its callers by numba (``inline="always"``, in numba's IR: the same
-    arithmetic as written out there): as a call of its own, the 15 rotations of a partial
-    sweep cost 1.24 µs on columns that need no rotation against 0.095 µs inline, and
-    :func:`inverse_condition` over the plan's states 150 µs apart took 3.64 against 2.56 µs
-    (throw-away numba loops, 2026-12-25; docs/performance.md)."""
+    arithmetic as written out there, and as fast: :func:`inverse_condition` over the plan's
+    states 150 µs apart 1.34 against 1.33 µs written out, 1.52 as a plain call; an earlier
+    build with the rotation as a call measured 3.64 against 2.56 µs; throw-away numba loops,
+    2026-12-25, docs/performance.md)."""
     zeta = (b - a) / (2.0 * g)
     t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
     cs = 1.0 / math.sqrt(1.0 + t * t)

@@ -29,11 +29,16 @@ INTERVAL_S = 10.0
 
 
 COMPILE_NOTICE = ("compiling the testbed's numba kernels: once after a fresh checkout or an "
-                  "edit of controller/ (~25-35 s; later runs load them in under a second)")
+                  "edit of their sources (~25-35 s; later runs load them in under a second)")
 """The line :func:`announce_compiles` prints (26.5 s for the first ``asc-testbed run`` on an
 empty cache, 2026-12-25; docs/performance.md)."""
 
 _announcing = False
+_listener = None
+ANNOUNCE_ENV = "ASC_TESTBED_ANNOUNCE_COMPILES"
+"""Set to 1 by :func:`announce_compiles` once armed, so that a study's spawned worker
+processes (which inherit the environment and the terminal) arm theirs too
+(experiments.commands.study._worker_init)."""
 
 
 def announce_compiles(stream: TextIO | None = None):
@@ -42,7 +47,7 @@ def announce_compiles(stream: TextIO | None = None):
     cache), so a first run does not sit silent for half a minute. Only where stream is a
     terminal: captured or piped output (tests, CI logs, scripts reading stderr) stays as it
     was. Returns the listener it registered (once per process), else None."""
-    global _announcing
+    global _announcing, _listener
     stream = sys.stderr if stream is None else stream
     if _announcing or not stream.isatty():
         return None
@@ -62,10 +67,11 @@ def announce_compiles(stream: TextIO | None = None):
         def on_end(self, ev) -> None:
             pass
 
-    listener = _Once()
-    event.register("numba:compile", listener)
+    _listener = _Once()
+    event.register("numba:compile", _listener)
     _announcing = True
-    return listener
+    os.environ[ANNOUNCE_ENV] = "1"
+    return _listener
 
 
 def format_duration(s: float) -> str:

@@ -538,13 +538,15 @@ def _defined_by(cls: type, name: str) -> type:
 
 def _extra_columns(law, rec_out, law_rows) -> dict[str, np.ndarray]:
     """The law's extra columns of the samples: off the kernel rows at once where every
-    sample is one and the class that defines extra_columns defines kernel_columns too,
-    else from the LawOutputs (for a switch run of 1,400 samples 0.2 ms against 15 ms)."""
+    sample is one and the class that defines kernel_columns also defines extra_columns and
+    kernel_output (what the columns are made of), else from the LawOutputs (for a switch run
+    of 1,400 samples 0.2 ms against 15 ms)."""
     cls = type(law)
     if cls.extra_columns is ASCLaw.extra_columns:
         return {}
-    if law_rows is not None and _defined_by(cls, "kernel_columns") is _defined_by(
-            cls, "extra_columns"):  # fmt: skip
+    owner = _defined_by(cls, "kernel_columns")
+    if law_rows is not None and all(_defined_by(cls, m) is owner
+                                    for m in ("extra_columns", "kernel_output")):  # fmt: skip
         cols = law.kernel_columns(law_rows)
         if cols is not None:
             return cols

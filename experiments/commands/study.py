@@ -225,10 +225,18 @@ def check_scheduler(address: str) -> None:
             f"--scheduler {address!r}: expected a Dask scheduler address such as "
             "tcp://127.0.0.1:8786"
         )
+    if address in _ANSWERED:  # the command checked it, then execute again
+        return
     try:
         _reachable(address)
     except OSError as exc:
         raise TestbedError(f"cannot connect to the Dask scheduler {address}: {exc}") from None
+    _ANSWERED.add(address)
+
+
+_ANSWERED: set[str] = set()
+"""Scheduler addresses that answered the probe in this process (probed once: a command
+checks its --scheduler before it makes the study's folder, :func:`execute` again)."""
 
 
 def _native_code(spec: RunSpec) -> bool:

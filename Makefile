@@ -28,11 +28,16 @@ sweep: $(STAMP)
 
 # the suite on TEST_WORKERS processes (pytest-xdist; 2 = the cores of the reference machine).
 # The solved passages and LQR gains are kept for the next make test in TEST_SOLVES (keyed by
-# the controller's sources and the pinned versions; TEST_SOLVES= solves everything again)
+# the controller's sources and the pinned versions; TEST_SOLVES= solves everything again).
+# Python's bytecode is written even where PYTHONDONTWRITEBYTECODE is set (into __pycache__,
+# beside numba's kernels): each of the suite's ~70 Python processes would otherwise compile
+# the testbed's sources again (~0.3 s each) and each worker rewrite every test module's
+# asserts (collection 10.6 s instead of 4.5 s)
 TEST_WORKERS ?= 2
 TEST_SOLVES ?= .cache/test-solves-$(shell cat constraints.txt pyproject.toml | sha256sum | cut -c1-12)
 test: $(STAMP)
-	ASC_TESTBED_TEST_SOLVES=$(if $(TEST_SOLVES),$(abspath $(TEST_SOLVES))) $(BIN)/python -m pytest -q -n $(TEST_WORKERS)
+	PYTHONDONTWRITEBYTECODE= ASC_TESTBED_TEST_SOLVES=$(if $(TEST_SOLVES),$(abspath $(TEST_SOLVES))) \
+	  $(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 # the model, kernel, contract and MuJoCo tests on another Python (default: pyenv's newest 3.13)
 SMOKE_PY ?= $(shell ls -d "$$(pyenv root 2>/dev/null)"/versions/3.13*/bin/python 2>/dev/null | tail -1)

@@ -152,6 +152,27 @@ def test_blueprint_views(rrd):
     assert x[0] < 0.0 and x[1] >= 0.55 and y[0] < -0.25 and y[1] >= 0.05
 
 
+def test_scene_bounds_frame_every_finite_point_with_the_margin(result):
+    """scene_bounds against a point-by-point scan: every joint, wrist and P of every sample
+    and the planned path, NaN samples skipped, a 5 cm margin, y in the view's downward axis
+    (exact: min and max of the same floats); no finite point: the margin around 0."""
+    from controller.kinematics import joint_positions
+
+    q = result.q.copy()
+    q[len(q) // 2] = np.nan  # a sample the scan must skip
+    r = dataclasses.replace(result, q=q)
+    jp = joint_positions(r.scenario.system, q)
+    pts = [p for v in jp.values() for p in v.reshape(-1, 2)] + list(r.planned()[0][:, :2])
+    fin = [(float(x), float(y)) for x, y in pts if np.isfinite(x) and np.isfinite(y)]
+    xs, ys = [p[0] for p in fin], [p[1] for p in fin]
+    x_range, y_range = record.scene_bounds(r)
+    assert x_range == [min(xs) - 0.05, max(xs) + 0.05]
+    assert y_range == [-(max(ys) + 0.05), -(min(ys) - 0.05)]
+    empty = dataclasses.replace(r, t=r.t[:0], q=r.q[:0])
+    empty.planned = lambda: (np.full((3, 3), np.nan), None)  # no planned point either
+    assert record.scene_bounds(empty) == ([-0.05, 0.05], [-0.05, 0.05])
+
+
 def test_entities_and_row_counts(result, rrd):
     n = result.t.size
     entities = {c.entity_path for c in _chunks(rrd) if not c.is_static}

@@ -267,14 +267,16 @@ def write_run(result: RunResult, out: Path, extra_files: dict[str, bytes] | None
     return _write_rest(result, out, extra_files)
 
 
-def _write_rest(result: RunResult, out: Path, extra_files: dict[str, bytes] | None) -> Path:
+def _write_rest(result: RunResult, out: Path, extra_files: dict[str, bytes] | None,
+                summary: dict[str, object] | None = None) -> Path:
     """write_run after timeseries.csv: the scenario, the result's files, provenance, and
-    summary.json last."""
+    summary.json last (summary: ``result.summary()`` if the caller has it already)."""
     atomic_write(out / "scenario.toml", scenario_to_toml(result.scenario).encode())
     for name, data in {**result.files, **(extra_files or {})}.items():
         atomic_write(out / name, data)
     atomic_write(out / "provenance.json", json_bytes(provenance(result.scenario)))
-    atomic_write(out / "summary.json", json_bytes(result.summary()))
+    atomic_write(out / "summary.json",
+                 json_bytes(summary if summary is not None else result.summary()))
     return out
 
 
@@ -309,6 +311,7 @@ def write_outputs(
     (out / "summary.json").unlink(missing_ok=True)
     written: list[Path] = []
     join = None
+    summary = result.summary()  # once, for the recording and summary.json
     try:
         if timeseries:
             result.planned()  # cached once here, not by both threads at once
@@ -322,7 +325,8 @@ def write_outputs(
                 "method": result.scenario.control.method, "actuated": result.actuation.name,
             }  # fmt: skip
             written.append(out / RECORDING_NAME)
-            write_recording(result, out / RECORDING_NAME, props, recording_name=name)
+            write_recording(result, out / RECORDING_NAME, props, recording_name=name,
+                            summary=summary)  # fmt: skip
         if video:
             from experiments.output.video import VIDEO_NAME, write_video
 
@@ -331,7 +335,7 @@ def write_outputs(
         if join is not None:
             join, wait = None, join
             wait()
-        return _write_rest(result, out, None)
+        return _write_rest(result, out, None, summary)
     except BaseException:
         if join is not None:  # the CSV's thread ends (and removes its temporary file) first
             with contextlib.suppress(BaseException):

@@ -119,6 +119,7 @@ def write_recording(
     recording_name: str | None = None,
     *,
     scene_rate_hz: float = 50.0,
+    summary: dict[str, object] | None = None,
 ) -> Path:
     """Write one run as a rerun recording to ``path`` (.rrd). Returns the path.
 
@@ -131,6 +132,8 @@ def write_recording(
         application_id: rerun application id shared by all runs.
         recording_name: name shown in the viewer (default: the name of path's folder).
         scene_rate_hz: rate of the 2D drawing, Hz.
+        summary: ``result.summary()`` if the caller has it already (write_outputs computes
+            it once for the recording and summary.json), else computed here.
     """
     import rerun as rr
 
@@ -141,11 +144,13 @@ def write_recording(
         application_id, recording_id=recording_id(result, properties, application_id)
     )
 
+    s = summary if summary is not None else result.summary()
+
     def send() -> None:
         rec.send_recording_name(name)
         rec.send_property("parameters", rr.AnyValues(**_property_values(properties)))
-        rec.send_property("summary", rr.AnyValues(**_summary_values(result)))
-        _send_series(rec, result)
+        rec.send_property("summary", rr.AnyValues(**_summary_values(result, s)))
+        _send_series(rec, result, s)
         _send_scene(rec, result, scene_rate_hz)
 
     return write_stream(rec, path, _blueprint(result), send)
@@ -254,7 +259,7 @@ def neighbourhood_changes(t: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray
     return t[k], ["inside" if inside[i] else "outside" for i in k]
 
 
-def _send_series(rec, result: RunResult) -> None:
+def _send_series(rec, result: RunResult, s: dict[str, object]) -> None:
     import rerun as rr
 
     t = result.t
@@ -320,7 +325,6 @@ def _send_series(rec, result: RunResult) -> None:
         what = "[checks] max_abs_F0_N" if user else "F0*"
         scalars("F0/limit", np.array([[F_ref, -F_ref]] * 2), [f"+{what} = {F_ref:g} N",
                 f"−{what} = {-F_ref:g} N"], index=t_span, colors=[C_LIMIT, C_LIMIT])  # fmt: skip
-    s = result.summary()
     asc = ", ".join(f"{x:.3f}" for x in result.t_asc) or "none"
     markers("F0/asc", result.t_asc, f"planned ASC (t = {asc} s)", C_ASC)
     cross = [c["t_s"] for c in s.get("asc_crossings", [])]
@@ -561,10 +565,12 @@ def scene_bounds(result: RunResult, margin: float = 0.05) -> tuple[list[float], 
     jp = joint_positions(result.scenario.system, result.q) if result.t.size else {}
     pts = [v.reshape(-1, 2) for v in jp.values()] + [result.planned()[0][:, :2]]
     xy = np.concatenate(pts) if pts else np.zeros((1, 2))
-    xy = xy[np.all(np.isfinite(xy), axis=1)]
-    if xy.size == 0:
-        xy = np.zeros((1, 2))
-    (x0, y0), (x1, y1) = xy.min(axis=0) - margin, xy.max(axis=0) + margin
+    # x and y as columns of their own: numpy's reductions over an (n, 2) array's short axis
+    # took 9 ms for the 80,000 points of a 10 s run, these 0.3 ms (the same numbers)
+    x, y = xy[:, 0], xy[:, 1]
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = (x[ok], y[ok]) if ok.any() else (np.zeros(1), np.zeros(1))
+    x0, x1, y0, y1 = x.min() - margin, x.max() + margin, y.min() - margin, y.max() + margin
     return [float(x0), float(x1)], [float(-y1), float(-y0)]
 
 
@@ -664,8 +670,7 @@ def _source(result: RunResult) -> str:
     return "mujoco" if _mujoco_lambda(result) is not None else "analytic"
 
 
-def _summary_values(result: RunResult) -> dict[str, object]:
-    s = result.summary()
+def _summary_values(result: RunResult, s: dict[str, object]) -> dict[str, object]:
     win = s["window_s"]
     return _property_values(
         {

@@ -19,8 +19,12 @@ KEYS = (
 )
 
 
-def test_bench_json_schema(capsys):
-    assert main(["bench", "--repeat", "1", "--duration", "0.05", "--no-sweep", "--json"]) == 0
+def test_bench_json_schema_and_table(capsys, monkeypatch):
+    """One bench at tiny settings: its JSON report's schema, then the same report as the
+    table (the CLI's own printing, with run_bench replaced by that report: a second bench
+    would cost 6-8 s of the suite and check nothing more)."""
+    assert main(["bench", "--repeat", "1", "--duration", "0.05", "--method-duration", "0.03",
+                 "--no-sweep", "--json"]) == 0  # fmt: skip
     r = json.loads(capsys.readouterr().out)
     for k in KEYS:
         assert k in r, k
@@ -31,7 +35,7 @@ def test_bench_json_schema(capsys):
     assert 0.0 < r["output_overhead_fraction"] < 1.0
     assert r["sweep_wall_s"] is None and r["n_runs"] is None  # --no-sweep
     assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
-    assert r["method_motion_s"] == 0.05  # the method motion cut to --duration
+    assert r["method_motion_s"] == 0.03  # --method-duration, not --duration
     s = r["spread"]["ratio"]
     assert s["min"] <= s["median"] <= s["max"]
     from experiments.commands.compare import METHODS
@@ -70,14 +74,27 @@ def test_bench_json_schema(capsys):
         r["end_to_end_1khz_steps_per_s"] / r["bare_steps_per_s"], rel=1e-12)
     assert r["end_to_end_1khz_ratio_rollout"] == pytest.approx(
         r["end_to_end_1khz_steps_per_s"] / r["rollout_steps_per_s"], rel=1e-12)
+    from experiments.commands import bench
 
-
-def test_bench_table_and_bad_repeat(capsys):
-    assert main(["bench", "--repeat", "1", "--duration", "0.02", "--no-sweep",
-                 "--method-duration", "0.03"]) == 0  # fmt: skip
+    seen = []
+    monkeypatch.setattr(bench, "run_bench", lambda *a: seen.append(a) or r)
+    assert main(["bench", "--repeat", "1", "--duration", "0.05", "--method-duration", "0.03",
+                 "--no-sweep"]) == 0  # fmt: skip
+    assert seen == [(1, False, 0.05, False, False, 0.03)]  # the options reach run_bench
     out = capsys.readouterr().out
     assert "ratio (b)/(a)" in out and "bare mj_step" in out
     assert "0.03 s motion through the ASC" in out  # --method-duration, not --duration
+
+
+def test_method_motion_is_cut_to_the_duration():
+    from experiments.commands.bench import method_motion_seconds
+
+    assert method_motion_seconds() == 1.4 and method_motion_seconds(10.0) == 1.4
+    assert method_motion_seconds(0.05) == 0.05  # cut to --duration
+    assert method_motion_seconds(0.05, 0.03) == 0.03 and method_motion_seconds(None, 7.5) == 7.5
+
+
+def test_bench_bad_repeat_and_method_duration(capsys):
     assert main(["bench", "--repeat", "0"]) == 2
     assert capsys.readouterr().err.strip() == "error: --repeat must be ≥ 1, got 0"
     for bad in ("0", "7.6"):
@@ -93,4 +110,5 @@ def test_bench_runs_across_the_asc_at_the_default_duration(capsys):
     assert main(["bench", "--repeat", "1", "--no-sweep", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["duration_s"] == 10.0 and r["steps_per_run"] == 40000
+    assert r["method_motion_s"] == 1.4  # METHOD_MOTION's own length at the default duration
     assert r["testbed_steps_per_s"] > 0 and r["kernel_python_callback_steps_per_s"] > 0

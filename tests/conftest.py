@@ -117,13 +117,18 @@ docs/performance.md "The test suite"), slowest first; the rest keep their order 
 
 KERNEL_FREE = (
     "tests/test_optimal_lqr.py::test_collocation_defect_shrinks",
+    "tests/test_optimal_lqr.py::test_passage_meets_the_dynamics_the_joins_and_the_deviation_bounds[L1-R1-R2]",
+    "tests/test_optimal_lqr.py::test_passage_meets_the_dynamics_the_joins_and_the_deviation_bounds[beyond]",
     "tests/test_optimal_lqr.py::test_passage_meets_the_dynamics",
 )
-"""Node-id prefixes of slow tests that call no numba kernel (IPOPT solves and numpy): the
-first two go third and fourth, which xdist hands to the second worker first (two tests to
-each at the start), so that on an empty kernel cache (a fresh clone, an edit of controller/)
-it solves passages while the first worker compiles the kernels, instead of waiting on their
-compile locks (controller/compiled/cache.py exclusive_compiles)."""
+"""Node-id prefixes of slow tests that call no numba kernel (IPOPT solves and numpy), in
+this order: they go third onwards. xdist hands the first two tests to the first worker and
+the next two to the second, then the next pending test to whichever worker is free; the first
+worker is busy with the two slowest tests, so on an empty kernel cache (a fresh clone, an
+edit of controller/) the second worker solves these ~30 s of passages while the first
+compiles the kernels (the law's ~33 s), instead of waiting on their compile locks
+(controller/compiled/cache.py exclusive_compiles). Measured on a fresh clone with a timeline
+plugin (docs/performance.md): with two of them, the second worker waited 19 s on the lock."""
 
 
 def pytest_configure(config):
@@ -142,7 +147,10 @@ def pytest_collection_modifyitems(config, items):
         return len(SLOW_FIRST)
 
     items.sort(key=rank)
-    free = [it for it in items if it.nodeid.startswith(KERNEL_FREE)][:2]
+    def free_rank(item) -> int:
+        return next(i for i, p in enumerate(KERNEL_FREE) if item.nodeid.startswith(p))
+
+    free = sorted((it for it in items if it.nodeid.startswith(KERNEL_FREE)), key=free_rank)
     for it in free:
         items.remove(it)
     items[2:2] = free

@@ -111,8 +111,11 @@ def _fine(p, n=2001):
     return np.linspace(p.t0, p.t1, n)
 
 
-@pytest.mark.parametrize("extra", [[], BEYOND, [_set(L1R1R2)]], ids=["paper", "beyond", "L1-R1-R2"])
+@pytest.mark.parametrize("extra", [[], BEYOND, [_set(L1R1R2), *from_time(1.2)]],
+                         ids=["paper", "beyond", "L1-R1-R2"])  # fmt: skip
 def test_passage_meets_the_dynamics_the_joins_and_the_deviation_bounds(extra):
+    """L1-R1-R2 on the paper motion from 1.2 s (its ASC at 0.624 s): the passage of
+    tests/test_compiled_methods.py's optimal_L1-R1-R2 and lqr_L1-R1-R2, solved once."""
     sc = scenario('control.method="optimal"', *extra)
     S, sys = ActuationSet(tuple(sc.control.actuated)), sc.system
     (p,) = passages(sc, S)

@@ -22,9 +22,11 @@ KEYS = (
 def test_bench_json_schema_and_table(capsys, monkeypatch):
     """One bench at tiny settings: its JSON report's schema, then the same report as the
     table (the CLI's own printing, with run_bench replaced by that report: a second bench
-    would cost 6-8 s of the suite and check nothing more)."""
-    assert main(["bench", "--repeat", "1", "--duration", "0.05", "--method-duration", "0.03",
-                 "--no-sweep", "--json"]) == 0  # fmt: skip
+    would cost 6-8 s of the suite). --method-duration's way into the runs: the CLI hands it
+    to run_bench (below), run_bench to method_motion_seconds (its bad values are refused by
+    run_bench, test_bench_bad_repeat_and_method_duration), whose motion the method runs
+    step (``steps``)."""
+    assert main(["bench", "--repeat", "1", "--duration", "0.05", "--no-sweep", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     for k in KEYS:
         assert k in r, k
@@ -35,7 +37,7 @@ def test_bench_json_schema_and_table(capsys, monkeypatch):
     assert 0.0 < r["output_overhead_fraction"] < 1.0
     assert r["sweep_wall_s"] is None and r["n_runs"] is None  # --no-sweep
     assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
-    assert r["method_motion_s"] == 0.03  # --method-duration, not --duration
+    assert r["method_motion_s"] == 0.05  # the method motion cut to --duration
     s = r["spread"]["ratio"]
     assert s["min"] <= s["median"] <= s["max"]
     from experiments.commands.compare import METHODS
@@ -56,6 +58,7 @@ def test_bench_json_schema_and_table(capsys, monkeypatch):
     assert lb["write_run_s"] > 0.0 and lb["write_recording_s"] > 0.0  # the parts alone
     for m, v in r["method_steps_per_s"].items():  # every method runs compiled
         assert v["compiled"], m
+        assert v["steps"] == 200, m  # the runs step the 0.05 s method motion at 0.25 ms
         assert 0.0 < r["method_end_to_end_ratios"][m] == pytest.approx(
             v["end_to_end_steps_per_s"] / v["bare_steps_per_s"], rel=1e-12)
         # the second baseline, MuJoCo's C loop, and the per-method limit of 4 calls a step
@@ -83,7 +86,10 @@ def test_bench_json_schema_and_table(capsys, monkeypatch):
     assert seen == [(1, False, 0.05, False, False, 0.03)]  # the options reach run_bench
     out = capsys.readouterr().out
     assert "ratio (b)/(a)" in out and "bare mj_step" in out
-    assert "0.03 s motion through the ASC" in out  # --method-duration, not --duration
+    assert "0.05 s motion through the ASC" in out  # the report's method_motion_s
+    for m in r["method_ratios"]:  # a row per method with its ratio
+        assert any(line.split()[:1] == [m] and f"{r['method_ratios'][m]:.3f}" in line
+                   for line in out.splitlines()), m  # fmt: skip
 
 
 def test_method_motion_is_cut_to_the_duration():

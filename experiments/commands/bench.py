@@ -244,19 +244,18 @@ def method_motion_seconds(duration: float | None = None,
     return 1.4 if duration is None or duration >= 1.4 else float(duration)
 
 
-def method_ratios(repeat: int = 1, duration: float | None = None,
-                  method_duration: float | None = None) -> dict[str, dict[str, float]]:  # fmt: skip
+def method_ratios(repeat: int = 1, motion_s: float = 1.4) -> dict[str, dict[str, float]]:
     """Per method of compare: closed-loop steps/s (each method's own law in the callback: the
     compiled kernel where it covers the law, else the Python law) over bare steps/s of the
-    same model, in this process, on METHOD_MOTION (its length: method_motion_seconds);
-    medians over repeat."""
+    same model, in this process, on motion_s seconds of METHOD_MOTION (run_bench passes
+    method_motion_seconds of its options); medians over repeat. ``steps``: the steps of each
+    run (motion_s over the time step)."""
     from controller.compiled import fast
     from controller.methods import make_law
     from controller.scenario import load_scenario
     from experiments.commands.compare import METHODS, method_scenarios
 
-    sets = [*METHOD_MOTION,
-            f"trajectory.duration={method_motion_seconds(duration, method_duration)!r}"]
+    sets = [*METHOD_MOTION, f"trajectory.duration={float(motion_s)!r}"]
     base = load_scenario(None, "bench", sets)
     # "pd" is a controller of the contract, not a law of the callback: see controller_speeds
     scns, _ = method_scenarios(base, tuple(m for m in METHODS if m not in ("none", "pd")))
@@ -276,7 +275,7 @@ def method_ratios(repeat: int = 1, duration: float | None = None,
             bare, roll = statistics.median(a), statistics.median(c)
             bed, e2e = statistics.median(b), statistics.median(e)
             law_us = law_us_per_call(scn, law) if compiled else None
-            out[m] = {"bare_steps_per_s": bare, "compiled": compiled,
+            out[m] = {"bare_steps_per_s": bare, "compiled": compiled, "steps": whole["steps"],
                       "rollout_steps_per_s": roll,
                       "testbed_steps_per_s": bed, "ratio": bed / bare,
                       "ratio_rollout": bed / roll,
@@ -619,7 +618,7 @@ def run_bench(
     roll_med = statistics.median(khz_roll)
     monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
-    methods = method_ratios(1 if repeat < 3 else 2, duration, method_duration)
+    methods = method_ratios(1 if repeat < 3 else 2, method_s)
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
     grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
     mechanism = mechanism_speeds(1)

@@ -311,8 +311,8 @@ def write_outputs(
     (out / "summary.json").unlink(missing_ok=True)
     written: list[Path] = []
     join = None
-    summary = result.summary()  # once, for the recording and summary.json
     try:
+        summary = result.summary()  # once, for the recording and summary.json
         if timeseries:
             result.planned()  # cached once here, not by both threads at once
             join = _in_thread(_write_timeseries, result, out)

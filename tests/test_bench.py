@@ -38,8 +38,9 @@ def test_bench_json_schema_and_table(capsys, monkeypatch):
     assert r["sweep_wall_s"] is None and r["n_runs"] is None  # --no-sweep
     assert r["cores"] >= 1 and r["repeat"] == 1 and r["steps_per_run"] == 200
     assert r["method_motion_s"] == 0.05  # the method motion cut to --duration
-    s = r["spread"]["ratio"]
-    assert s["min"] <= s["median"] <= s["max"]
+    for key in ("ratio", "bare_1khz_steps_per_s", "rollout_steps_per_s", "end_to_end_1khz_ratio"):
+        s = r["spread"][key]
+        assert s["min"] <= s["median"] <= s["max"], key
     from experiments.commands.compare import METHODS
 
     # pd is a controller of the contract, measured with the others under "controllers"
@@ -73,8 +74,10 @@ def test_bench_json_schema_and_table(capsys, monkeypatch):
         assert r["method_limits"][m] == pytest.approx(step / (step + 4e-6 * us), rel=1e-12)
         assert 0.0 < r["method_limits"][m] < 1.0
     assert r["rollout_steps_per_s"] > 0.0
-    assert r["end_to_end_1khz_ratio"] == pytest.approx(
-        r["end_to_end_1khz_steps_per_s"] / r["bare_steps_per_s"], rel=1e-12)
+    assert r["end_to_end_1khz_ratio"] == pytest.approx(  # over its own bare, beside it
+        r["end_to_end_1khz_steps_per_s"] / r["bare_1khz_steps_per_s"], rel=1e-12)
+    assert r["realtime_1khz_ratio"] == pytest.approx(
+        r["realtime_1khz_steps_per_s"] / r["bare_1khz_steps_per_s"], rel=1e-12)
     assert r["end_to_end_1khz_ratio_rollout"] == pytest.approx(
         r["end_to_end_1khz_steps_per_s"] / r["rollout_steps_per_s"], rel=1e-12)
     from experiments.commands import bench
@@ -118,3 +121,69 @@ def test_bench_runs_across_the_asc_at_the_default_duration(capsys):
     assert r["duration_s"] == 10.0 and r["steps_per_run"] == 40000
     assert r["method_motion_s"] == 1.4  # METHOD_MOTION's own length at the default duration
     assert r["testbed_steps_per_s"] > 0 and r["kernel_python_callback_steps_per_s"] > 0
+
+
+def test_every_ratio_is_paired_within_its_repeat(monkeypatch):
+    """The VM's speed moves between the phases of a bench (docs/performance.md: bare 48,238
+    and rollout 34,051 steps/s in one bench). A fake machine whose speed changes at every
+    bare measurement (x1, x3, x0.5, ...) and holds until the next: each ratio must come out
+    as the fake's true ratio, as the paired quotients of one repeat give it. Quotients of
+    the medians of different phases do not (the 1 kHz runs over the main loop's bare, the
+    grasp's testbed runs after all its bare ones: both off by the drift)."""
+    import itertools
+    from types import SimpleNamespace
+
+    from experiments.commands import bench
+
+    speeds = itertools.cycle([1.0, 3.0, 0.5, 2.0, 0.25, 1.5, 4.0])
+    vm = SimpleNamespace(s=1.0)
+    BARE, ROLL = 40000.0, 50000.0  # steps/s of the fake machine at speed 1
+
+    def bare(scn, law):
+        vm.s = next(speeds)  # the machine's speed moves here, and holds until the next
+        return BARE * vm.s
+
+    def testbed(scn, law, fast=True, native=True):
+        khz = scn.control.rate_hz == 1000.0
+        ratio = 0.95 if khz else 0.8 if native and fast else 0.6 if fast else 0.1
+        return BARE * vm.s * ratio
+
+    def logging(scn, law, folder):
+        ratio = 0.9 if scn.control.rate_hz == 1000.0 else 0.7
+        return {"steps": 1000.0, "run_wall_s": 1000.0 / (BARE * vm.s * ratio),
+                "fraction": 0.1, "output_fraction": 0.1, "sample_s": 0.0, "result_s": 0.0,
+                "write_run_s": 0.0, "write_recording_s": 0.0, "write_outputs_s": 0.0}
+
+    monkeypatch.setattr(bench, "bare_steps_per_s", bare)
+    monkeypatch.setattr(bench, "rollout_steps_per_s", lambda scn, law: ROLL * vm.s)
+    monkeypatch.setattr(bench, "testbed_steps_per_s", testbed)
+    monkeypatch.setattr(bench, "logging_overhead", logging)
+    monkeypatch.setattr(bench, "law_us_per_call", lambda scn, law: 1.0)
+    monkeypatch.setattr(bench, "monitor_cost", lambda scn, law: 1.0)
+    monkeypatch.setattr(bench, "controller_speeds", lambda repeat, duration: {})
+    monkeypatch.setattr(bench, "mechanism_speeds", lambda repeat: {})
+    r = bench.run_bench(repeat=3, sweep=False, duration=0.05, python_law=True)
+    assert r["ratio"] == pytest.approx(0.8, rel=1e-12)
+    assert r["kernel_python_callback_ratio"] == pytest.approx(0.6, rel=1e-12)
+    assert r["python_law_ratio"] == pytest.approx(0.1, rel=1e-12)
+    assert r["end_to_end_ratio"] == pytest.approx(0.7, rel=1e-12)
+    assert r["realtime_1khz_ratio"] == pytest.approx(0.95, rel=1e-12)
+    assert r["end_to_end_1khz_ratio"] == pytest.approx(0.9, rel=1e-12)
+    assert r["end_to_end_1khz_ratio_rollout"] == pytest.approx(0.9 * BARE / ROLL, rel=1e-12)
+    for m, v in r["method_steps_per_s"].items():
+        assert v["ratio"] == pytest.approx(0.8, rel=1e-12), m
+        assert v["ratio_rollout"] == pytest.approx(0.8 * BARE / ROLL, rel=1e-12), m
+        assert v["end_to_end_ratio"] == pytest.approx(0.7, rel=1e-12), m
+        assert v["end_to_end_ratio_rollout"] == pytest.approx(0.7 * BARE / ROLL, rel=1e-12), m
+        assert v["end_to_end_over_method"] == pytest.approx(0.7 / 0.8, rel=1e-12), m
+    g = r["grasp"]
+    assert g["weld_ratio"] == pytest.approx(0.8, rel=1e-12)
+    assert g["friction_ratio"] == pytest.approx(0.8, rel=1e-12)
+
+
+def test_paired_refuses_unpaired_lists():
+    from experiments.commands.bench import paired
+
+    assert paired([2.0, 9.0, 1.0], [1.0, 3.0, 2.0]) == 2.0  # the median of 2, 3 and 0.5
+    with pytest.raises(ValueError, match="2 numerators against 1 denominators"):
+        paired([1.0, 2.0], [1.0])

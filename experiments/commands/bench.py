@@ -45,9 +45,15 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     t_step / (t_step + 4 t_law).
 
 Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
-min/max. ``ratio`` = median (b) / median (a); the target is ≥ 0.5, i.e. the callback and the
-law together cost no more than one physics step. Timings taken while other jobs run are
-noisy: ``load_average`` records the machine's load at the start and at the end.
+min/max. Every ratio is **paired** (:func:`paired`): the median over the repeats of the
+quotient of two measurements taken back to back in the same repeat (the baseline first, then
+what is compared with it), never a median of one phase of the bench over a median of
+another: this VM's speed moves by a third within minutes (docs/performance.md), and a
+quotient of medians taken a minute apart measures that drift. ``ratio`` = median over the
+repeats of (b)/(a); the target is ≥ 0.5, i.e. the callback and the law together cost no more
+than one physics step. The 1 kHz runs take a bare (a) of their own beside them
+(``bare_1khz_steps_per_s``). Timings taken while other jobs run are noisy:
+``load_average`` records the machine's load at the start and at the end.
 """
 
 from __future__ import annotations
@@ -157,6 +163,16 @@ def law_us_per_call(scenario: Scenario, law: ASCLaw, n: int = 20001,
         best = min(best, (clock() - t0) / n)
     law.reset()
     return 1e6 * best
+
+
+def paired(numerators: list[float], denominators: list[float]) -> float:
+    """The median over the repeats of numerator_i / denominator_i: each quotient from two
+    measurements taken back to back in repeat i (the VM's speed moves between repeats,
+    docs/performance.md; a quotient of two medians would mix the speeds of two moments)."""
+    if len(numerators) != len(denominators) or not numerators:
+        raise ValueError(f"paired: {len(numerators)} numerators against "
+                         f"{len(denominators)} denominators")  # fmt: skip
+    return statistics.median(n / d for n, d in zip(numerators, denominators, strict=True))
 
 
 def law_limit(bare_steps_s: float, law_us: float | None, calls_per_step: float = 4.0):
@@ -277,11 +293,11 @@ def method_ratios(repeat: int = 1, motion_s: float = 1.4) -> dict[str, dict[str,
             law_us = law_us_per_call(scn, law) if compiled else None
             out[m] = {"bare_steps_per_s": bare, "compiled": compiled, "steps": whole["steps"],
                       "rollout_steps_per_s": roll,
-                      "testbed_steps_per_s": bed, "ratio": bed / bare,
-                      "ratio_rollout": bed / roll,
-                      "end_to_end_steps_per_s": e2e, "end_to_end_ratio": e2e / bare,
-                      "end_to_end_ratio_rollout": e2e / roll,
-                      "end_to_end_over_method": e2e / bed,
+                      "testbed_steps_per_s": bed, "ratio": paired(b, a),
+                      "ratio_rollout": paired(b, c),
+                      "end_to_end_steps_per_s": e2e, "end_to_end_ratio": paired(e, a),
+                      "end_to_end_ratio_rollout": paired(e, c),
+                      "end_to_end_over_method": paired(e, b),
                       "law_us_per_call": law_us,
                       "limit": law_limit(bare, law_us),
                       "limit_rollout": law_limit(roll, law_us)}  # fmt: skip
@@ -454,12 +470,11 @@ def controller_speeds(repeat: int = 1, duration: float | None = None) -> dict[st
             timing = {}
             run_contract(py, record_dt=T, timing=timing)
             py_rates.append(timing["steps"] / timing["wall_s"])
-    a = statistics.median(bare)
-    out["bare_steps_per_s"] = a
+    out["bare_steps_per_s"] = statistics.median(bare)
     out["c_1khz_steps_per_s"] = statistics.median(c_rates) if c_rates else None
-    out["c_1khz_ratio"] = statistics.median(c_rates) / a if c_rates else None
+    out["c_1khz_ratio"] = paired(c_rates, bare) if c_rates else None
     out["python_1khz_steps_per_s"] = statistics.median(py_rates)
-    out["python_1khz_ratio"] = statistics.median(py_rates) / a
+    out["python_1khz_ratio"] = paired(py_rates, bare)
     try:
         from experiments.plugins.zmq_link import zmq_ticks_per_second
 
@@ -486,12 +501,14 @@ def grasp_speeds(repeat: int = 1, duration: float | None = None) -> dict[str, fl
     for name, ov in (("weld", []), ("friction", ['grasp.model="friction"'])):
         scn = load_scenario(overrides=[*ov, f"trajectory.duration={T!r}"])
         law = ASCLaw(scn)
-        a = statistics.median(bare_steps_per_s(scn, law) for _ in range(repeat))
-        b = statistics.median(testbed_steps_per_s(scn, law) for _ in range(repeat))
-        out[f"{name}_bare_steps_per_s"] = a
-        out[f"{name}_steps_per_s"] = b
-        out[f"{name}_ratio"] = b / a
-        out[f"{name}_sim_s_per_wall_s"] = b * scn.sim.timestep
+        a, b = [], []
+        for _ in range(repeat):  # back to back, for the paired ratio
+            a.append(bare_steps_per_s(scn, law))
+            b.append(testbed_steps_per_s(scn, law))
+        out[f"{name}_bare_steps_per_s"] = statistics.median(a)
+        out[f"{name}_steps_per_s"] = statistics.median(b)
+        out[f"{name}_ratio"] = paired(b, a)
+        out[f"{name}_sim_s_per_wall_s"] = statistics.median(b) * scn.sim.timestep
         out[f"{name}_timestep_s"] = scn.sim.timestep
     return out
 
@@ -519,15 +536,15 @@ def mechanism_speeds(repeat: int = 1) -> dict[str, float]:
     mech = load_mechanism(PAPER_MODEL_PATH, task_site="P")
     plan = Plan(start, tr.velocity, MECHANISM_SECONDS)
     n = int(round(MECHANISM_SECONDS / mech.model.opt.timestep))
-    num = []
-    for _ in range(repeat):
+    ana_sc = load_scenario(overrides=[f"trajectory.duration={2.5 + MECHANISM_SECONDS!r}"])
+    num, ana = [], []
+    for _ in range(repeat):  # back to back, for the paired ratio
+        ana.append(testbed_steps_per_s(ana_sc, ASCLaw(ana_sc)))
         t0 = time.perf_counter()
         run_mechanism(mech, plan, "paper", 50.0)
         num.append(n / (time.perf_counter() - t0))
-    ana_sc = load_scenario(overrides=[f"trajectory.duration={2.5 + MECHANISM_SECONDS!r}"])
-    ana = statistics.median(testbed_steps_per_s(ana_sc, ASCLaw(ana_sc)) for _ in range(repeat))
-    return {"numerical_steps_per_s": statistics.median(num), "analytic_steps_per_s": ana,
-            "ratio": statistics.median(num) / ana}  # fmt: skip
+    return {"numerical_steps_per_s": statistics.median(num),
+            "analytic_steps_per_s": statistics.median(ana), "ratio": paired(num, ana)}
 
 
 def _stats(xs: list[float]) -> dict[str, float | None]:
@@ -608,13 +625,15 @@ def run_bench(
     warm = _paper_scenario(0.05)
     testbed_steps_per_s(replace(warm, control=replace(warm.control, rate_hz=1000.0)),
                         ASCLaw(replace(warm, control=replace(warm.control, rate_hz=1000.0))))
-    khz = statistics.median(testbed_steps_per_s(scn_1k, ASCLaw(scn_1k)) for _ in range(repeat))
-    khz_e2e, khz_roll = [], []
+    khz_bare, khz, khz_e2e, khz_roll = [], [], [], []
     with tempfile.TemporaryDirectory(prefix="asc-bench-1khz-") as tmp:
-        for i in range(repeat):  # the whole run as `asc-testbed run` makes it, at 1 kHz
+        for i in range(repeat):  # both baselines beside the 1 kHz runs, for paired ratios
+            khz_bare.append(bare_steps_per_s(scn, law))
+            khz_roll.append(rollout_steps_per_s(scn, law))
+            khz.append(testbed_steps_per_s(scn_1k, ASCLaw(scn_1k)))
+            # the whole run as `asc-testbed run` makes it, at 1 kHz
             whole = logging_overhead(scn_1k, ASCLaw(scn_1k), Path(tmp) / f"k{i}")
             khz_e2e.append(whole["steps"] / whole["run_wall_s"])
-            khz_roll.append(rollout_steps_per_s(scn, law))
     roll_med = statistics.median(khz_roll)
     monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
@@ -623,11 +642,11 @@ def run_bench(
     grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
     mechanism = mechanism_speeds(1)
     lf = [x["fraction"] for x in logs]
-    e2e = [x["steps"] / x["run_wall_s"] / a_med for x in logs]
+    e2e = [x["steps"] / x["run_wall_s"] for x in logs]
     report: dict[str, object] = {
         "bare_steps_per_s": a_med,
         "testbed_steps_per_s": b_med,
-        "ratio": b_med / a_med,
+        "ratio": paired(bed, bare),
         "logging_overhead_fraction": statistics.median(lf),
         "output_overhead_fraction": statistics.median([x["output_fraction"] for x in logs]),
         "sweep_wall_s": statistics.median(walls) if walls else None,
@@ -642,6 +661,10 @@ def run_bench(
             "ratio": _stats(ratios),
             "logging_overhead_fraction": _stats(lf),
             "sweep_wall_s": _stats(walls),
+            "bare_1khz_steps_per_s": _stats(khz_bare),
+            "rollout_steps_per_s": _stats(khz_roll),
+            "end_to_end_1khz_ratio": _stats([e / a for e, a in zip(khz_e2e, khz_bare,
+                                                                   strict=True)]),
         },
         "method_ratios": {m: v["ratio"] for m, v in methods.items()},
         "method_end_to_end_ratios": {m: v["end_to_end_ratio"] for m, v in methods.items()},
@@ -650,13 +673,14 @@ def run_bench(
         "controllers": controllers,
         "grasp": grasp,
         "mechanism": mechanism,
-        "end_to_end_ratio": statistics.median(e2e),
-        "realtime_1khz_steps_per_s": khz,
-        "realtime_1khz_ratio": khz / a_med,
+        "end_to_end_ratio": paired(e2e, bare),
+        "bare_1khz_steps_per_s": statistics.median(khz_bare),
+        "realtime_1khz_steps_per_s": statistics.median(khz),
+        "realtime_1khz_ratio": paired(khz, khz_bare),
         "rollout_steps_per_s": roll_med,
         "end_to_end_1khz_steps_per_s": statistics.median(khz_e2e),
-        "end_to_end_1khz_ratio": statistics.median(khz_e2e) / a_med,
-        "end_to_end_1khz_ratio_rollout": statistics.median(khz_e2e) / roll_med,
+        "end_to_end_1khz_ratio": paired(khz_e2e, khz_bare),
+        "end_to_end_1khz_ratio_rollout": paired(khz_e2e, khz_roll),
         "method_ratios_rollout": {m: v["ratio_rollout"] for m, v in methods.items()},
         "method_end_to_end_ratios_rollout": {m: v["end_to_end_ratio_rollout"]
                                              for m, v in methods.items()},
@@ -666,9 +690,9 @@ def run_bench(
         "method_limits": {m: v["limit"] for m, v in methods.items()},
         "method_limits_rollout": {m: v["limit_rollout"] for m, v in methods.items()},
         "kernel_python_callback_steps_per_s": statistics.median(pycb),
-        "kernel_python_callback_ratio": statistics.median(pycb) / a_med,
+        "kernel_python_callback_ratio": paired(pycb, bare),
         "python_law_steps_per_s": statistics.median(slow) if slow else None,
-        "python_law_ratio": statistics.median(slow) / a_med if slow else None,
+        "python_law_ratio": paired(slow, bare) if slow else None,
         "logging_breakdown_s": {
             k: statistics.median([x[k] for x in logs]) if logs[0][k] is not None else None
             for k in ("run_wall_s", "sample_s", "result_s", "write_run_s", "write_recording_s",
@@ -710,7 +734,7 @@ def format_report(r: dict) -> str:
         row("ratio (b)/(a)", "ratio", ".3f"),
         row("(c) rerun logging overhead (fraction)", "logging_overhead_fraction", ".3f"),
         row("(d) default sweep wall, s", "sweep_wall_s", ".2f"),
-        f"ratio of the medians (b)/(a) = {r['ratio']:.3f} (target >= 0.5)",
+        f"ratio (b)/(a), the median of each repeat's = {r['ratio']:.3f} (target >= 0.5)",
     ]
     lines.append(
         f"controller at 1 kHz (zero-order hold, one compiled call per step): "
@@ -747,7 +771,8 @@ def format_report(r: dict) -> str:
             f"{fmt3(v['end_to_end_ratio_rollout']):>7s} {fmt3(v['limit_rollout']):>7s}"
         )
     lines.append(
-        f"paper at 1 kHz, the whole run over bare: {r['end_to_end_1khz_ratio']:.3f} (over "
+        f"paper at 1 kHz, the whole run over bare ({r['bare_1khz_steps_per_s']:,.0f} steps/s "
+        f"beside it): {r['end_to_end_1khz_ratio']:.3f} (over "
         f"mujoco.rollout, {r['rollout_steps_per_s']:,.0f} steps/s: "
         f"{r['end_to_end_1khz_ratio_rollout']:.3f})"
     )

@@ -5,7 +5,8 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
 (a) ``bare_steps_per_s``: mj_step in a Python loop with no control callback, ctrl held at
     the law's torques at t = 0 (the physics cost alone);
 (b) ``testbed_steps_per_s``: the closed-loop run (run_mujoco with the paper's law in the
-    callback, the neighbourhood 2.84-3.24 s included) over the whole duration, recording only
+    callback; at the default 10 s the neighbourhood 2.84-3.24 s included, a ``--duration``
+    under 2.84 s has none: ``windows_s``) over the whole duration, recording only
     the first and last sample, so that (b) is the cost of physics + callback + law (the
     default: the compiled law as a native callback; also timed from a Python callback, and
     with ``--python-law`` the Python law);
@@ -13,11 +14,13 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     (every 1 ms): the time of experiments.output.record.write_recording (buffered columns, one
     send_columns per entity, saved to the .rrd; rerun already imported in the process, as
     in every sweep worker after its first run) as a fraction of that run's wall time.
-    ``output_overhead_fraction`` is wider: sampling (the extra mj_forward per sample, copies),
-    building the result and the outputs as ``asc-testbed run`` writes them (write_outputs:
-    the run folder, its timeseries.csv formatted beside the recording), as a fraction of the
-    run's total wall time including them (``logging_breakdown_s`` also times write_run and
-    the recording each alone);
+    ``output_overhead_fraction`` counts more and divides by more: sampling where the Python
+    loop times it (the compiled loop samples inside its own loop, in the run's wall:
+    ``sample_s`` 0 there), building the result and the outputs as ``asc-testbed run`` writes
+    them (write_outputs: the run folder, its timeseries.csv formatted beside the recording),
+    as a fraction of the run's total wall time including them; so it can come out below
+    ``logging_overhead_fraction``, whose denominator is the stepping alone
+    (``logging_breakdown_s`` also times write_run and the recording each alone);
 ``realtime_1khz_steps_per_s`` (and ``realtime_1khz_ratio``): the same run with the law at
     1 kHz (control.rate_hz = 1000: one law call per 4 steps, held), the compiled path;
 (e) ``monitor_us_per_step``: the per-step monitor that decides the verdicts
@@ -29,8 +32,10 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
 ``method_ratios``: for each method of ``compare`` but "none", steps/s of the closed loop with
     that method's law (compiled where the kernel covers it, else the Python law per RK4
     stage) over bare steps/s of the same model, both measured in this process, on a 1.4 s
-    motion through the ASC (:data:`METHOD_MOTION`; ``--method-duration`` up to 7.5 s, the rest
-    of the paper motion: ``method_motion_s``); ``method_end_to_end_ratios`` the same for
+    motion through the ASC (:data:`METHOD_MOTION`, its ASC at 0.538 s; cut to ``--duration``
+    where that is shorter, so a ``--duration`` under 0.538 s does not reach it;
+    ``--method-duration`` up to 7.5 s, the rest of the paper motion: ``method_motion_s``);
+    ``method_end_to_end_ratios`` the same for
     the whole run of each method (as end_to_end_ratio);
 ``end_to_end_ratio``: the steps per second of the whole run as ``asc-testbed run`` makes it
     (samples every 1 ms, the result, the run folder and the recording) over bare steps/s
@@ -42,17 +47,24 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     the same method (what the loop, the verdicts and the outputs cost beyond the law);
     ``method_law_us_per_call`` each kernel's µs per call from a compiled loop and
     ``method_limits`` the ratio a law of that cost allows at 4 calls per RK4 step,
-    t_step / (t_step + 4 t_law).
+    t_step / (t_step + 4 t_law);
+``controllers``, ``grasp``, ``mechanism``: the controllers of the contract at 1 kHz, the
+    frictional grasp beside the welds (the paper motion's first 3 s, cut to ``--duration``:
+    ``grasp["seconds"]``), the numerical route of a mechanism from MJCF (see each function).
 
-Each is repeated ``--repeat`` times (a and b interleaved); the report gives the median and
-min/max. Every ratio is **paired** (:func:`paired`): the median over the repeats of the
+(a), (b), (c), (e) and the 1 kHz runs are repeated ``--repeat`` times (a and b interleaved);
+the methods, the controllers and the grasp 2 times at ``--repeat`` 3 or more, else once; the
+mechanism once; the sweep ``--repeat`` times. The report gives the median and min/max.
+Every ratio of two speeds is **paired** (:func:`paired`): the median over the repeats of the
 quotient of two measurements taken back to back in the same repeat (the baseline first, then
 what is compared with it), never a median of one phase of the bench over a median of
 another: this VM's speed moves by a third within minutes (docs/performance.md), and a
 quotient of medians taken a minute apart measures that drift. ``ratio`` = median over the
 repeats of (b)/(a); the target is ≥ 0.5, i.e. the callback and the law together cost no more
 than one physics step. The 1 kHz runs take a bare (a) of their own beside them
-(``bare_1khz_steps_per_s``). Timings taken while other jobs run are noisy:
+(``bare_1khz_steps_per_s``), and ``method_limits`` and ``monitor_fraction_of_step``
+are the medians of each repeat's own (its bare step with the kernel's or the monitor's
+timing right after it). Timings taken while other jobs run are noisy:
 ``load_average`` records the machine's load at the start and at the end.
 """
 
@@ -175,6 +187,13 @@ def paired(numerators: list[float], denominators: list[float]) -> float:
     return statistics.median(n / d for n, d in zip(numerators, denominators, strict=True))
 
 
+def _paired_limit(steps_s: list[float], law_us: list[float]) -> float | None:
+    """The median over the repeats of law_limit(steps_s_i, law_us_i); None without timings."""
+    if not law_us:
+        return None
+    return statistics.median(law_limit(a, u) for a, u in zip(steps_s, law_us, strict=True))
+
+
 def law_limit(bare_steps_s: float, law_us: float | None, calls_per_step: float = 4.0):
     """The highest closed-loop/bare ratio a law of law_us µs per call allows at
     calls_per_step calls per step (4: every RK4 stage; 1/4: a 1 kHz clock at 0.25 ms):
@@ -243,6 +262,8 @@ def logging_overhead(scenario: Scenario, law: ASCLaw, folder: Path) -> dict[str,
 METHOD_MOTION = ("trajectory.start=[0.2622, 0.1018, 0.125]", "trajectory.duration=1.4")
 """The motion of method_ratios: the paper motion 2.5 s on (start + 2.5 v), whose ASC of
 L1-L2-R1 comes at 0.538 s (as in tests/test_methods.py), so that each method passes it."""
+METHOD_MOTION_ASC_S = 0.538
+"""The planned ASC of METHOD_MOTION, s from its start (a shorter method motion misses it)."""
 METHOD_MOTION_MAX_S = 7.5
 """The longest method motion (``--method-duration``): the rest of the paper motion, 2.5-10 s."""
 
@@ -264,8 +285,10 @@ def method_ratios(repeat: int = 1, motion_s: float = 1.4) -> dict[str, dict[str,
     """Per method of compare: closed-loop steps/s (each method's own law in the callback: the
     compiled kernel where it covers the law, else the Python law) over bare steps/s of the
     same model, in this process, on motion_s seconds of METHOD_MOTION (run_bench passes
-    method_motion_seconds of its options); medians over repeat. ``steps``: the steps of each
-    run (motion_s over the time step)."""
+    method_motion_seconds of its options); each ratio paired within a repeat (:func:`paired`),
+    the steps/s and the law's µs medians over repeat, each limit the median of the repeats'
+    own (that repeat's bare step and law timing). ``steps``: the steps of each run (motion_s
+    over the time step)."""
     from controller.compiled import fast
     from controller.methods import make_law
     from controller.scenario import load_scenario
@@ -281,16 +304,18 @@ def method_ratios(repeat: int = 1, motion_s: float = 1.4) -> dict[str, dict[str,
             law = make_law(scn)
             compiled = fast.FastLaw(law).supported
             testbed_steps_per_s(scn, law)  # warm-up (the compiled kernels, the law's caches)
-            a, b, e, c = [], [], [], []
+            a, b, e, c, us = [], [], [], [], []
             for i in range(repeat):
                 a.append(bare_steps_per_s(scn, law))
+                if compiled:
+                    us.append(law_us_per_call(scn, law))
                 c.append(rollout_steps_per_s(scn, law))
                 b.append(testbed_steps_per_s(scn, law))
                 whole = logging_overhead(scn, make_law(scn), Path(tmp) / f"{m}{i}")
                 e.append(whole["steps"] / whole["run_wall_s"])
             bare, roll = statistics.median(a), statistics.median(c)
             bed, e2e = statistics.median(b), statistics.median(e)
-            law_us = law_us_per_call(scn, law) if compiled else None
+            law_us = statistics.median(us) if compiled else None
             out[m] = {"bare_steps_per_s": bare, "compiled": compiled, "steps": whole["steps"],
                       "rollout_steps_per_s": roll,
                       "testbed_steps_per_s": bed, "ratio": paired(b, a),
@@ -299,8 +324,8 @@ def method_ratios(repeat: int = 1, motion_s: float = 1.4) -> dict[str, dict[str,
                       "end_to_end_ratio_rollout": paired(e, c),
                       "end_to_end_over_method": paired(e, b),
                       "law_us_per_call": law_us,
-                      "limit": law_limit(bare, law_us),
-                      "limit_rollout": law_limit(roll, law_us)}  # fmt: skip
+                      "limit": _paired_limit(a, us),
+                      "limit_rollout": _paired_limit(c, us)}  # fmt: skip
     return out
 
 
@@ -363,9 +388,8 @@ def set_speeds(repeat: int = 3, duration: float | None = None) -> dict[str, obje
             rates[k].append(timing["steps"] / timing["wall_s"])
             done[k] = r.completed
     med = {k: statistics.median(v) for k, v in rates.items()}
-    ref = med["L1-L2-R1"]
     return {"kernel_ns_per_call": ns, "steps_per_s": med, "completed": done,
-            "ratio_to_L1-L2-R1": {k: v / ref for k, v in med.items()},
+            "ratio_to_L1-L2-R1": {k: paired(v, rates["L1-L2-R1"]) for k, v in rates.items()},
             "spread": {k: _stats(v) for k, v in rates.items()}}  # fmt: skip
 
 
@@ -493,11 +517,14 @@ to the ASC; 30,000 steps of the friction model's 0.1 ms)."""
 def grasp_speeds(repeat: int = 1, duration: float | None = None) -> dict[str, float]:
     """The frictional grasp ([grasp] model = "friction", its own 0.1 ms step) beside the
     weld model (0.25 ms): bare mj_step and closed-loop steps/s of each, and what a user pays,
-    simulated seconds per wall second of the closed loop."""
+    simulated seconds per wall second of the closed loop; ``seconds`` the simulated seconds.
+    The friction model's "bare" step (the torques of t = 0 held) lets the object slide, which
+    costs MuJoCo's solver more than the held grasp of the closed loop: its ratio is above 1
+    (docs/grasp.md), not a measure of the loop's overhead."""
     from controller.scenario import load_scenario
 
     T = min(GRASP_SECONDS, duration) if duration else GRASP_SECONDS
-    out: dict[str, float] = {}
+    out: dict[str, float] = {"seconds": T}
     for name, ov in (("weld", []), ("friction", ['grasp.model="friction"'])):
         scn = load_scenario(overrides=[*ov, f"trajectory.duration={T!r}"])
         law = ASCLaw(scn)
@@ -601,19 +628,19 @@ def run_bench(
     walls: list[float] = []
     n_runs, sweep_note = None, "not measured (--no-sweep)"
     with tempfile.TemporaryDirectory(prefix="asc-bench-") as tmp:
-        for i in range(repeat):
+        # warm-up: rerun's import and first stream are paid once per process
+        logging_overhead(_paper_scenario(0.05), ASCLaw(_paper_scenario(0.05)),
+                         Path(tmp) / "warmup")  # fmt: skip
+        for i in range(repeat):  # (b) and the whole run right after their bare (a)
             a = bare_steps_per_s(scn, law)
             b = testbed_steps_per_s(scn, law)
             bare.append(a)
             bed.append(b)
             ratios.append(b / a)
+            logs.append(logging_overhead(scn, law, Path(tmp) / f"log{i}"))
             pycb.append(testbed_steps_per_s(scn, law, native=False))
             if python_law:
                 slow.append(testbed_steps_per_s(scn, law, fast=False))
-            if i == 0:  # warm-up: rerun's import and first stream are paid once per process
-                logging_overhead(_paper_scenario(0.05), ASCLaw(_paper_scenario(0.05)),
-                                 Path(tmp) / "warmup")
-            logs.append(logging_overhead(scn, law, Path(tmp) / f"log{i}"))
         if sweep:
             for i in range(repeat):
                 w, n_runs, sweep_note = sweep_wall(Path(tmp) / f"sweep{i}")
@@ -625,17 +652,17 @@ def run_bench(
     warm = _paper_scenario(0.05)
     testbed_steps_per_s(replace(warm, control=replace(warm.control, rate_hz=1000.0)),
                         ASCLaw(replace(warm, control=replace(warm.control, rate_hz=1000.0))))
-    khz_bare, khz, khz_e2e, khz_roll = [], [], [], []
+    khz_bare, khz, khz_e2e, khz_roll, mons = [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="asc-bench-1khz-") as tmp:
         for i in range(repeat):  # both baselines beside the 1 kHz runs, for paired ratios
             khz_bare.append(bare_steps_per_s(scn, law))
+            mons.append(monitor_cost(scn, law))  # over this bare step
             khz_roll.append(rollout_steps_per_s(scn, law))
             khz.append(testbed_steps_per_s(scn_1k, ASCLaw(scn_1k)))
             # the whole run as `asc-testbed run` makes it, at 1 kHz
             whole = logging_overhead(scn_1k, ASCLaw(scn_1k), Path(tmp) / f"k{i}")
             khz_e2e.append(whole["steps"] / whole["run_wall_s"])
     roll_med = statistics.median(khz_roll)
-    monitor_us = statistics.median(monitor_cost(scn, law) for _ in range(repeat))
     video_s = video_cost() if video else None
     methods = method_ratios(1 if repeat < 3 else 2, method_s)
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
@@ -700,8 +727,9 @@ def run_bench(
         },
         "sweep_note": sweep_note,
         "kernel_first_call_s": first_call_s,
-        "monitor_us_per_step": monitor_us,
-        "monitor_fraction_of_step": monitor_us * 1e-6 * a_med,
+        "monitor_us_per_step": statistics.median(mons),
+        "monitor_fraction_of_step": statistics.median(
+            m * 1e-6 * a for m, a in zip(mons, khz_bare, strict=True)),
         "video_s_per_simulated_s": video_s,
         "windows_s": law.windows,
         "machine": machine(),
@@ -731,13 +759,12 @@ def format_report(r: dict) -> str:
         f"{'':34s} {'median':>12s} {'min':>12s} {'max':>12s}",
         row("(a) bare mj_step steps/s", "bare_steps_per_s", ",.0f"),
         row("(b) closed-loop testbed steps/s", "testbed_steps_per_s", ",.0f"),
-        row("ratio (b)/(a)", "ratio", ".3f"),
-        row("(c) rerun logging overhead (fraction)", "logging_overhead_fraction", ".3f"),
+        row("ratio (b)/(a) (target >= 0.5)", "ratio", ".3f"),
+        row("(c) rerun logging (fraction)", "logging_overhead_fraction", ".3f"),
         row("(d) default sweep wall, s", "sweep_wall_s", ".2f"),
-        f"ratio (b)/(a), the median of each repeat's = {r['ratio']:.3f} (target >= 0.5)",
     ]
     lines.append(
-        f"controller at 1 kHz (zero-order hold, one compiled call per step): "
+        f"controller at 1 kHz (zero-order hold, one law call per 4 steps): "
         f"{r['realtime_1khz_steps_per_s']:,.0f} steps/s, ratio {r['realtime_1khz_ratio']:.3f}"
     )
     lines.append(
@@ -751,8 +778,9 @@ def format_report(r: dict) -> str:
             f"steps/s, ratio {r['python_law_ratio']:.3f}"
         )
     lines.append(
-        f"methods (each its own law in the callback, {r['method_motion_s']:g} s motion through "
-        "the ASC), steps/s "
+        f"methods (each its own law in the callback, {r['method_motion_s']:g} s motion "
+        + ("through the ASC" if r["method_motion_s"] > METHOD_MOTION_ASC_S else
+           f"short of its ASC at {METHOD_MOTION_ASC_S:g} s") + "), steps/s "
         "over bare: " + ", ".join(f"{m} {v:.3f}" for m, v in r["method_ratios"].items())
     )
     lines.append(
@@ -785,11 +813,12 @@ def format_report(r: dict) -> str:
     )
     g = r["grasp"]
     lines.append(
-        f"grasp (paper motion's first {GRASP_SECONDS:g} s): weld {g['weld_steps_per_s']:,.0f} "
+        f"grasp (paper motion's first {g['seconds']:g} s): weld {g['weld_steps_per_s']:,.0f} "
         f"steps/s at {1e3 * g['weld_timestep_s']:g} ms ({g['weld_ratio']:.3f} of its bare "
         f"step, {g['weld_sim_s_per_wall_s']:.2f} simulated s per s); friction "
         f"{g['friction_steps_per_s']:,.0f} steps/s at {1e3 * g['friction_timestep_s']:g} ms "
-        f"({g['friction_ratio']:.3f}, {g['friction_sim_s_per_wall_s']:.2f} simulated s per s)"
+        f"({g['friction_ratio']:.3f}: its bare step slides, slower; "
+        f"{g['friction_sim_s_per_wall_s']:.2f} simulated s per s)"
     )
     mc = r["mechanism"]
     lines.append(
@@ -853,7 +882,9 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
     """Add the ``bench`` subcommand to the CLI's subparsers."""
     p = sub.add_parser("bench", help="measure steps/s, callback cost, logging and sweep time")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.add_argument("--repeat", type=int, default=3, help="repeats of each measurement (3)")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="repeats of the main measurements (3; the methods, controllers and "
+                        "grasp run 2 times at 3 or more, else once)")  # fmt: skip
     p.add_argument(
         "--sweep",
         action=argparse.BooleanOptionalAction,
@@ -861,7 +892,9 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
         help="time the default sweep (default: yes)",
     )
     p.add_argument(
-        "--duration", type=float, default=None, help="simulated seconds per run (default 10)"
+        "--duration", type=float, default=None,
+        help="simulated seconds per run (default 10; also cuts the method motion and the "
+             "grasp's 3 s where shorter)"
     )
     p.add_argument(
         "--method-duration", type=float, default=None,

@@ -210,7 +210,7 @@ def test_every_ratio_is_paired_within_its_repeat(monkeypatch):
     assert r["testbed_steps_per_s"] / r["bare_steps_per_s"] != pytest.approx(r["ratio"], rel=1e-3)
     for m, v in r["method_steps_per_s"].items():
         k = next(k for kind, k in true if kind == "native" and k[0] == m and k[2] == 0.3)
-        assert len(true[("native", k)]) == 2, m  # two repeats at --repeat 3, no warm-up
+        assert len(true[("native", k)]) == 3, m  # --repeat's 3, no warm-up
         assert v["ratio"] == pytest.approx(med("native", k), rel=1e-12), m
         assert v["ratio_rollout"] == pytest.approx(med("native", k) * BARE / ROLL, rel=1e-12)
         assert v["end_to_end_ratio"] == pytest.approx(med("whole", k), rel=1e-12), m

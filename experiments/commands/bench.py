@@ -52,8 +52,8 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     frictional grasp beside the welds (the paper motion's first 3 s, cut to ``--duration``:
     ``grasp["seconds"]``), the numerical route of a mechanism from MJCF (see each function).
 
-(a), (b), (c), (e) and the 1 kHz runs are repeated ``--repeat`` times (a and b interleaved);
-the methods, the controllers and the grasp 2 times at ``--repeat`` 3 or more, else once; the
+(a), (b), (c), (e), the 1 kHz runs and the methods are repeated ``--repeat`` times (a and b
+interleaved); the controllers and the grasp 2 times at ``--repeat`` 3 or more, else once; the
 mechanism once; the sweep ``--repeat`` times. The report gives the median and min/max.
 Every ratio of two speeds is **paired** (:func:`paired`): the median over the repeats of the
 quotient of two measurements taken back to back in the same repeat (the baseline first, then
@@ -664,7 +664,7 @@ def run_bench(
             khz_e2e.append(whole["steps"] / whole["run_wall_s"])
     roll_med = statistics.median(khz_roll)
     video_s = video_cost() if video else None
-    methods = method_ratios(1 if repeat < 3 else 2, method_s)
+    methods = method_ratios(repeat, method_s)  # an odd count: a median of 2 is their mean
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
     grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
     mechanism = mechanism_speeds(1)
@@ -883,8 +883,8 @@ def add_bench_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="measure steps/s, callback cost, logging and sweep time")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("--repeat", type=int, default=3,
-                   help="repeats of the main measurements (3; the methods, controllers and "
-                        "grasp run 2 times at 3 or more, else once)")  # fmt: skip
+                   help="repeats of the measurements (3; the controllers and the grasp run "
+                        "2 times at 3 or more, else once)")  # fmt: skip
     p.add_argument(
         "--sweep",
         action=argparse.BooleanOptionalAction,

@@ -173,6 +173,24 @@ def test_scene_bounds_frame_every_finite_point_with_the_margin(result):
     assert record.scene_bounds(empty) == ([-0.05, 0.05], [-0.05, 0.05])
 
 
+def test_strips_array_is_reruns_own_conversion():
+    """record.strips_array builds the trail's strips at once; rerun converts a list of
+    strips one at a time. The two Arrow arrays are equal, value for value (float64 inputs
+    rounded to float32 alike), for strips of 1 to 60 points and for none."""
+    rng = np.random.default_rng(7)
+    for lengths in ([1], [2, 1, 5], list(range(1, 61)), []):
+        strips = [rng.normal(scale=0.3, size=(n, 2)) for n in lengths]
+        ours = record.strips_array(strips)
+        theirs = rr.components.LineStrip2DBatch(strips).as_arrow_array()
+        assert ours.type == theirs.type
+        assert ours.equals(theirs), lengths
+    # the trail of a real path, as _send_scene sends it
+    P = np.cumsum(rng.normal(scale=0.01, size=(137, 2)), axis=0)
+    for _, _, strips in record.trail_chunks(P):
+        assert record.strips_array(strips).equals(
+            rr.components.LineStrip2DBatch(strips).as_arrow_array())
+
+
 def test_entities_and_row_counts(result, rrd):
     n = result.t.size
     entities = {c.entity_path for c in _chunks(rrd) if not c.is_static}

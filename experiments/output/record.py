@@ -482,6 +482,23 @@ def trail_chunks(P: np.ndarray, chunk: int = TRAIL_CHUNK):
         yield c0, c1, [np.ascontiguousarray(P[s:k + 1]) for k in range(c0, c1)]
 
 
+def strips_array(strips: list[np.ndarray]):
+    """Strips of 2D points (each (n_i, 2), m) as one Arrow array of rerun's LineStrip2D type,
+    built at once: given a list, rerun converts it one strip at a time in Python (~50 µs a
+    strip: 25 ms of the 10 s run's 501 trail frames). The same values (float32, as rerun
+    stores them); tests/test_record.py compares it with rerun's own conversion."""
+    import pyarrow as pa
+    import rerun as rr
+
+    dtype = rr.components.LineStrip2DBatch._ARROW_DATATYPE
+    offsets = np.zeros(len(strips) + 1, dtype=np.int32)
+    np.cumsum([len(x) for x in strips], out=offsets[1:])
+    flat = (np.concatenate(strips) if strips else np.zeros((0, 2))).astype(np.float32).ravel()
+    points = pa.FixedSizeListArray.from_arrays(pa.array(flat, type=pa.float32()),
+                                               type=dtype.value_type)  # fmt: skip
+    return pa.ListArray.from_arrays(pa.array(offsets), points, type=dtype)
+
+
 def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     import rerun as rr
 
@@ -536,7 +553,7 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     for c0, c1, strips in trail_chunks(P):
         entity = f"scene/world/path_actual/{c0 // TRAIL_CHUNK:04d}"
         rec.send_columns(entity, indexes=[time_column(tk[c0:c1])],
-                         columns=rr.LineStrips2D.columns(strips=strips))  # fmt: skip
+                         columns=rr.LineStrips2D.columns(strips=strips_array(strips)))  # fmt: skip
         rec.log(entity, rr.LineStrips2D.from_fields(colors=[(44, 160, 44)], radii=0.002),
                 static=True)  # fmt: skip
     # the object at its planned pose: B* - P* - D* (grey, behind the actual one)

@@ -28,7 +28,7 @@ entity                             content
 ``scene/world/joints``             the joints' anchors (xanchor) as points
 ``scene/world/task``               the task site, and ``task_planned`` its planned point x*(t)
 ``scene/world/path_planned``       the planned path of the task point (static)
-``scene/world/path_actual``        the path travelled so far (chunks, record.trail_chunks)
+``scene/world/path_actual``        the path travelled so far (chunks, record.send_trail)
 =================================  ========================================================
 
 The drawing is the x-y plane of the file (the plane of a planar mechanism,
@@ -50,12 +50,11 @@ import numpy as np
 from controller.scenario import scenario_to_toml
 from experiments.output.record import (
     APPLICATION_ID,
-    TRAIL_CHUNK,
     _property_values,
     _writer_failure,
     scene_indices,
+    send_trail,
     time_column,
-    trail_chunks,
 )
 
 __all__ = ["write_mechanism_recording", "asc_measures", "scene_segments", "series"]
@@ -287,13 +286,7 @@ def _send_scene(rec, run, mech, scenario, rate_hz: float) -> None:
                      columns=rr.Points2D.columns(positions=target))
     rec.log("scene/world/task_planned", rr.Points2D.from_fields(
         radii=0.006, colors=[(160, 160, 160)], labels=["planned"]), static=True)  # fmt: skip
-    tk = run.t[k]
-    for c0, c1, strips in trail_chunks(site):
-        entity = f"scene/world/path_actual/{c0 // TRAIL_CHUNK:04d}"
-        rec.send_columns(entity, indexes=[time_column(tk[c0:c1])],
-                         columns=rr.LineStrips2D.columns(strips=strips))  # fmt: skip
-        rec.log(entity, rr.LineStrips2D.from_fields(colors=[C_PATH], radii=0.0015),
-                static=True)  # fmt: skip
+    send_trail(rec, site, run.t[k], C_PATH, 0.0015)
 
 
 def scene_bounds(run, mech, scenario, margin: float = 0.03) -> tuple[list[float], list[float]]:

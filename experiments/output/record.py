@@ -499,6 +499,20 @@ def strips_array(strips: list[np.ndarray]):
     return pa.ListArray.from_arrays(pa.array(offsets), points, type=dtype)
 
 
+def send_trail(rec, P: np.ndarray, t: np.ndarray, color, radius: float) -> None:
+    """The travelled path P (n, 2) at the scene frames' times t (s) as
+    scene/world/path_actual/NNNN, one entity per :func:`trail_chunks` chunk (the mechanisms'
+    recordings too, experiments/output/mech_record.py)."""
+    import rerun as rr
+
+    for c0, c1, strips in trail_chunks(P):
+        entity = f"scene/world/path_actual/{c0 // TRAIL_CHUNK:04d}"
+        rec.send_columns(entity, indexes=[time_column(t[c0:c1])],
+                         columns=rr.LineStrips2D.columns(strips=strips_array(strips)))  # fmt: skip
+        rec.log(entity, rr.LineStrips2D.from_fields(colors=[color], radii=radius),
+                static=True)  # fmt: skip
+
+
 def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     import rerun as rr
 
@@ -549,13 +563,7 @@ def _send_scene(rec, result: RunResult, rate_hz: float) -> None:
     )
     rec.log("scene/world/joints", rr.Points2D.from_fields(radii=0.008), static=True)
     P = q[:, 6:8]
-    tk = result.t[k]
-    for c0, c1, strips in trail_chunks(P):
-        entity = f"scene/world/path_actual/{c0 // TRAIL_CHUNK:04d}"
-        rec.send_columns(entity, indexes=[time_column(tk[c0:c1])],
-                         columns=rr.LineStrips2D.columns(strips=strips_array(strips)))  # fmt: skip
-        rec.log(entity, rr.LineStrips2D.from_fields(colors=[(44, 160, 44)], radii=0.002),
-                static=True)  # fmt: skip
+    send_trail(rec, P, result.t[k], (44, 160, 44), 0.002)
     # the object at its planned pose: B* - P* - D* (grey, behind the actual one)
     pose = result.planned()[0][k]
     e = np.stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])], axis=-1)

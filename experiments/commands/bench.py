@@ -624,7 +624,7 @@ def run_bench(
     first_call_s = fast.compile_seconds()
     scn = _paper_scenario(duration)
     law = ASCLaw(scn)
-    bare, bed, ratios, slow, logs, pycb = [], [], [], [], [], []
+    bare, bed, slow, logs, pycb = [], [], [], [], []
     walls: list[float] = []
     n_runs, sweep_note = None, "not measured (--no-sweep)"
     with tempfile.TemporaryDirectory(prefix="asc-bench-") as tmp:
@@ -636,7 +636,6 @@ def run_bench(
             b = testbed_steps_per_s(scn, law)
             bare.append(a)
             bed.append(b)
-            ratios.append(b / a)
             logs.append(logging_overhead(scn, law, Path(tmp) / f"log{i}"))
             pycb.append(testbed_steps_per_s(scn, law, native=False))
             if python_law:
@@ -664,7 +663,7 @@ def run_bench(
             khz_e2e.append(whole["steps"] / whole["run_wall_s"])
     roll_med = statistics.median(khz_roll)
     video_s = video_cost() if video else None
-    methods = method_ratios(repeat, method_s)  # an odd count: a median of 2 is their mean
+    methods = method_ratios(repeat, method_s)  # 3 at the default: a median of 2 is their mean
     controllers = controller_speeds(1 if repeat < 3 else 2, duration)
     grasp = grasp_speeds(1 if repeat < 3 else 2, duration)
     mechanism = mechanism_speeds(1)
@@ -685,7 +684,7 @@ def run_bench(
         "spread": {
             "bare_steps_per_s": _stats(bare),
             "testbed_steps_per_s": _stats(bed),
-            "ratio": _stats(ratios),
+            "ratio": _stats([b / a for b, a in zip(bed, bare, strict=True)]),
             "logging_overhead_fraction": _stats(lf),
             "sweep_wall_s": _stats(walls),
             "bare_1khz_steps_per_s": _stats(khz_bare),

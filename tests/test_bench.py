@@ -80,6 +80,10 @@ def test_bench_json_schema_and_table(capsys, monkeypatch):
         r["realtime_1khz_steps_per_s"] / r["bare_1khz_steps_per_s"], rel=1e-12)
     assert r["end_to_end_1khz_ratio_rollout"] == pytest.approx(
         r["end_to_end_1khz_steps_per_s"] / r["rollout_steps_per_s"], rel=1e-12)
+    for k in ("verdict", "monitor"):  # one repeat: its cost over its own bare step
+        assert r[f"{k}_us_per_step"] > 0.0
+        assert r[f"{k}_fraction_of_step"] == pytest.approx(
+            r[f"{k}_us_per_step"] * 1e-6 * r["bare_1khz_steps_per_s"], rel=1e-12)
     from experiments.commands import bench
 
     seen = []
@@ -180,6 +184,7 @@ def test_every_ratio_is_paired_within_its_repeat(monkeypatch):
     monkeypatch.setattr(bench, "logging_overhead", logging)
     monkeypatch.setattr(bench, "law_us_per_call", lambda scn, law: 1.0)
     monkeypatch.setattr(bench, "monitor_cost", lambda scn, law: 1.0)
+    monkeypatch.setattr(bench, "verdict_cost", lambda scn, law: 0.5)
     monkeypatch.setattr(bench, "controller_speeds", lambda repeat, duration: {})
     monkeypatch.setattr(bench, "mechanism_speeds", lambda repeat: {})
     # 4 s: the main runs, the grasp's 3 s and the 0.3 s method motion are scenarios of their own
@@ -206,6 +211,8 @@ def test_every_ratio_is_paired_within_its_repeat(monkeypatch):
     # the monitor's 1 µs over the bare step of each 1 kHz repeat
     assert r["monitor_fraction_of_step"] == pytest.approx(statistics.median(
         1e-6 * BARE * vm.speed[n] for n, _ in true[("1khz", main)]), rel=1e-12)
+    assert r["verdict_fraction_of_step"] == pytest.approx(statistics.median(  # 0.5 µs
+        0.5e-6 * BARE * vm.speed[n] for n, _ in true[("1khz", main)]), rel=1e-12)
     # the quotient of the medians is another number here: the test can tell them apart
     assert r["testbed_steps_per_s"] / r["bare_steps_per_s"] != pytest.approx(r["ratio"], rel=1e-3)
     for m, v in r["method_steps_per_s"].items():

@@ -173,3 +173,31 @@ def test_monitor_finds_the_planned_crossing_once(windows):
     assert c.covered == (windows == [(3.0, 3.1)])
     assert sum(hits) == (0 if c.covered else 1)
     assert (mon.uncovered_t is None) == c.covered
+
+
+def test_verdict_calls_is_step_verdict_at_every_state():
+    """bench's timing loop of the verdict (monitor.verdict_calls) makes the calls the
+    compiled run loops make: the same codes and the same monitor state as step_verdict
+    called state by state, on the planned passage with a NaN state, a state outside the
+    workspace and an uncovered crossing (a window that misses the ASC at 3.038 s)."""
+    from controller.compiled.fast import CHECK_NOT_FINITE, CHECK_OK, CHECK_WORKSPACE
+
+    scn = Scenario()
+    law = ASCLaw(scn, windows=[(1.0, 2.0)])
+    mon = Monitor(scn.system, scn.trajectory, law.S, law.windows)
+    t = np.arange(2.9, 3.2, 0.001)
+    q, dq, _ = law.plan.joints(t)
+    Q, V = np.ascontiguousarray(q), np.ascontiguousarray(dq)
+    Q[10, 4] = np.nan
+    Q[20, 6] = 9.0  # P at 9 m: beyond the 2 m limit below
+    warn, qadr = np.zeros(16, np.int32)[1::2], np.arange(9, dtype=np.int64)
+    st_one = mon.state.copy()
+    codes = [cm.step_verdict(float(t[k]), Q[k], V[k], warn, qadr, 2.0, mon.params, mon.win,
+                             st_one, False) for k in range(len(t))]  # fmt: skip
+    assert codes[10] == CHECK_NOT_FINITE and codes[20] == CHECK_WORKSPACE
+    assert codes.count(cm.CHECK_ASC) == 1  # the uncovered crossing, once
+    assert sum(c != CHECK_OK for c in codes) == 3
+    st_loop = mon.state.copy()
+    n = cm.verdict_calls(t, Q, V, warn, qadr, 2.0, mon.params, mon.win, st_loop)
+    assert n == 3
+    np.testing.assert_array_equal(st_loop, st_one)  # every peak, crossing and count

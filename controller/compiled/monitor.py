@@ -25,7 +25,7 @@ from controller.compiled.fast import CHECK_OK, state_check
 
 __all__ = [
     "P_SIZE", "S_SIZE", "MAX_CROSSINGS", "CHECK_ASC", "monitor_step", "monitor_rows",
-    "monitor_reset", "step_verdict", "passive_sine", "covered",
+    "monitor_reset", "step_verdict", "verdict_calls", "passive_sine", "covered",
 ]
 
 # parameter layout
@@ -158,6 +158,17 @@ def step_verdict(t, qpos, qvel, warn, qadr, limit, p, win, st, ext_active):
     return CHECK_OK
 
 
+def verdict_calls(ts, Q, V, warn, qadr, limit, p, win, st):
+    """step_verdict at the times ts[k] on the states (Q[k], V[k]), k in order, as the compiled
+    loops call it after every step; returns the number of steps whose code was not CHECK_OK
+    (the loop of the verdict's timing, ``asc-testbed bench``: no Python per call)."""
+    n = 0
+    for k in range(ts.shape[0]):
+        if step_verdict(ts[k], Q[k], V[k], warn, qadr, limit, p, win, st, False) != CHECK_OK:
+            n += 1
+    return n
+
+
 def monitor_rows(t, rows, qadr, p, win, st):
     """monitor_step over states rows[i] (a 2D array, q_j = rows[i, qadr[j]]) at times t[i];
     returns the first row that completed an uncovered crossing, or -1."""
@@ -193,6 +204,6 @@ def warm_up() -> None:
 
 jit_all(
     globals(),
-    "_point passive_sine covered monitor_step step_verdict monitor_rows "
+    "_point passive_sine covered monitor_step step_verdict verdict_calls monitor_rows "
     "monitor_reset"
 )

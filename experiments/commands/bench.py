@@ -23,9 +23,13 @@ On the paper scenario (RK4, 0.25 ms; the same MuJoCo model in every measurement)
     (``logging_breakdown_s`` also times write_run and the recording each alone);
 ``realtime_1khz_steps_per_s`` (and ``realtime_1khz_ratio``): the same run with the law at
     1 kHz (control.rate_hz = 1000: one law call per 4 steps, held), the compiled path;
-(e) ``monitor_us_per_step``: the per-step monitor that decides the verdicts
-    (controller/verdict.py), µs per call from Python as run_mujoco makes it after every step,
-    and ``monitor_fraction_of_step``, that cost over a bare step; with ``--video``,
+(e) ``verdict_us_per_step``: the per-step verdict (the health check, then the ASC monitor:
+    controller.compiled.monitor.step_verdict) as the compiled loops pay it after every step
+    (the built-ins' and the C controllers'), µs per step from a compiled loop, and
+    ``verdict_fraction_of_step``, that cost over a bare step; ``monitor_us_per_step`` and
+    ``monitor_fraction_of_step`` the same for the monitor alone called from Python
+    (controller.verdict.Monitor.step, a Python call per step as the Python drivers make
+    theirs: a Python law, a Python controller, the frictional grasp); with ``--video``,
     ``video_s_per_simulated_s``, the video writer's wall time per simulated second;
 (d) ``sweep_wall_s``: wall time of the default sweep (experiments.commands.sweep.run_sweep,
     its default workers, recordings and figures) in a temporary folder;
@@ -62,10 +66,10 @@ another: this VM's speed moves by a third within minutes (docs/performance.md), 
 quotient of medians taken a minute apart measures that drift. ``ratio`` = median over the
 repeats of (b)/(a); the target is ≥ 0.5, i.e. the callback and the law together cost no more
 than one physics step. The 1 kHz runs take a bare (a) of their own beside them
-(``bare_1khz_steps_per_s``), and ``method_limits`` and ``monitor_fraction_of_step``
-are the medians of each repeat's own (its bare step with the kernel's or the monitor's
-timing right after it). Timings taken while other jobs run are noisy:
-``load_average`` records the machine's load at the start and at the end.
+(``bare_1khz_steps_per_s``), and ``method_limits``, ``monitor_fraction_of_step`` and
+``verdict_fraction_of_step`` are the medians of each repeat's own (its bare step with the
+kernel's, the monitor's or the verdict's timing right after it). Timings taken while other
+jobs run are noisy: ``load_average`` records the machine's load at the start and at the end.
 """
 
 from __future__ import annotations
@@ -343,6 +347,31 @@ def monitor_cost(scenario: Scenario, law: ASCLaw, n: int = 40000) -> float:
     for i in range(n):
         mon.step(float(t[i]), q[i], qadr)
     return 1e6 * (time.perf_counter() - t0) / n
+
+
+def verdict_cost(scenario: Scenario, law: ASCLaw, n: int = 100000) -> float:
+    """µs per step of the per-step verdict as the compiled loops pay it (the built-ins' and
+    the C controllers' loops: controller.compiled.monitor.step_verdict, the health check and
+    then the ASC monitor), from a compiled loop over the planned states of the run
+    (monitor.verdict_calls, no Python per call), the thread's CPU time."""
+    from controller.compiled import monitor as cm
+    from controller.verdict import Monitor
+    from experiments.sim.stops import WORKSPACE_LIMIT_M
+
+    mon = Monitor(scenario.system, scenario.trajectory, law.monitored, law.windows)
+    t = np.linspace(0.0, scenario.trajectory.duration, n)
+    q, dq, _ = law.plan.joints(t)
+    Q, V = np.ascontiguousarray(q), np.ascontiguousarray(dq)
+    warn = np.zeros(16, np.int32)[1::2]  # MuJoCo's warning counters: a strided int32 view
+    qadr = np.arange(9, dtype=np.int64)
+    args = (warn, qadr, WORKSPACE_LIMIT_M, mon.params, mon.win)
+    cm.verdict_calls(t[:2], Q[:2], V[:2], *args, mon.state.copy())  # compiled once
+    t0 = time.thread_time()
+    bad = cm.verdict_calls(t, Q, V, *args, mon.state)
+    dt = time.thread_time() - t0
+    if bad:
+        raise TestbedError(f"bench: the verdict failed {bad} planned states of the run")
+    return 1e6 * dt / n
 
 
 def set_speeds(repeat: int = 3, duration: float | None = None) -> dict[str, object]:
@@ -651,11 +680,12 @@ def run_bench(
     warm = _paper_scenario(0.05)
     testbed_steps_per_s(replace(warm, control=replace(warm.control, rate_hz=1000.0)),
                         ASCLaw(replace(warm, control=replace(warm.control, rate_hz=1000.0))))
-    khz_bare, khz, khz_e2e, khz_roll, mons = [], [], [], [], []
+    khz_bare, khz, khz_e2e, khz_roll, mons, verd = [], [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="asc-bench-1khz-") as tmp:
         for i in range(repeat):  # both baselines beside the 1 kHz runs, for paired ratios
             khz_bare.append(bare_steps_per_s(scn, law))
             mons.append(monitor_cost(scn, law))  # over this bare step
+            verd.append(verdict_cost(scn, law))  # likewise
             khz_roll.append(rollout_steps_per_s(scn, law))
             khz.append(testbed_steps_per_s(scn_1k, ASCLaw(scn_1k)))
             # the whole run as `asc-testbed run` makes it, at 1 kHz
@@ -729,6 +759,9 @@ def run_bench(
         "monitor_us_per_step": statistics.median(mons),
         "monitor_fraction_of_step": statistics.median(
             m * 1e-6 * a for m, a in zip(mons, khz_bare, strict=True)),
+        "verdict_us_per_step": statistics.median(verd),
+        "verdict_fraction_of_step": statistics.median(
+            v * 1e-6 * a for v, a in zip(verd, khz_bare, strict=True)),
         "video_s_per_simulated_s": video_s,
         "windows_s": law.windows,
         "machine": machine(),
@@ -841,8 +874,10 @@ def format_report(r: dict) -> str:
     sweep_runs = "" if r["n_runs"] is None else f", {r['n_runs']} runs"
     lines.append(f"sweep: {r['sweep_note']}{sweep_runs}")
     lines.append(
-        f"per-step monitor (verdicts): {r['monitor_us_per_step']:.2f} µs per step from Python, "
-        f"{100 * r['monitor_fraction_of_step']:.1f} % of a bare step"
+        f"per-step verdict (health check and ASC monitor): {r['verdict_us_per_step']:.2f} µs "
+        f"per step in the compiled loops, {100 * r['verdict_fraction_of_step']:.1f} % of a "
+        f"bare step; the monitor called from Python (the Python drivers' way) "
+        f"{r['monitor_us_per_step']:.2f} µs, {100 * r['monitor_fraction_of_step']:.1f} %"
     )
     v = r["video_s_per_simulated_s"]
     if v is not None:

@@ -75,6 +75,11 @@ def passive_sine(p, qpos, qadr):
     x1, y1 = _point(p, qpos, qadr, int(p[P_J1]))
     x2, y2 = _point(p, qpos, qadr, int(p[P_J2]))
     x3, y3 = _point(p, qpos, qadr, int(p[P_J3]))
+    return _sine(x1, y1, x2, y2, x3, y3)
+
+
+def _sine(x1, y1, x2, y2, x3, y3):
+    """The signed sine of the largest angle of the triangle p1 p2 p3 (passive_sine)."""
     ux, uy, vx, vy = x2 - x1, y2 - y1, x3 - x1, y3 - y1
     cross = ux * vy - uy * vx
     d1, d2, d3 = math.hypot(ux, uy), math.hypot(vx, vy), math.hypot(x3 - x2, y3 - y2)
@@ -96,32 +101,44 @@ def covered(win, t):
     return False
 
 
+def _hand(p, qpos, qadr, k, xp, yp, tb, st):
+    """The weld check of the arm whose first joint is k (0: L, 3: R) against the object frame
+    (xp, yp, tb) into the peaks of st; returns its joints 2 and 3 as _point gives them."""
+    a1, a2, b3 = p[P_A1], p[P_A2], p[P_B3]
+    t1 = qpos[qadr[k]]
+    t12 = t1 + qpos[qadr[k + 1]]
+    t123 = t12 + qpos[qadr[k + 2]]
+    x1, y1 = (0.0 if k == 0 else p[P_A0]) + a1 * math.cos(t1), a1 * math.sin(t1)
+    x2, y2 = x1 + a2 * math.cos(t12), y1 + a2 * math.sin(t12)
+    hx, hy = x2 + b3 * math.cos(t123), y2 + b3 * math.sin(t123)
+    st[S_WELD_P] = max(st[S_WELD_P], math.hypot(hx - xp, hy - yp))
+    off = 0.0 if k == 0 else math.pi
+    st[S_WELD_R] = max(st[S_WELD_R], abs(_wrap(t123 - off - tb)))
+    return x1, y1, x2, y2
+
+
 def monitor_step(t, qpos, qadr, p, win, st, ext_active):
     """Monitor the state at time t (qpos[qadr[i]] = q_i); returns 1 if this step completed
     a crossing that no neighbourhood covers (the first one sets S_UNCOV_T), else 0.
 
     ext_active: the law's neighbourhood flag for this step when it depends on the state
     (ORed with the time windows win)."""
-    a0, a1, a2, b3 = p[P_A0], p[P_A1], p[P_A2], p[P_B3]
+    a0 = p[P_A0]
     xp, yp, tb = qpos[qadr[6]], qpos[qadr[7]], qpos[qadr[8]]
     xs, ys, ths = p[P_X0] + p[P_VX] * t, p[P_Y0] + p[P_VY] * t, p[P_TH0] + p[P_W] * t
     st[S_DEV_P] = max(st[S_DEV_P], math.hypot(xp - xs, yp - ys))
     st[S_DEV_TH] = max(st[S_DEV_TH], abs(_wrap(tb - ths)))
-    for k in (0, 3):
-        t1 = qpos[qadr[k]]
-        t12 = t1 + qpos[qadr[k + 1]]
-        t123 = t12 + qpos[qadr[k + 2]]
-        hx = (0.0 if k == 0 else a0) + a1 * math.cos(t1) + a2 * math.cos(t12)
-        hy = a1 * math.sin(t1) + a2 * math.sin(t12)
-        hx += b3 * math.cos(t123)
-        hy += b3 * math.sin(t123)
-        st[S_WELD_P] = max(st[S_WELD_P], math.hypot(hx - xp, hy - yp))
-        off = 0.0 if k == 0 else math.pi
-        st[S_WELD_R] = max(st[S_WELD_R], abs(_wrap(t123 - off - tb)))
+    # the joints' points as _point computes them (joint 3's is the hand's before b3): each
+    # cosine and sine once, for the weld check and the ASC measure
+    xl1, yl1, xl2, yl2 = _hand(p, qpos, qadr, 0, xp, yp, tb, st)
+    xr1, yr1, xr2, yr2 = _hand(p, qpos, qadr, 3, xp, yp, tb, st)
     st[S_STEPS] += 1.0
     if p[P_J1] < 0.0:
         return 0
-    m = passive_sine(p, qpos, qadr)
+    px = (0.0, xl1, xl2, a0, xr1, xr2)
+    py = (0.0, yl1, yl2, 0.0, yr1, yr2)
+    j1, j2, j3 = int(p[P_J1]), int(p[P_J2]), int(p[P_J3])
+    m = _sine(px[j1], py[j1], px[j2], py[j2], px[j3], py[j3])
     active = ext_active or covered(win, t)
     st[S_MIN_ABS] = min(st[S_MIN_ABS], abs(m))
     hit = 0
@@ -204,6 +221,6 @@ def warm_up() -> None:
 
 jit_all(
     globals(),
-    "_point passive_sine covered monitor_step step_verdict verdict_calls monitor_rows "
+    "_point _sine passive_sine _hand covered monitor_step step_verdict verdict_calls monitor_rows "
     "monitor_reset"
 )

@@ -113,3 +113,23 @@ def test_sweep_csv_has_checks_passed_and_a_failed_check_fails_the_sweep(tmp_path
         ("F0star_50", "true", "true"), ("F0star_70", "true", "false")]  # fmt: skip
     err = capsys.readouterr().err
     assert "check failed: F0star_70: max_abs_F0_N = 70" in err and "F0star_50" not in err
+
+
+def test_checks_line_counts_only_the_limits_that_apply():
+    """A limit that does not apply to the run (passed None: a slip limit on welds) counts
+    neither as passed nor as failed (a stranger read "0 of 1 limits passed; the failures
+    on stderr" with nothing on stderr and exit 0)."""
+    from experiments.commands.run import checks_line
+
+    na = {"name": "max_slip_m", "passed": None}
+    ok = {"name": "max_abs_F0_N", "passed": True}
+    bad = {"name": "max_abs_torque_Nm", "passed": False, "joint": "L1"}
+    done = {"name": "require_completed", "passed": True}
+    assert checks_line([done], "joint") is None
+    assert checks_line([na, done], "joint") == "  checks: no limit applies to this run (max_slip_m)"
+    line = checks_line([na, ok, done], "joint")
+    assert line.startswith("  checks: 1 of 1 limits passed") and "failures" not in line
+    assert line.endswith("; not applicable to this run: max_slip_m")
+    line = checks_line([ok, bad, done], "motor")
+    assert line.startswith("  checks: 1 of 2 limits passed (one per motor")
+    assert line.endswith("; the failures on stderr")

@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -255,3 +256,71 @@ def test_a_user_controller_ignores_the_builtin_methods_set_rules(tmp_path, pd_fi
     s = load_scenario(overrides=[f"control.controller={pd_file}:PD",
                                  'control.actuated=["L1", "L2", "R1", "R2"]'])  # fmt: skip
     assert s.control.actuated == ("L1", "L2", "R1", "R2")
+
+
+def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd_file):
+    """compare, sweep and robustness with a controller that cannot be loaded: exit 2, one
+    line, nothing written, an earlier result in --out as it was (a stranger's audit found
+    compare writing every built-in row first and sweep counting it as 9 failed runs). A
+    constructor that raises is found only by creating the controller: compare runs the
+    controllers' rows first and writes nothing until every row ran."""
+    (tmp_path / "boom.py").write_text(textwrap.dedent("""
+        class Boom:
+            def __init__(self, spec): raise RuntimeError("bad gain")
+            def reset(self, seed): pass
+            def step(self, obs): return [0.0, 0.0, 0.0]
+        class NoStep:
+            def __init__(self, spec): pass
+            def reset(self, seed): pass
+        """))
+    common = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000",
+              "--no-record", "--quiet"]  # fmt: skip
+    out = tmp_path / "cmp"
+    p = _run(["compare", "--methods", "paper", "--controller", f"mine={pd_file}:PD",
+              "--out", str(out), *common])  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    before = {f.relative_to(out): f.read_bytes() for f in out.rglob("*") if f.is_file()}
+    assert Path("paper/summary.json") in before and Path("compare.csv") in before
+    for ref, msg in ((f"{tmp_path}/missing.py:X", "no file"),
+                     (f"{tmp_path}/boom.py:Nope", "has no 'Nope'"),
+                     (f"{tmp_path}/boom.py:NoStep", r"has no step() method"),
+                     (f"{tmp_path}/boom.py:Boom", "creating the controller raised "
+                      "RuntimeError: bad gain")):  # fmt: skip
+        p = _run(["compare", "--methods", "paper", "--controller", f"mine={ref}", "--out",
+                  str(out), *common])  # fmt: skip
+        assert p.returncode == 2, (ref, p.stdout, p.stderr)
+        assert p.stderr.startswith("error: ") and p.stderr.strip().count("\n") == 0, p.stderr
+        assert msg in p.stderr, p.stderr
+        after = {f.relative_to(out): f.read_bytes() for f in out.rglob("*") if f.is_file()}
+        assert after == before, ref  # the earlier result, byte for byte
+        assert not list(tmp_path.glob(".cmp.compare-tmp-*"))  # no staging folder left
+    p = _run(["compare", "--methods", "paper", "--controller", f"mine={tmp_path}/boom.py:Boom",
+              "--out", str(tmp_path / "new"), *common])  # fmt: skip
+    assert p.returncode == 2 and not (tmp_path / "new").exists()
+    sw = tmp_path / "sweep.toml"
+    sw.write_text(textwrap.dedent(f"""
+        [sweep]
+        F0_max = [50.0]
+        set = ["control.controller=\\"{tmp_path}/nofile.py:X\\"", "control.rate_hz=1000",
+               "trajectory.duration=0.2"]
+        [sweep.grid]
+        "control.params.kp" = [1.0, 2.0]
+        """))
+    p = _run(["sweep", str(sw), "--out", str(tmp_path / "sw"), "--no-record", "--no-figures",
+              "--quiet"])  # fmt: skip
+    assert p.returncode == 2 and "no file" in p.stderr and p.stderr.count("\n") == 1, p.stderr
+    assert not (tmp_path / "sw").exists()
+    study = tmp_path / "rob.toml"
+    study.write_text(textwrap.dedent("""
+        [robustness]
+        methods = ["paper"]
+        samples = 2
+        levels = [0.1]
+        set = ["trajectory.duration=0.2", "control.rate_hz=1000"]
+        [robustness.controllers]
+        mine = "boom.py:NoStep"
+        """))
+    p = _run(["robustness", str(study), "--out", str(tmp_path / "rob"), "--no-record",
+              "--no-figures", "--quiet"])  # fmt: skip
+    assert p.returncode == 2 and "has no step() method" in p.stderr, p.stderr
+    assert not (tmp_path / "rob").exists()

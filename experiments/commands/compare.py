@@ -35,6 +35,8 @@ the mechanism has an extra motor and the numerical route its law, "redundant"
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -209,42 +211,88 @@ def compare(
     out = Path(out)
     scenarios, skipped = method_scenarios(base, methods, redundant_set, controllers)
     from experiments.output.progress import Progress
+    from experiments.plugins.base import check_loadable
 
-    rows, results, details = [], {}, []
+    for scn in scenarios.values():  # an unloadable controller: one line before any run
+        check_loadable(scn)
+    rows_by, results_by, details_by = {}, {}, {}
     bar = Progress(len(scenarios), "compare", enabled=progress)
     from experiments.commands.study import WorkerDied, _native_code, run_isolated
     from experiments.commands.sweep_spec import RunSpec
 
-    for m, scn in scenarios.items():
-        if _native_code(RunSpec(m, (), {}, scn)):  # a C library: a crash costs its row only
-            try:
-                result = run_isolated(scn, t_end)
-            except WorkerDied as exc:
-                rows.append(_dead_row(m, str(exc)))
-                details.append({**rows[-1], "error": str(exc)})
-                bar.update(1, failed=True, note=f"{m}: {exc}")
-                continue
-        else:
-            result = run_scenario(scn, t_end=t_end)
-        props = {"method": m, "actuated": result.actuation.name}
-        write_outputs(result, out / m, record=record, properties=props, name=m, video=video)
-        results[m] = result
-        rows.append(table_row(m, result))
-        s = result.summary()
-        details.append({**rows[-1], "actuated": s["actuated"], "error": s["error"],
-                        "max_abs_torque_Nm_per_joint": s["max_abs_torque_Nm"]})  # fmt: skip
-        bar.update(1, failed=not result.completed,
-                   note=f"{m}: {'ok' if result.completed else 'not completed'}")
-    bar.close()
-    _write_csv(out / "compare.csv", rows)
-    if record:
-        from experiments.output.overlay import write_overlay
+    final, stage = out, _stage(out)
+    out = stage
+    try:
+        # the controllers' rows first: what only their runs can find out (a constructor
+        # that raises, a ZeroMQ controller that does not answer) stops the command before
+        # the built-ins have run; nothing reaches --out unless every row ran (_promote)
+        order = sorted(scenarios, key=lambda m: scenarios[m].control.controller is None)
+        for m in order:
+            scn = scenarios[m]
+            if _native_code(RunSpec(m, (), {}, scn)):  # a C library: a crash costs its row
+                try:
+                    result = run_isolated(scn, t_end)
+                except WorkerDied as exc:
+                    rows_by[m] = _dead_row(m, str(exc))
+                    details_by[m] = {**rows_by[m], "error": str(exc)}
+                    bar.update(1, failed=True, note=f"{m}: {exc}")
+                    continue
+            else:
+                result = run_scenario(scn, t_end=t_end)
+            props = {"method": m, "actuated": result.actuation.name}
+            write_outputs(result, out / m, record=record, properties=props, name=m,
+                          video=video)  # fmt: skip
+            results_by[m] = result
+            rows_by[m] = table_row(m, result)
+            s = result.summary()
+            details_by[m] = {**rows_by[m], "actuated": s["actuated"], "error": s["error"],
+                             "max_abs_torque_Nm_per_joint": s["max_abs_torque_Nm"]}  # fmt: skip
+            bar.update(1, failed=not result.completed,
+                       note=f"{m}: {'ok' if result.completed else 'not completed'}")
+        bar.close()
+        rows = [rows_by[m] for m in scenarios]  # the table in the methods' order
+        details = [details_by[m] for m in scenarios]
+        results = {m: results_by[m] for m in scenarios if m in results_by}
+        _write_csv(out / "compare.csv", rows)
+        if record:
+            from experiments.output.overlay import write_overlay
 
-        write_overlay([(m, out / m) for m in results], out / "compare.rrd", title="compare",
-                      F0_ref=base.control.F0_max, kind="compare")  # fmt: skip
-    write_json(out / "compare.json", {"rows": details, "skipped": skipped})
-    write_figure(results, out / "compare.png")
+            write_overlay([(m, out / m) for m in results], out / "compare.rrd",
+                          title="compare", F0_ref=base.control.F0_max,
+                          kind="compare")  # fmt: skip
+        write_json(out / "compare.json", {"rows": details, "skipped": skipped})
+        write_figure(results, out / "compare.png")
+        _promote(stage, final)
+    finally:
+        bar.close()
+        shutil.rmtree(stage, ignore_errors=True)
     return rows, results, skipped
+
+
+def _stage(out: Path) -> Path:
+    """An empty folder beside out (in its nearest existing parent, so on its file system)
+    that compare writes into; named ``.<name>.compare-tmp-<pid>``."""
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    stage = parent / f".{out.name}.compare-tmp-{os.getpid()}"
+    shutil.rmtree(stage, ignore_errors=True)
+    stage.mkdir()
+    return stage
+
+
+def _promote(stage: Path, out: Path) -> None:
+    """Move everything compare wrote into stage to out, each entry replacing the one of an
+    earlier result of the same name (a run folder as a whole: none of its old files stay);
+    the other entries of out are left alone."""
+    out.mkdir(parents=True, exist_ok=True)
+    for entry in sorted(stage.iterdir()):
+        dst = out / entry.name
+        if dst.is_dir() and not dst.is_symlink():
+            shutil.rmtree(dst)
+        elif dst.exists() or dst.is_symlink():
+            dst.unlink()
+        os.replace(entry, dst)
 
 
 MECH_METHODS = ("none", "paper", "redundant")

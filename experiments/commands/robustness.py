@@ -398,7 +398,7 @@ def run_robustness(
     out = Path(out)
     root = out / "runs"
     runnable = [s for s in study.runs if s.error is None]
-    with study_folder(out, root):
+    with study_folder(out, root, runnable):
         ex = execute(runnable, root, workers=workers, scheduler=scheduler, force=force,
                      record=record, progress=progress, desc="robustness",
                      retry_failed=retry_failed, timeseries=timeseries)  # fmt: skip

@@ -185,12 +185,9 @@ def _run_mechanism(scn, args) -> int:
         print(f"  controller {run.controller}: {run.controller_ticks} ticks of "
               f"{run.control_period_s * 1e3:g} ms; judge's max|F0| "
               f"{run.max_abs_F0_judge:.4g} N; closure residual max {run.max_closure:.3g}")
-    made = [x for x in s["checks"] if x["name"] != "require_completed"]
-    if made:
-        n_ok = sum(bool(x["passed"]) for x in made)
-        print(f"  checks: {n_ok} of {len(made)} limits passed (one per motor for a torque "
-              "limit; require_completed is the run's completion)"
-              + ("" if n_ok == len(made) else "; the failures on stderr"))  # fmt: skip
+    line = checks_line(s["checks"], "motor")
+    if line:
+        print(line)
     if run.error:
         print(f"  not completed: {run.error}", file=sys.stderr)
     for line in failure_lines(s["checks"]):
@@ -199,18 +196,33 @@ def _run_mechanism(scn, args) -> int:
     return 0 if run.completed and s["checks_passed"] else 1
 
 
+def checks_line(checks: list[dict], per: str) -> str | None:
+    """The [checks] verdict on one line (None without limits): how many of the limits that
+    apply to this run passed, and the names of those that do not apply (passed None: e.g. a
+    slip limit on the weld grasp), which count neither way."""
+    made = [c for c in checks if c["name"] != "require_completed"]
+    if not made:
+        return None
+    applied = [c for c in made if c["passed"] is not None]
+    na = sorted({c["name"] for c in made if c["passed"] is None})
+    rest = f"; not applicable to this run: {', '.join(na)}" if na else ""
+    if not applied:
+        return f"  checks: no limit applies to this run ({', '.join(na)})"
+    n_ok = sum(c["passed"] is True for c in applied)
+    return (f"  checks: {n_ok} of {len(applied)} limits passed (one per {per} for a torque "
+            "limit; require_completed is the run's completion)"
+            + ("" if n_ok == len(applied) else "; the failures on stderr") + rest)
+
+
 def _status(result) -> int:
     """1 if the run did not complete or failed a check of [checks] (one line each), else 0;
     the checks' verdict on one line when there are checks."""
     from controller.checks import failure_lines
 
     s = result.summary()
-    made = [c for c in s["checks"] if c["name"] != "require_completed"]
-    if made:
-        n_ok = sum(bool(c["passed"]) for c in made)
-        print(f"  checks: {n_ok} of {len(made)} limits passed (one per joint for a torque "
-              "limit; require_completed is the run's completion)"
-              + ("" if n_ok == len(made) else "; the failures on stderr"))  # fmt: skip
+    line = checks_line(s["checks"], "joint")
+    if line:
+        print(line)
     if not result.completed:
         print(f"run not completed: {result.error}", file=sys.stderr)
     lines = [x for x in failure_lines(s["checks"]) if "require_completed" not in x]

@@ -156,7 +156,7 @@ def run_sets(base: Scenario, out: Path, *, sets: tuple[ActuationSet, ...] = NONR
     specs = plan_runs(base, sets, methods, info)
     out = Path(out)
     root = out / "runs"
-    with study_folder(out, root):
+    with study_folder(out, root, specs):
         ex = execute(specs, root, workers=workers, scheduler=scheduler, force=force,
                      record=record, progress=progress, desc="sets")  # fmt: skip
         rows = []

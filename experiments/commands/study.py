@@ -197,10 +197,25 @@ def _clean_stale(folder: Path) -> None:
             shutil.rmtree(p, ignore_errors=True)
 
 
+def check_controllers(specs: Sequence[RunSpec]) -> None:
+    """Raise ControllerLoadError (bad input, exit 2) if a run's control.controller cannot
+    be loaded, before the study writes anything (experiments.plugins.base.check_loadable,
+    once per distinct controller)."""
+    from experiments.plugins.base import check_loadable
+
+    seen = set()
+    for spec in specs:
+        ref = spec.scenario.control.controller
+        if ref is not None and ref not in seen:
+            seen.add(ref)
+            check_loadable(spec.scenario)
+
+
 @contextmanager
-def study_folder(out: Path, root: Path | None = None):
-    """Create out, hold its lock, remove stale temporary run folders under root (default
-    out); yields out."""
+def study_folder(out: Path, root: Path | None = None, specs: Sequence[RunSpec] = ()):
+    """Check the runs' controllers (:func:`check_controllers`), then create out, hold its
+    lock, remove stale temporary run folders under root (default out); yields out."""
+    check_controllers(specs)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     root = out if root is None else Path(root)

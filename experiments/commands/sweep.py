@@ -182,7 +182,7 @@ def run_sweep(
                            "are drawn from the runs' timeseries.csv; add --no-figures and "
                            "--no-record")  # fmt: skip
     out = Path(out)
-    with study_folder(out):
+    with study_folder(out, specs=sweep.runs):
         ex = execute(sweep.runs, out, workers=workers, scheduler=scheduler, force=force,
                      record=record, progress=progress, video=video, desc="sweep",
                      retry_failed=retry_failed, timeseries=timeseries)  # fmt: skip

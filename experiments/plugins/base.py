@@ -49,10 +49,7 @@ class PythonSupplier(Supplier):
     def __init__(self, obj: Any, spec: ControllerSpec, name: str):
         for method in ("reset", "step"):
             if not callable(getattr(obj, method, None)):
-                raise ControllerLoadError(
-                    f"{name}: the controller has no {method}() method (the contract: "
-                    "reset(seed), step(observation) -> torques)"
-                )
+                raise ControllerLoadError(_no_method(name, method))
         self.obj, self.spec, self.name = obj, spec, name
         names = getattr(obj, "diagnostics", ())
         if isinstance(names, str) or not all(isinstance(x, str) for x in names):
@@ -218,6 +215,34 @@ def open_controller(scenario: Scenario, spec: ControllerSpec, obj: Any = None) -
     from experiments.plugins.zmq_link import ZmqSupplier
 
     return ZmqSupplier(ref, spec, scenario)
+
+
+def check_loadable(scenario: Scenario) -> None:
+    """Raise ControllerLoadError now if the scenario's control.controller cannot be loaded,
+    as far as that is known without creating it (a study checks every controller before its
+    first run, docs/errors.md): a Python controller's file, module and name, and that a class
+    has reset() and step(); a C library's file (it is loaded only in its run's process, where
+    a crash costs that run). A constructor that raises, an asc_create that fails and a ZeroMQ
+    controller that does not answer are found when a run creates the controller."""
+    ref = scenario.control.controller
+    if ref is None:
+        return
+    kind = controller_kind(ref)
+    if kind in ("python-module", "python-file"):
+        obj = _import_python(ref)
+        if not callable(obj):
+            raise ControllerLoadError(f"{ref}: is not a class or factory (called with the spec)")
+        if isinstance(obj, type):
+            for method in ("reset", "step"):
+                if not callable(getattr(obj, method, None)):
+                    raise ControllerLoadError(_no_method(ref, method))
+    elif kind == "c" and not Path(ref).is_file():
+        raise ControllerLoadError(f"control.controller = {ref!r}: no file {Path(ref)}")
+
+
+def _no_method(name: str, method: str) -> str:
+    return (f"{name}: the controller has no {method}() method (the contract: reset(seed), "
+            "step(observation) -> torques)")
 
 
 def _create(cls, spec: ControllerSpec, name: str):

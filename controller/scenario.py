@@ -123,7 +123,8 @@ def _actuated(where: str, v: Any) -> tuple[str, ...]:
     try:
         return ActuationSet.parse(v).joints
     except ActuationError as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
+        raise ScenarioError(f"{where}: {exc} (the paper pair's joints; a mechanism of "
+                            "system.mjcf is driven by its file's motors)") from None
 
 
 def _choice(options: tuple[str, ...]) -> Callable[[str, Any], str]:
@@ -743,6 +744,20 @@ PAIR_ONLY = (*(f"plant.{k}" for k in ("a0", "a1", "a2", "b1", "b2", "b3", "m1", 
              "sensors.wrist_moment_noise_Nm")  # fmt: skip
 """Keys of the paper's pair that a mechanism of system.mjcf refuses (docs/mechanisms.md)."""
 
+PAIR_MODEL = (*(f"system.{k}" for k in ("a0", "a1", "a2", "b1", "b2", "b3", "m1", "m2", "m3",
+                                        "g", "I3")),
+              *(f"sim.{k}" for k in ("timestep", "integrator", "solref", "solimp", "tolerance",
+                                     "iterations")),
+              *(f"grasp.{k}" for k in ("model", "grip_force_N", "friction", "pad_separation_m",
+                                       "pad_radius_m", "finger_mass_kg", "cone", "impratio",
+                                       "pad_solref", "pad_solimp", "priority",
+                                       "noslip_iterations", "slip_tolerance_m", "drop_slip_m",
+                                       "safety_factor")),
+              "control.actuated")  # fmt: skip
+"""Keys of the pair's model that a mechanism of system.mjcf takes from its file instead (its
+bodies, <option>, constraints and motors), refused rather than ignored (a stranger's audit
+found sim.timestep recorded in scenario.toml and not used)."""
+
 
 def _changed(scn: Scenario, keys) -> list[str]:
     """The keys ("section.key") whose value is not their default (a saved scenario.toml
@@ -780,6 +795,20 @@ def _resolve_mechanism_plant(scn: Scenario, source: str, given) -> Scenario:
     line; plant.mjcf taken from the scenario file's folder (the working directory for
     --set). The names in torque tables are checked against the file's motors where it is
     loaded (experiments.mechanism.contract.check_mechanism_keys)."""
+    keys = _changed(scn, PAIR_MODEL)
+    if keys:
+        takes = {"system": "[system] takes mjcf and task_site (the file's bodies hold the "
+                 "lengths and masses)",
+                 "sim": "[sim] takes plan_timestep (the file's <option> sets the timestep and "
+                 "integrator, its constraints their solref and solimp)",
+                 "grasp": "[grasp] is the pair's (the file's constraints hold the chain)",
+                 "control": "motors are the file's actuators (no control.actuated)"}  # fmt: skip
+        what = "; ".join(dict.fromkeys(takes[k.split(".")[0]] for k in keys))
+        raise ScenarioError(
+            f"{_sources(source, given, *keys)}: {', '.join(keys)}: not for a mechanism of "
+            f"system.mjcf, whose file sets {'them' if len(keys) > 1 else 'it'}: {what} "
+            "(docs/mechanisms.md)"
+        )
     keys = _changed(scn, PAIR_ONLY)
     if keys:
         alt = (" (the task point's: checks.max_task_deviation_m)"

@@ -136,6 +136,11 @@ def test_sweep_row_is_a_single_run_and_resumes(tmp_path, capsys):
     assert main(["run", str(base), "--set", "control.F0_max=5.0", "--out", str(out),
                  "--no-record", "-q"]) == 0  # fmt: skip
     s = json.loads((out / "summary.json").read_text())
+    # the same resolved scenario: the sweep keeps the base's window (the mechanism's
+    # default "force"), as `run` does (it once set "threshold" for every F0* member)
+    member = (tmp_path / "sw" / "F0star_5" / "scenario.toml").read_text()
+    assert member == (out / "scenario.toml").read_text()
+    assert 'window = "force"' in member
     row = res.rows[0]
     assert row["max_abs_torque"] == s["max_abs_torque"]
     assert row["max_abs_F0_N"] == s["max_abs_F0"] == pytest.approx(5.0)

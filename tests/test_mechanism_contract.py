@@ -390,6 +390,17 @@ def test_checks_on_a_mechanism_pass_fail_and_exit_status(tmp_path, capsys):
     ([f'plant.mjcf="{ROOT / "mjcf" / "three_rrr.xml"}"'], "the plant must be the same "
                                                           "mechanism"),
     (['control.controller="no_such_mod:X"'], "no module 'no_such_mod'"),
+    # the pair's model, which the file sets for a mechanism (a stranger's audit: accepted,
+    # recorded in scenario.toml, and not used)
+    (["sim.timestep=0.0005"], "sim.timestep: not for a mechanism of system.mjcf, whose file "
+                              "sets it: [sim] takes plan_timestep (the file's <option>"),
+    (['sim.integrator="Euler"'], "sim.integrator: not for a mechanism"),
+    (["system.m1=2.0", "system.a1=5.0"], "system.a1, system.m1: not for a mechanism of "
+                                         "system.mjcf, whose file sets them: [system] takes"),
+    (['grasp.model="friction"'], "grasp.model: not for a mechanism"),
+    (['control.actuated=["L1","L2","R2"]'], "no control.actuated"),
+    (['control.actuated=["A1","B1"]'], "a mechanism of system.mjcf is driven by its file's "
+                                       "motors"),
 ])  # fmt: skip
 def test_bad_mechanism_keys_are_one_error_line(tmp_path, capsys, sets, message):
     rc, out = _run_cli(tmp_path, *sets)

@@ -119,14 +119,18 @@ def _grid_label(key: str, value: Any) -> str:
 
 
 def _widths(
-    where: str, F0s: list[float], windows: list[list[float]]
+    where: str, F0s: list[float], windows: list[list[float]], keep_window: bool = False
 ) -> list[tuple[str, list[str], dict[str, Any]]]:
+    """The sweep's neighbourhoods: each F0* with its threshold window (keep_window: the base
+    scenario's window instead, a mechanism's, whose law's default is "force"), then each
+    explicit window."""
     out = []
     for F in F0s:
+        window = [] if keep_window else ['control.window="threshold"']
         out.append(
             (
                 _slug(f"F0star_{_fmt_num(F)}"),
-                [f"control.F0_max={F!r}", 'control.window="threshold"'],
+                [f"control.F0_max={F!r}", *window],
                 {"F0_max_N": F, "window_s": None},
             )
         )
@@ -171,7 +175,7 @@ def build_sweep(
         raise ScenarioError(f"{source}: base scenario: {exc}") from None
     if base.system.mjcf is not None:  # a mechanism of the user's (docs/mechanisms.md)
         _check_mechanism_sweep(base, source, windows)
-    widths = _widths(source, F0s, windows)
+    widths = _widths(source, F0s, windows, keep_window=base.system.mjcf is not None)
     if not widths and not (grid or zipped):
         raise ScenarioError(f"{source}: [sweep] needs an F0_max value, a window, a [sweep.grid] "
                             "or a [sweep.zip]")  # fmt: skip

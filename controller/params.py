@@ -331,7 +331,8 @@ class SimParams:
     integrator: str = "RK4"
     """MuJoCo integrator: "RK4", "implicitfast", "implicit", "Euler" or "discrete"."""
     solref: tuple[float, float] = (0.0005, 1.0)
-    """Weld solref (timeconst s, dampratio); timeconst ≥ 2 timestep as MuJoCo requires."""
+    """Weld solref (timeconst s, dampratio); timeconst ≥ 2 timestep (refused below: MuJoCo would
+    raise it silently, refsafe)."""
     solimp: tuple[float, float, float] = (0.9999, 0.9999, 0.001)
     """Weld solimp (dmin, dmax, width m)."""
     tolerance: float = 1e-10

@@ -676,6 +676,7 @@ def load_scenario(
     _check_consistency(scn, source, given)
     scn = _normalise_torque_limit(scn, source, given)
     scn = _resolve_grasp(scn, source, given)
+    _check_weld(scn, source, given)
     _check_realtime(scn, source, given)
     _check_plant(scn, source, given)
     _check_workspace(scn, source, given)
@@ -1071,6 +1072,22 @@ def _normalise_torque_limit(scn: Scenario, source: str, given) -> Scenario:
             f"{' '.join(j for j in JOINTS if j in motors)})"
         )
     return replace(scn, plant=replace(scn.plant, torque_limit=lim))
+
+
+def _check_weld(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:
+    """The welds' solref timeconst at least 2 timesteps: below it MuJoCo raises it silently
+    to 2 timesteps (refsafe), and the run would not be the scenario it records (the pads'
+    solref has the same rule, controller.grasp.grasp_problem)."""
+    if scn.grasp.model != "weld":
+        return
+    tc, dt = scn.sim.solref[0], scn.sim.timestep
+    if tc < 2.0 * dt:
+        raise ScenarioError(
+            f"{_sources(source, given, 'sim.solref', 'sim.timestep')}: [sim] solref's "
+            f"timeconst {tc:g} s is below 2 timesteps ({2.0 * dt:g} s), where MuJoCo would "
+            f"silently raise it (refsafe): set sim.solref = [{2.0 * dt!r}, "
+            f"{scn.sim.solref[1]!r}] or more"
+        )
 
 
 def _check_plant(scn: Scenario, source: str, given: dict[tuple[str, str], str]) -> None:

@@ -80,6 +80,9 @@ CASES = [
     ),
     ("timestep-zero", None, ["sim.timestep=0"], "[sim] timestep must be > 0, got 0"),
     ("timestep-negative", None, ["sim.timestep=-1e-3"], "[sim] timestep must be > 0"),
+    # MuJoCo would raise the welds' timeconst to 2 timesteps silently (refsafe)
+    ("weld-solref-refsafe", None, ["sim.timestep=0.001"],
+     "[sim] solref's timeconst 0.0005 s is below 2 timesteps (0.002 s)"),
     ("plan-timestep-zero", None, ["sim.plan_timestep=0"], "[sim] plan_timestep must be > 0"),
     (
         "timestep-over-duration",

@@ -102,28 +102,31 @@ def test_scenarios_beyond_the_papers_equal_the_python_loop(name):
     assert_same(a, b)
 
 
-STOPS = {
+STOPS = {  # (the coarse timesteps with the weld solref MuJoCo's refsafe gave them before it
+    # became a rule of the scenario, 2 timesteps: the same runs)
     # the law fails at the sample forward of step 1 (no "stopped at" suffix) ...
     "law_error_at_a_sample": (("control.kp=1e9", "control.kd=1e6", "trajectory.duration=0.3"),
                               "arm L is out of reach at t = 0.0004 s"),
     # ... and between samples, with MuJoCo's warning named
     "law_error_after_a_warning": (("control.kp=1e11", "control.kd=0", "sim.timestep=0.004",
-                                   "plant.torque_limit=1e20", "trajectory.duration=0.5"),
+                                   "sim.solref=[0.008, 1.0]", "plant.torque_limit=1e20",
+                                   "trajectory.duration=0.5"),
                                   "MuJoCo warned first: Nan, Inf or huge value in CTRL"),
     "uncovered_crossing": (("control.kp=1e8", "control.kd=0", "sim.integrator=Euler",
-                            "sim.timestep=0.001", "plant.torque_limit=1e4",
-                            "trajectory.duration=0.5"),
+                            "sim.timestep=0.001", "sim.solref=[0.002, 1.0]",
+                            "plant.torque_limit=1e4", "trajectory.duration=0.5"),
                            "the chain crossed the ASC of L1-L2-R1 at t = 0.0054 s"),
     "mujoco_warning": (("control.method=none", "control.kp=1e14", "control.kd=0",
-                        "sim.timestep=0.001", "plant.torque_limit=1e20",
-                        "trajectory.duration=0.5"),
+                        "sim.timestep=0.001", "sim.solref=[0.002, 1.0]",
+                        "plant.torque_limit=1e20", "trajectory.duration=0.5"),
                        "MuJoCo warning mjWARN_BADCTRL at t = 0.0010 s: Nan, Inf or huge value"),
     "workspace": (("control.kp=1e8", "control.kd=0", "sim.timestep=0.004",
-                   "plant.torque_limit=1e12", "trajectory.duration=0.5"),
+                   "sim.solref=[0.008, 1.0]", "plant.torque_limit=1e12",
+                   "trajectory.duration=0.5"),
                   "the object left the workspace (|P| > 2.0 m) at t = 0.0080 s"),
     "workspace_on_a_clock": (("control.kp=1e8", "control.kd=0", "sim.timestep=0.004",
-                              "control.rate_hz=125", "plant.torque_limit=1e12",
-                              "trajectory.duration=0.5"), None),
+                              "sim.solref=[0.008, 1.0]", "control.rate_hz=125",
+                              "plant.torque_limit=1e12", "trajectory.duration=0.5"), None),
 }
 
 

@@ -483,3 +483,22 @@ def test_a_user_controllers_recording(tmp_path):
     np.testing.assert_array_equal(np.ravel(g), 2.0)
     _, cmd = _temporal(p, "/torques/commanded", "Scalars:scalars")
     np.testing.assert_array_equal(np.array(cmd), 0.5)
+
+
+def test_a_run_folder_holds_only_the_files_of_its_last_run(result, tmp_path):
+    """Writing a run into a folder that holds an earlier run's: the earlier run's recording
+    (this one with --no-record), video and controller traceback go (a stranger's audit found
+    a failed controller's traceback beside the next run's completed summary, and an old
+    video and recording beside a new --no-record run's files)."""
+    from experiments.output.folders import write_outputs
+    from experiments.output.video import VIDEO_NAME
+
+    out = tmp_path / "run"
+    failed = dataclasses.replace(result, files={"controller_traceback.txt": b"Traceback ..."})
+    write_outputs(failed, out, record=True)
+    (out / VIDEO_NAME).write_bytes(b"an earlier run's video")
+    assert {"controller_traceback.txt", RECORDING_NAME, VIDEO_NAME} <= {
+        p.name for p in out.iterdir()}
+    write_outputs(dataclasses.replace(result, files={}), out, record=False)
+    assert sorted(p.name for p in out.iterdir()) == [
+        "provenance.json", "scenario.toml", "summary.json", "timeseries.csv"]

@@ -280,6 +280,24 @@ def _write_rest(result: RunResult, out: Path, extra_files: dict[str, bytes] | No
     return out
 
 
+EXTRA_FILES = ("controller_traceback.txt",)
+"""Files a run folder holds only for some runs (RunResult.files)."""
+
+
+def remove_stale(out: Path, *, record: bool, video: bool, files) -> None:
+    """Remove from a run folder the files of an earlier run there that this run does not
+    write (its recording with --no-record, its video without --video, a controller's
+    traceback): what stays in the folder is this run's alone."""
+    from experiments.output.record import RECORDING_NAME
+    from experiments.output.video import VIDEO_NAME
+
+    names = [n for n in EXTRA_FILES if n not in files]
+    names += [] if record else [RECORDING_NAME]
+    names += [] if video else [VIDEO_NAME]
+    for n in names:
+        (out / n).unlink(missing_ok=True)
+
+
 def write_outputs(
     result: RunResult,
     out: Path,
@@ -309,6 +327,7 @@ def write_outputs(
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
+    remove_stale(out, record=record, video=video, files=result.files)
     written: list[Path] = []
     join = None
     try:

@@ -89,6 +89,9 @@ def write_mechanism_outputs(run, mech, scenario, out: Path, *, record: bool = Tr
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)
+    from experiments.output.folders import remove_stale
+
+    remove_stale(out, record=record, video=video and len(run.t) > 0, files=run.files)
     summary = {**run_summary(run, mech, scenario), **_extra(run, mech, planned or [], kind)}
     written: list[Path] = []
     try:

@@ -371,6 +371,25 @@ def test_view_dry_run_and_errors(result, tmp_path, capsys):
         view([tmp_path / "missing"], dry_run=True)
 
 
+def test_view_without_a_display_is_one_line(result, tmp_path, monkeypatch, capsys):
+    """No display on Linux: exit 3 (the environment) with one line saying what to do, not
+    rerun's own error from the viewer's process; --print needs no display."""
+    import sys
+
+    from experiments.cli import main
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display variables are Linux's")
+    write_recording(result, tmp_path / "run" / RECORDING_NAME, PROPS)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    capsys.readouterr()
+    assert main(["view", str(tmp_path / "run")]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: no display") and "xvfb-run" in err[0]
+    assert main(["view", "--print", str(tmp_path / "run")]) == 0
+
+
 def test_view_cli(result, tmp_path, capsys):
     from experiments.cli import main
 

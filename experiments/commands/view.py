@@ -10,6 +10,7 @@ it).
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -80,6 +81,14 @@ def view(paths: list[Path], dry_run: bool = False, bind: str = DEFAULT_BIND) -> 
     if dry_run:
         print(" ".join(cmd))
         return 0
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        from controller.errors import EnvironmentProblem
+
+        raise EnvironmentProblem(
+            "no display to open the rerun viewer on (DISPLAY and WAYLAND_DISPLAY are unset): "
+            "run it on a desktop, under xvfb-run -a, or print its command with --print"
+        )
     try:
         return subprocess.run(cmd, check=False).returncode
     except OSError as exc:

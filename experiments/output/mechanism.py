@@ -140,10 +140,11 @@ def summary_line(out, mech, run, summary: dict, what: str) -> str:
     cross = ", ".join(f"{t:.4f}" for t in run.crossings) or "none"
     f0 = (f"{run.max_abs_F0:.4g} N" if np.isfinite(run.F0).any() or not len(run.F0)
           else "- (no force is bounded)")  # method redundant: F0 NaN
-    planned = ", ".join(f"{t:.4f}" for t in summary.get("asc_planned_s", [])) or "none"
+    planned = ", ".join(f"{t:.4f}" for t in summary.get("asc_planned_s", []))
+    planned = f"{planned} s" if planned else "none"
     tau = ", ".join(f"{j} {v:.3f}" for j, v in summary["max_abs_torque_per_motor"].items()
                     if v is not None)  # fmt: skip
     return (f"{out}: completed={run.completed} mechanism {Path(str(mech.path)).name} "
-            f"({'-'.join(mech.actuated)}, {what}) planned ASC t={planned} s "
+            f"({'-'.join(mech.actuated)}, {what}) planned ASC t={planned} "
             f"(crossed: {cross}); max|tau| {run.max_abs_tau:.4g} ({tau}); max|F0| {f0}; "
             f"max task deviation {1e3 * run.max_deviation:.3g} mm")

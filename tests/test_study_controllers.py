@@ -293,10 +293,11 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
         assert msg in p.stderr, p.stderr
         after = {f.relative_to(out): f.read_bytes() for f in out.rglob("*") if f.is_file()}
         assert after == before, ref  # the earlier result, byte for byte
-        assert not list(tmp_path.glob(".cmp.compare-tmp-*"))  # no staging folder left
+        assert not list(out.glob(".compare-tmp-*"))  # no staging folder left
     p = _run(["compare", "--methods", "paper", "--controller", f"mine={tmp_path}/boom.py:Boom",
               "--out", str(tmp_path / "new"), *common])  # fmt: skip
     assert p.returncode == 2 and not (tmp_path / "new").exists()
+    assert not list(tmp_path.glob(".new.compare-tmp-*"))
     sw = tmp_path / "sweep.toml"
     sw.write_text(textwrap.dedent(f"""
         [sweep]

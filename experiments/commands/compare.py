@@ -35,6 +35,7 @@ the mechanism has an extra motor and the numerical route its law, "redundant"
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import shutil
 from dataclasses import replace
@@ -270,12 +271,17 @@ def compare(
 
 
 def _stage(out: Path) -> Path:
-    """An empty folder beside out (in its nearest existing parent, so on its file system)
-    that compare writes into; named ``.<name>.compare-tmp-<pid>``."""
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
-    stage = parent / f".{out.name}.compare-tmp-{os.getpid()}"
+    """An empty folder that compare writes into: ``out/.compare-tmp-<pid>`` where out is a
+    folder already (on its file system, and writable where out is), else
+    ``.<name>.compare-tmp-<pid>`` in out's nearest existing parent (check_out_dir found it
+    writable), so that a compare stopped by bad input leaves no new folder."""
+    if out.is_dir():
+        stage = out / f".compare-tmp-{os.getpid()}"
+    else:
+        parent = out.parent
+        while not parent.exists():
+            parent = parent.parent
+        stage = parent / f".{out.name}.compare-tmp-{os.getpid()}"
     shutil.rmtree(stage, ignore_errors=True)
     stage.mkdir()
     return stage
@@ -286,13 +292,18 @@ def _promote(stage: Path, out: Path) -> None:
     earlier result of the same name (a run folder as a whole: none of its old files stay);
     the other entries of out are left alone."""
     out.mkdir(parents=True, exist_ok=True)
-    for entry in sorted(stage.iterdir()):
+    for entry in sorted(stage.iterdir()):  # (a stage inside out is no entry of its own)
         dst = out / entry.name
         if dst.is_dir() and not dst.is_symlink():
             shutil.rmtree(dst)
         elif dst.exists() or dst.is_symlink():
             dst.unlink()
-        os.replace(entry, dst)
+        try:
+            os.replace(entry, dst)
+        except OSError as exc:  # --out is a mount point of its own: copy, then remove
+            if exc.errno != errno.EXDEV:
+                raise
+            shutil.move(str(entry), str(dst))
 
 
 MECH_METHODS = ("none", "paper", "redundant")

@@ -310,3 +310,24 @@ def test_tables_recording_and_run_line_carry_the_grasp(tmp_path):
     chunks = RrdReader(p).stream().to_chunks()
     entities = {c.entity_path for c in chunks if not c.is_static}
     assert {"/grasp/slip/L", "/grasp/slip/R", "/grasp/margin/L", "/grasp/force/R"} <= entities
+
+
+def test_the_grasp_docs_study_files_resolve():
+    """docs/grasp.md's study files (examples/grasp/) resolve to the studies it describes: the
+    F0* sweep on two 30 N grippers (6 widths) and the 50 runs of the robustness study (5
+    methods x the model and 4 drawn plants x 2 grip forces, friction, 1 kHz)."""
+    from pathlib import Path
+
+    from experiments.commands.robustness import load_robustness
+    from experiments.commands.sweep_spec import load_sweep
+
+    here = Path(__file__).resolve().parents[1] / "examples" / "grasp"
+    sw = load_sweep(here / "f0sweep.toml")
+    assert [r.scenario.control.F0_max for r in sw.runs] == [10, 15, 20, 30, 40, 50]
+    assert {(r.scenario.grasp.model, r.scenario.grasp.grip_force_N) for r in sw.runs} == {
+        ("friction", 30.0)}
+    st = load_robustness(here / "robust.toml")
+    assert len(st.runs) == 50 and not [r.error for r in st.runs if r.error]
+    assert {r.scenario.grasp.grip_force_N for r in st.runs} == {30.0, 100.0}
+    assert {(r.scenario.grasp.model, r.scenario.control.rate_hz) for r in st.runs} == {
+        ("friction", 1000.0)}

@@ -133,3 +133,6 @@ def test_checks_line_counts_only_the_limits_that_apply():
     line = checks_line([ok, bad, done], "motor")
     assert line.startswith("  checks: 1 of 2 limits passed (one per motor")
     assert line.endswith("; the failures on stderr")
+    # a run that stopped: its peaks are those before the stop (not a pass of the whole run)
+    line = checks_line([ok, done], "joint", completed=False)
+    assert line.startswith("  checks: 1 of 1 limits passed by the peaks before the run stopped")

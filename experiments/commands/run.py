@@ -185,7 +185,7 @@ def _run_mechanism(scn, args) -> int:
         print(f"  controller {run.controller}: {run.controller_ticks} ticks of "
               f"{run.control_period_s * 1e3:g} ms; judge's max|F0| "
               f"{run.max_abs_F0_judge:.4g} N; closure residual max {run.max_closure:.3g}")
-    line = checks_line(s["checks"], "motor")
+    line = checks_line(s["checks"], "motor", run.completed)
     if line:
         print(line)
     if run.error:
@@ -196,10 +196,11 @@ def _run_mechanism(scn, args) -> int:
     return 0 if run.completed and s["checks_passed"] else 1
 
 
-def checks_line(checks: list[dict], per: str) -> str | None:
+def checks_line(checks: list[dict], per: str, completed: bool = True) -> str | None:
     """The [checks] verdict on one line (None without limits): how many of the limits that
     apply to this run passed, and the names of those that do not apply (passed None: e.g. a
-    slip limit on the weld grasp), which count neither way."""
+    slip limit on the weld grasp), which count neither way; for a run that stopped, that the
+    peaks are those before it stopped."""
     made = [c for c in checks if c["name"] != "require_completed"]
     if not made:
         return None
@@ -209,8 +210,9 @@ def checks_line(checks: list[dict], per: str) -> str | None:
     if not applied:
         return f"  checks: no limit applies to this run ({', '.join(na)})"
     n_ok = sum(c["passed"] is True for c in applied)
-    return (f"  checks: {n_ok} of {len(applied)} limits passed (one per {per} for a torque "
-            "limit; require_completed is the run's completion)"
+    stopped = "" if completed else " by the peaks before the run stopped"
+    return (f"  checks: {n_ok} of {len(applied)} limits passed{stopped} (one per {per} for a "
+            "torque limit; require_completed is the run's completion)"
             + ("" if n_ok == len(applied) else "; the failures on stderr") + rest)
 
 
@@ -220,7 +222,7 @@ def _status(result) -> int:
     from controller.checks import failure_lines
 
     s = result.summary()
-    line = checks_line(s["checks"], "joint")
+    line = checks_line(s["checks"], "joint", result.completed)
     if line:
         print(line)
     if not result.completed:

@@ -325,3 +325,36 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
               "--no-figures", "--quiet"])  # fmt: skip
     assert p.returncode == 2 and "has no step() method" in p.stderr, p.stderr
     assert not (tmp_path / "rob").exists()
+
+
+def test_compare_keeps_a_users_files_in_a_rows_folder(tmp_path, pd_file):
+    """A row's folder in --out may hold the user's own files (the controller's source in a
+    folder of its row's name, a reviewer's case): compare replaces the earlier run's files
+    there, removes those the new run does not write, and leaves the rest; a row whose path
+    is a file is refused before any run; a staging folder left by a killed compare goes."""
+    import shutil
+
+    out = tmp_path / "cmp"
+    mine = out / "mine"
+    mine.mkdir(parents=True)
+    shutil.copy(pd_file, mine / "pd_law.py")
+    (mine / "notes.txt").write_text("keep")
+    (mine / "recording.rrd").write_bytes(b"an earlier run's")
+    stale = out / ".compare-tmp-999999999"  # no such process
+    stale.mkdir()
+    common = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000",
+              "--no-record", "--quiet"]  # fmt: skip
+    p = _run(["compare", "--methods", "none", "--controller", f"mine={mine / 'pd_law.py'}:PD",
+              "--out", str(out), *common])  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    assert sorted(f.name for f in mine.iterdir()) == [
+        "notes.txt", "pd_law.py", "provenance.json", "scenario.toml", "summary.json",
+        "timeseries.csv"]  # fmt: skip
+    assert (mine / "notes.txt").read_text() == "keep"
+    assert json.loads((mine / "summary.json").read_text())["completed"] is True
+    assert not stale.exists() and not list(out.glob(".compare-tmp-*"))
+    (out / "none").rename(out / "none.bak")
+    (out / "none").write_text("a file")
+    p = _run(["compare", "--methods", "none", "--out", str(out), *common])
+    assert p.returncode == 2 and "exists and is not a folder" in p.stderr, p.stderr
+    assert (out / "none").read_text() == "a file"

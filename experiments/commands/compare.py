@@ -221,6 +221,8 @@ def compare(
     from experiments.commands.study import WorkerDied, _native_code, run_isolated
     from experiments.commands.sweep_spec import RunSpec
 
+    _check_rows(out, scenarios)
+    _clean_stages(out)
     final, stage = out, _stage(out)
     out = stage
     try:
@@ -288,22 +290,61 @@ def _stage(out: Path) -> Path:
 
 
 def _promote(stage: Path, out: Path) -> None:
-    """Move everything compare wrote into stage to out, each entry replacing the one of an
-    earlier result of the same name (a run folder as a whole: none of its old files stay);
-    the other entries of out are left alone."""
+    """Move what compare wrote into stage to out. A run folder goes into out/<row> file by
+    file, as a run writes its folder: each file replaces an earlier run's of that name, the
+    earlier run's files this one did not write (experiments.output.folders.RUN_FILES: its
+    recording with --no-record, its video, a traceback) are removed, summary.json comes last,
+    and any other file there (a user's own, e.g. the controller's source in a folder of its
+    row's name) stays. A file of compare's (compare.csv, ...) replaces the earlier one."""
+    from experiments.output.folders import RUN_FILES
+
     out.mkdir(parents=True, exist_ok=True)
     for entry in sorted(stage.iterdir()):  # (a stage inside out is no entry of its own)
         dst = out / entry.name
-        if dst.is_dir() and not dst.is_symlink():
-            shutil.rmtree(dst)
-        elif dst.exists() or dst.is_symlink():
-            dst.unlink()
+        if not entry.is_dir():
+            _move(entry, dst)
+            continue
+        dst.mkdir(exist_ok=True)
+        (dst / "summary.json").unlink(missing_ok=True)
+        for name in RUN_FILES:
+            if not (entry / name).exists():
+                (dst / name).unlink(missing_ok=True)
+        files = sorted(entry.iterdir(), key=lambda f: f.name == "summary.json")
+        for f in files:
+            _move(f, dst / f.name)
+
+
+def _move(src: Path, dst: Path) -> None:
+    """src to dst, replacing it (a copy where they are on other devices)."""
+    try:
+        os.replace(src, dst)
+    except OSError as exc:
+        if exc.errno != errno.EXDEV:
+            raise
+        shutil.move(str(src), str(dst))
+
+
+def _check_rows(out: Path, names) -> None:
+    """Refuse before any run a row whose folder in out is a file (compare writes its run
+    folder there)."""
+    for m in names:
+        p = out / m
+        if p.exists() and not p.is_dir():
+            raise TestbedError(f"--out {out}: {p} exists and is not a folder (compare writes "
+                               f"its row {m!r} there)")  # fmt: skip
+
+
+def _clean_stages(out: Path) -> None:
+    """Remove the staging folders a compare killed before its clean-up left in out (their
+    process is gone), so that no later view or compare finds them."""
+    for p in out.glob(".compare-tmp-*") if out.is_dir() else ():
         try:
-            os.replace(entry, dst)
-        except OSError as exc:  # --out is a mount point of its own: copy, then remove
-            if exc.errno != errno.EXDEV:
-                raise
-            shutil.move(str(entry), str(dst))
+            pid = int(p.name.rsplit("-", 1)[1])
+            os.kill(pid, 0)
+        except (ValueError, ProcessLookupError):
+            shutil.rmtree(p, ignore_errors=True)
+        except PermissionError:  # another user's live process
+            pass
 
 
 MECH_METHODS = ("none", "paper", "redundant")

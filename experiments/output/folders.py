@@ -282,6 +282,10 @@ def _write_rest(result: RunResult, out: Path, extra_files: dict[str, bytes] | No
 
 EXTRA_FILES = ("controller_traceback.txt",)
 """Files a run folder holds only for some runs (RunResult.files)."""
+RUN_FILES = ("timeseries.csv", "scenario.toml", "provenance.json", "summary.json",
+             "recording.rrd", "video.mp4", *EXTRA_FILES)  # fmt: skip
+"""Every file a run writes into its folder (record.RECORDING_NAME, video.VIDEO_NAME among
+them)."""
 
 
 def remove_stale(out: Path, *, record: bool, video: bool, files) -> None:

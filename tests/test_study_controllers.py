@@ -347,7 +347,8 @@ def test_compare_keeps_a_users_files_in_a_rows_folder(tmp_path, pd_file):
     p = _run(["compare", "--methods", "none", "--controller", f"mine={mine / 'pd_law.py'}:PD",
               "--out", str(out), *common])  # fmt: skip
     assert p.returncode == 0, p.stderr
-    assert sorted(f.name for f in mine.iterdir()) == [
+    # (__pycache__: Python's bytecode of the controller, where it may be written)
+    assert sorted(f.name for f in mine.iterdir() if f.name != "__pycache__") == [
         "notes.txt", "pd_law.py", "provenance.json", "scenario.toml", "summary.json",
         "timeseries.csv"]  # fmt: skip
     assert (mine / "notes.txt").read_text() == "keep"

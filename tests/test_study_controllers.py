@@ -58,6 +58,21 @@ def _sweep(tmp_path, pd_file, flag):
     return f
 
 
+def _robustness_study(path, ref):
+    """A small robustness study file: paper and the controller ref as "mine", 2 plants at
+    ±10 %, 0.2 s at 1 kHz."""
+    path.write_text(textwrap.dedent(f"""
+        [robustness]
+        methods = ["paper"]
+        samples = 2
+        levels = [0.1]
+        set = ["trajectory.duration=0.2", "control.rate_hz=1000"]
+        [robustness.controllers]
+        mine = "{ref}"
+        """))
+    return path
+
+
 def _run(args):
     return subprocess.run([*CLI, *args], capture_output=True, text=True)
 
@@ -118,16 +133,7 @@ def test_compare_and_robustness_take_controllers(tmp_path, pd_file):
     p = _run(["compare", "--methods", "paper", "--controller", "paper=x.py:C", "--out",
               str(tmp_path / "c2")])  # fmt: skip
     assert p.returncode == 2 and "the name of a built-in method" in p.stderr
-    study = tmp_path / "rob.toml"
-    study.write_text(textwrap.dedent(f"""
-        [robustness]
-        methods = ["paper"]
-        samples = 2
-        levels = [0.1]
-        set = ["trajectory.duration=0.2", "control.rate_hz=1000"]
-        [robustness.controllers]
-        mine = "{pd_file.name}:PD"
-        """))
+    study = _robustness_study(tmp_path / "rob.toml", f"{pd_file.name}:PD")
     out = tmp_path / "rob"
     p = _run(["robustness", str(study), "--out", str(out), "--workers", "2", "--no-record",
               "--no-figures", "--quiet"])  # fmt: skip
@@ -311,16 +317,7 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
               "--quiet"])  # fmt: skip
     assert p.returncode == 2 and "no file" in p.stderr and p.stderr.count("\n") == 1, p.stderr
     assert not (tmp_path / "sw").exists()
-    study = tmp_path / "rob.toml"
-    study.write_text(textwrap.dedent("""
-        [robustness]
-        methods = ["paper"]
-        samples = 2
-        levels = [0.1]
-        set = ["trajectory.duration=0.2", "control.rate_hz=1000"]
-        [robustness.controllers]
-        mine = "boom.py:NoStep"
-        """))
+    study = _robustness_study(tmp_path / "rob.toml", "boom.py:NoStep")
     p = _run(["robustness", str(study), "--out", str(tmp_path / "rob"), "--no-record",
               "--no-figures", "--quiet"])  # fmt: skip
     assert p.returncode == 2 and "has no step() method" in p.stderr, p.stderr

@@ -252,7 +252,7 @@ def compare(
                              "max_abs_torque_Nm_per_joint": s["max_abs_torque_Nm"]}  # fmt: skip
             bar.update(1, failed=not result.completed,
                        note=f"{m}: {'ok' if result.completed else 'not completed'}")
-        bar.close()
+        bar.close()  # (again in finally for a stop: close is idempotent)
         rows = [rows_by[m] for m in scenarios]  # the table in the methods' order
         details = [details_by[m] for m in scenarios]
         results = {m: results_by[m] for m in scenarios if m in results_by}

@@ -74,7 +74,29 @@ def _robustness_study(path, ref):
 
 
 def _run(args):
+    """The command in a process of its own: for the runs that kill their process (a worker's
+    SIGKILL, a C library's SIGSEGV) and need the process boundary to be what is tested."""
     return subprocess.run([*CLI, *args], capture_output=True, text=True)
+
+
+def _main(args):
+    """The command through experiments.cli.main in this process (what ``python -m
+    experiments.cli`` calls, without the ~1.5 s of a new process's imports and kernel loads);
+    returncode, stdout and stderr as subprocess.run gives them. The studies' worker
+    processes are spawned, as from the console."""
+    import contextlib
+    import io
+    from types import SimpleNamespace
+
+    from experiments import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main(args)
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code
+    return SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def test_dead_worker_costs_one_run_and_resume_keeps_it(tmp_path, pd_file):
@@ -96,10 +118,10 @@ def test_dead_worker_costs_one_run_and_resume_keeps_it(tmp_path, pd_file):
     assert f"lost with their worker: {dead[0]} (worker died: signal 9 (SIGKILL))" in p.stdout
     assert not list(out.glob(".*.tmp-*"))
     # a resume keeps the recorded failure; --retry-failed runs it again
-    p = _run(args)
+    p = _main(args)
     assert p.returncode == 1 and "(0 run now, 3 complete already)" in p.stdout
     flag.unlink()
-    p = _run([*args, "--retry-failed"])
+    p = _main([*args, "--retry-failed"])
     assert p.returncode == 0, p.stdout + p.stderr
     rows = {r["name"]: r for r in csv.DictReader((out / "sweep.csv").open())}
     assert rows[dead[0]]["completed"] == "true"
@@ -110,17 +132,17 @@ def test_changed_controller_file_refuses_resume(tmp_path, pd_file):
     out = tmp_path / "out"
     args = ["sweep", str(sw), "--out", str(out), "--workers", "1", "--no-record",
             "--no-figures", "--quiet"]  # fmt: skip
-    assert _run(args).returncode == 0
+    assert _main(args).returncode == 0
     pd_file.write_text(pd_file.read_text() + "\n# tuned\n")
-    p = _run(args)
+    p = _main(args)
     assert p.returncode == 2
     assert p.stderr.startswith("error: ") and "changed since this run was written" in p.stderr
-    assert _run([*args, "--force"]).returncode == 0
+    assert _main([*args, "--force"]).returncode == 0
 
 
 def test_compare_and_robustness_take_controllers(tmp_path, pd_file):
     out = tmp_path / "cmp"
-    p = _run(["compare", "--methods", "paper", "--controller", f"mine={pd_file}:PD", "--set",
+    p = _main(["compare", "--methods", "paper", "--controller", f"mine={pd_file}:PD", "--set",
               "trajectory.duration=0.3", "--set", "control.rate_hz=1000", "--out", str(out),
               "--no-record", "--quiet"])  # fmt: skip
     assert p.returncode == 0, p.stderr
@@ -130,12 +152,12 @@ def test_compare_and_robustness_take_controllers(tmp_path, pd_file):
     assert s["controller"].endswith("pd_law.py:PD") and s["controller_ticks"] == 301
     assert float(rows["mine"]["max_abs_torque_Nm"]) == pytest.approx(
         max(s["max_abs_torque_Nm"].values()), rel=1e-12)
-    p = _run(["compare", "--methods", "paper", "--controller", "paper=x.py:C", "--out",
+    p = _main(["compare", "--methods", "paper", "--controller", "paper=x.py:C", "--out",
               str(tmp_path / "c2")])  # fmt: skip
     assert p.returncode == 2 and "the name of a built-in method" in p.stderr
     study = _robustness_study(tmp_path / "rob.toml", f"{pd_file.name}:PD")
     out = tmp_path / "rob"
-    p = _run(["robustness", str(study), "--out", str(out), "--workers", "2", "--no-record",
+    p = _main(["robustness", str(study), "--out", str(out), "--workers", "2", "--no-record",
               "--no-figures", "--quiet"])  # fmt: skip
     assert p.returncode in (0, 1), p.stderr
     runs = list(csv.DictReader((out / "runs.csv").open()))
@@ -244,7 +266,7 @@ def test_compare_rows_of_methods_ignore_the_scenarios_own_controller(tmp_path, p
     scn.write_text(f'[control]\ncontroller = "{pd_file}:PD"\nrate_hz = 1000.0\n'
                    '[control.params]\nkp = 3.0\n[trajectory]\nduration = 0.3\n')  # fmt: skip
     out = tmp_path / "cmp"
-    p = _run(["compare", str(scn), "--methods", "paper,pd", "--controller",
+    p = _main(["compare", str(scn), "--methods", "paper,pd", "--controller",
               f"mine={pd_file}:PD", "--out", str(out), "--no-record", "--quiet"])  # fmt: skip
     assert p.returncode == 0, p.stderr
     s = {m: json.loads((out / m / "summary.json").read_text()) for m in ("paper", "pd", "mine")}
@@ -282,7 +304,7 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
     common = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000",
               "--no-record", "--quiet"]  # fmt: skip
     out = tmp_path / "cmp"
-    p = _run(["compare", "--methods", "paper", "--controller", f"mine={pd_file}:PD",
+    p = _main(["compare", "--methods", "paper", "--controller", f"mine={pd_file}:PD",
               "--out", str(out), *common])  # fmt: skip
     assert p.returncode == 0, p.stderr
     before = {f.relative_to(out): f.read_bytes() for f in out.rglob("*") if f.is_file()}
@@ -292,7 +314,7 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
                      (f"{tmp_path}/boom.py:NoStep", r"has no step() method"),
                      (f"{tmp_path}/boom.py:Boom", "creating the controller raised "
                       "RuntimeError: bad gain")):  # fmt: skip
-        p = _run(["compare", "--methods", "paper", "--controller", f"mine={ref}", "--out",
+        p = _main(["compare", "--methods", "paper", "--controller", f"mine={ref}", "--out",
                   str(out), *common])  # fmt: skip
         assert p.returncode == 2, (ref, p.stdout, p.stderr)
         assert p.stderr.startswith("error: ") and p.stderr.strip().count("\n") == 0, p.stderr
@@ -300,7 +322,7 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
         after = {f.relative_to(out): f.read_bytes() for f in out.rglob("*") if f.is_file()}
         assert after == before, ref  # the earlier result, byte for byte
         assert not list(out.glob(".compare-tmp-*"))  # no staging folder left
-    p = _run(["compare", "--methods", "paper", "--controller", f"mine={tmp_path}/boom.py:Boom",
+    p = _main(["compare", "--methods", "paper", "--controller", f"mine={tmp_path}/boom.py:Boom",
               "--out", str(tmp_path / "new"), *common])  # fmt: skip
     assert p.returncode == 2 and not (tmp_path / "new").exists()
     assert not list(tmp_path.glob(".new.compare-tmp-*"))
@@ -313,12 +335,12 @@ def test_an_unloadable_controller_is_bad_input_before_anything_runs(tmp_path, pd
         [sweep.grid]
         "control.params.kp" = [1.0, 2.0]
         """))
-    p = _run(["sweep", str(sw), "--out", str(tmp_path / "sw"), "--no-record", "--no-figures",
+    p = _main(["sweep", str(sw), "--out", str(tmp_path / "sw"), "--no-record", "--no-figures",
               "--quiet"])  # fmt: skip
     assert p.returncode == 2 and "no file" in p.stderr and p.stderr.count("\n") == 1, p.stderr
     assert not (tmp_path / "sw").exists()
     study = _robustness_study(tmp_path / "rob.toml", "boom.py:NoStep")
-    p = _run(["robustness", str(study), "--out", str(tmp_path / "rob"), "--no-record",
+    p = _main(["robustness", str(study), "--out", str(tmp_path / "rob"), "--no-record",
               "--no-figures", "--quiet"])  # fmt: skip
     assert p.returncode == 2 and "has no step() method" in p.stderr, p.stderr
     assert not (tmp_path / "rob").exists()
@@ -341,7 +363,7 @@ def test_compare_keeps_a_users_files_in_a_rows_folder(tmp_path, pd_file):
     stale.mkdir()
     common = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000",
               "--no-record", "--quiet"]  # fmt: skip
-    p = _run(["compare", "--methods", "none", "--controller", f"mine={mine / 'pd_law.py'}:PD",
+    p = _main(["compare", "--methods", "none", "--controller", f"mine={mine / 'pd_law.py'}:PD",
               "--out", str(out), *common])  # fmt: skip
     assert p.returncode == 0, p.stderr
     # (__pycache__: Python's bytecode of the controller, where it may be written)
@@ -353,6 +375,6 @@ def test_compare_keeps_a_users_files_in_a_rows_folder(tmp_path, pd_file):
     assert not stale.exists() and not list(out.glob(".compare-tmp-*"))
     (out / "none").rename(out / "none.bak")
     (out / "none").write_text("a file")
-    p = _run(["compare", "--methods", "none", "--out", str(out), *common])
+    p = _main(["compare", "--methods", "none", "--out", str(out), *common])
     assert p.returncode == 2 and "exists and is not a folder" in p.stderr, p.stderr
     assert (out / "none").read_text() == "a file"

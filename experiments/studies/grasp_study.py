@@ -45,20 +45,59 @@ hand accelerates away: slip ≈ ṙ Δt³ / 6 m)."""
 
 def _rig_slip(model, data, a: float, start) -> float:
     """The larger slip of the rig's two grippers since start (pad_slip in world coordinates:
-    G sites, the object body)."""
-    out = 0.0
-    ob = data.body("object")
-    th = math.atan2(ob.xmat[3], ob.xmat[0])
-    now = []
-    for side in ("L", "R"):
-        site = data.site(f"G_{side}")
-        phi = math.atan2(site.xmat[3], site.xmat[0])
-        now.append((site.xpos[0], site.xpos[1], phi, ob.xpos[0], ob.xpos[1], th))
+    G sites, the object body). start None: the pose to measure from (pass it back as start)."""
+    now = _rig_pose(model, data)
     if start is None:
         return now
+    out = 0.0
     for s0, s1 in zip(start, now, strict=True):
         out = max(out, pad_slip(*s0, *s1, a))
     return out
+
+
+def _rig_pose(model, data) -> list[tuple[float, ...]]:
+    """(G_x, G_y, φ, P_x, P_y, θ) of each gripper: its G site and the object body, world."""
+    ob = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    px, py = float(data.xpos[ob, 0]), float(data.xpos[ob, 1])
+    th = math.atan2(data.xmat[ob, 3], data.xmat[ob, 0])
+    now = []
+    for side in ("L", "R"):
+        i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"G_{side}")
+        phi = math.atan2(data.site_xmat[i, 3], data.site_xmat[i, 0])
+        now.append((float(data.site_xpos[i, 0]), float(data.site_xpos[i, 1]), phi, px, py, th))
+    return now
+
+
+def _slip_meter(model, data, a: float):
+    """slip(): the larger slip of the rig's two grippers since now, m, as
+    ``_rig_slip(model, data, a, start)`` computes it (pad_slip's arithmetic, the same floats),
+    with the start's pads in the object frame computed once and the ids looked up once: the
+    pull tests call it at every step (~48 → ~15 µs a call here)."""
+    ob = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"G_{s}") for s in ("L", "R")]
+    pads0 = []  # (site, sgn, u0, v0), as pad_slip computes them from the start
+    for i, (g0x, g0y, phi0, p0x, p0y, th0) in zip(sites, _rig_pose(model, data), strict=True):
+        for sgn in (1.0, -1.0):
+            x0 = g0x + sgn * a * math.cos(phi0) - p0x
+            y0 = g0y + sgn * a * math.sin(phi0) - p0y
+            pads0.append((i, sgn, math.cos(th0) * x0 + math.sin(th0) * y0,
+                          -math.sin(th0) * x0 + math.cos(th0) * y0))
+    cos, sin, hypot, atan2 = math.cos, math.sin, math.hypot, math.atan2
+    xpos, xmat, sxpos, sxmat = data.xpos, data.xmat, data.site_xpos, data.site_xmat
+
+    def slip() -> float:
+        px, py = float(xpos[ob, 0]), float(xpos[ob, 1])
+        th = atan2(xmat[ob, 3], xmat[ob, 0])
+        c, s = cos(th), sin(th)
+        worst = 0.0
+        for i, sgn, u0, v0 in pads0:
+            phi = atan2(sxmat[i, 3], sxmat[i, 0])
+            x1 = float(sxpos[i, 0]) + sgn * a * cos(phi) - px
+            y1 = float(sxpos[i, 1]) + sgn * a * sin(phi) - py
+            worst = max(worst, hypot((c * x1 + s * y1) - u0, (-s * x1 + c * y1) - v0))
+        return worst
+
+    return slip
 
 
 def pull_onset(sc: Scenario, kind: str = "force", rate: float | None = None,
@@ -74,8 +113,7 @@ def pull_onset(sc: Scenario, kind: str = "force", rate: float | None = None,
     model = mujoco.MjModel.from_xml_string(gripper.rig_xml(sc))
     data = mujoco.MjData(model)
     gripper.settle_fingers(model, data)
-    a = 0.5 * g.pad_separation_m
-    start = _rig_slip(model, data, a, None)
+    slip = _slip_meter(model, data, 0.5 * g.pad_separation_m)
     hands = [model.body(f"{s}_hand").id for s in ("L", "R")]
     n = int(round(1.5 * cap / rate / model.opt.timestep))
     for _ in range(n):
@@ -89,7 +127,7 @@ def pull_onset(sc: Scenario, kind: str = "force", rate: float | None = None,
             data.xfrc_applied[hands[1], 5] = -load
         mujoco.mj_step(model, data)
         mujoco.mj_kinematics(model, data)
-        if _rig_slip(model, data, a, start) > threshold:
+        if slip() > threshold:
             return rate * data.time, cap
     return math.inf, cap
 

@@ -300,3 +300,31 @@ def test_a_strangers_stumbles_motor_names_dof_and_the_start_guess(tmp_path):
     data = mujoco.MjData(mech.model)
     with pytest.raises(KinematicsError, match='the start guess is the keyframe "home"'):
         solve_ik(mech, data, np.array([0.9, 0.9]), mech.home, 0.0)
+
+
+@pytest.mark.parametrize("name", ["two_arm_3r", "five_bar", "five_bar_redundant", "three_rrr",
+                                  "five_bar_limited"])  # fmt: skip
+def test_the_equality_rows_are_mujocos_first_rows(name):
+    """route._equality_rows takes the closure's rows as MuJoCo's first data.ne constraint rows
+    (its order: equality, friction, limits, contacts): against efc_type at seeded poses, with
+    a joint limit active beside the equality rows (five_bar_limited: B1's range ±1 mrad)."""
+    from experiments.mechanism.route import _equality_rows
+
+    xml = (MJCF / f"{name.removesuffix('_limited')}.xml").read_text()
+    if name.endswith("_limited"):
+        assert '<joint name="B1"/>' in xml
+        xml = xml.replace('<joint name="B1"/>', '<joint name="B1" range="-0.001 0.001"/>')
+    model = mujoco.MjModel.from_xml_string(xml) if name.endswith("_limited") else (
+        mujoco.MjModel.from_xml_path(str(MJCF / f"{name}.xml")))  # fmt: skip
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(3)
+    types = set()
+    for _ in range(20):
+        data.qpos[:] = model.qpos0 + rng.normal(0.0, 0.5, model.nq)
+        rows = _equality_rows(model, data)
+        eq = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        np.testing.assert_array_equal(np.arange(data.nefc)[rows], eq)
+        assert eq.size > 0
+        types |= set(data.efc_type[: data.nefc].tolist())
+    if name.endswith("_limited"):  # the limit's rows were there, after the equality rows
+        assert int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT) in types

@@ -68,7 +68,24 @@ class Mechanism:
         return len(self.actuated) > self.n_task
 
     def dofs(self, names) -> np.ndarray:
-        return np.array([int(self.model.joint(n).dofadr[0]) for n in names], dtype=np.int64)
+        """The dof addresses of the joints names, read-only (looked up once per tuple of
+        names: the laws ask at every step)."""
+        key = tuple(names)
+        cache = self.__dict__.setdefault("_dofs", {})
+        out = cache.get(key)
+        if out is None:
+            out = np.array([int(self.model.joint(n).dofadr[0]) for n in key], dtype=np.int64)
+            out.setflags(write=False)
+            cache[key] = out
+        return out
+
+    @property
+    def task_site_id(self) -> int:
+        """The task site's id in model (looked up once)."""
+        sid = self.__dict__.get("_task_site_id")
+        if sid is None:
+            sid = self.__dict__["_task_site_id"] = int(self.model.site(self.task_site).id)
+        return sid
 
 
 def _sides(model: mujoco.MjModel, i: int) -> tuple[int, int]:

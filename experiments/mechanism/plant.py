@@ -47,15 +47,13 @@ from experiments.sim.contract_run import TickedPlant, clock_ring
 
 __all__ = ["MechanismPlant", "closure_state"]
 
-_EQ = int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-
 
 def closure_state(mech, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Φ, Φ_q, λ) of the closure rows (route.constraint_rows' rows) from d's last forward
-    pass: efc_pos, the dense efc_J and efc_force."""
+    pass: efc_pos, the dense efc_J and efc_force (the equality rows are MuJoCo's first
+    d.ne: route._equality_rows)."""
     nv = mech.model.nv
-    eq = np.flatnonzero(d.efc_type[: d.nefc] == _EQ)
-    keep = eq[mech._rows]
+    keep = mech._rows
     J = d.efc_J[: d.nefc * nv].reshape(d.nefc, nv)[keep]
     return d.efc_pos[keep].copy(), J, d.efc_force[keep].copy()
 

@@ -53,9 +53,12 @@ class Plan:
         return np.asarray(self.start, float) + np.asarray(self.velocity, float) * t
 
 
-def _equality_rows(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+def _equality_rows(model: mujoco.MjModel, data: mujoco.MjData) -> slice:
+    """The rows of MuJoCo's constraints that are equality rows, after its position stage at
+    data.qpos: the first data.ne (MuJoCo orders the constraint rows equality, friction,
+    limits, contacts; tests/test_mechanism.py checks it against efc_type)."""
     mujoco.mj_fwdPosition(model, data)
-    return np.flatnonzero(data.efc_type[: data.nefc] == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY))
+    return slice(0, data.ne)
 
 
 def constraint_rows(mech, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -77,7 +80,7 @@ def task(mech, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
     """(x, x_q): the task site's coordinates (x, y [, θ]) and their Jacobian at data.qpos
     (after constraint_rows' forward)."""
     model = mech.model
-    sid = model.site(mech.task_site).id
+    sid = mech.task_site_id
     jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jacp, jacr, sid)
     pos = data.site_xpos[sid]

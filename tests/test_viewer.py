@@ -64,7 +64,8 @@ def test_every_recording_loads_in_the_viewer(recordings, tmp_path):
         from pathlib import Path
         from experiments.tools.screenshots import Viewer, viewer_problems
         files = {[str(p) for p in recordings.values()]!r}
-        with Viewer() as v:
+        with Viewer(size=(800, 500)) as v:  # half the screenshots' size: a quarter of the
+            # software renderer's work (~1.7 of the 2 cores at 1600 x 1000, beside the suite)
             for i, f in enumerate(files):
                 rec = v.load(Path(f))
                 assert [t.name for t in rec.timelines] == ["time"], (f, rec.timelines)

@@ -82,7 +82,8 @@ class Viewer:
         exe = Path(sys.executable).with_name("rerun")
         size = f"{self.size[0]}x{self.size[1]}"
         cmd = [str(exe) if exe.exists() else "rerun", "--renderer", "vulkan", "--window-size",
-               size, "--port", str(port), "--hide-welcome-screen"]  # fmt: skip
+               size, "--bind", "127.0.0.1", "--port", str(port),
+               "--hide-welcome-screen"]  # fmt: skip (its server on the loopback only, as view's)
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         deadline = time.monotonic() + 60.0

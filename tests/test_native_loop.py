@@ -21,6 +21,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from conftest import from_time
 
 from controller.scenario import load_scenario
 from experiments.sim import native_loop
@@ -196,7 +197,8 @@ def test_the_study_engine_on_threads_writes_the_files_of_the_process_pool(tmp_pa
     from experiments.commands.sweep_spec import RunSpec
 
     sets = [("control.rate_hz=1000",), ("control.method=lqr", "plant.m2=0.44"),
-            ("control.method=none", "trajectory.duration=0.7")]  # fmt: skip
+            ("control.method=none", "trajectory.duration=0.7"),
+            ('grasp.model="friction"', "trajectory.duration=0.2")]  # fmt: skip
     specs = [RunSpec(f"r{i}", s, {}, load_scenario(overrides=[*MOTION[:1],
                      "trajectory.duration=0.3", *s])) for i, s in enumerate(sets)]  # fmt: skip
     assert all(threads_apply(s) for s in specs)
@@ -213,6 +215,35 @@ def test_the_study_engine_on_threads_writes_the_files_of_the_process_pool(tmp_pa
         assert out["thread"][k] == out["process"][k], k
 
 
+FRICTION = {  # the frictional grasp (docs/grasp.md): its judge at every step in the loop
+    "held": ('grasp.model="friction"', *MOTION[:1], "trajectory.duration=0.4"),
+    "held_on_a_clock": ('grasp.model="friction"', *MOTION[:1], "trajectory.duration=0.4",
+                        "control.rate_hz=1000", "control.delay_s=0.001",
+                        "sensors.position_noise_rad=1e-4", "sensors.seed=2"),
+    "slips": ('grasp.model="friction"', "grasp.grip_force_N=30", *from_time(2.6, 0.6)),
+    # a drop stops the run at the step that judged it, with the monitor's message
+    "drops": ('grasp.model="friction"', "grasp.grip_force_N=20", "grasp.drop_slip_m=0.003",
+              *from_time(2.6, 0.4)),
+}
+
+
+@pytest.mark.parametrize("name", list(FRICTION))
+def test_the_frictional_grasp_equals_the_python_loop(name):
+    """The grasp's columns (slip, margin, forces per gripper), its summary (peaks, slip
+    onset, drop) and the verdict, exactly as the Python loop judges them."""
+    a, b = _both(FRICTION[name], record_dt=0.002)
+    s = a.summary()
+    assert "grasp_slip_L_m" in a.columns() and s["max_slip_m"] > 0.0
+    if name == "drops":
+        assert not a.completed and "the L gripper dropped the object at t = 0.21" in a.error
+        assert s["dropped"] and s["max_slip_m"] >= 0.003
+    elif name == "slips":
+        assert a.completed and s["slipped"] and s["min_grasp_margin"] < 0.0
+    else:
+        assert a.completed and not s["slipped"], a.error
+    assert_same(a, b)
+
+
 def test_threads_do_not_apply_to_controllers_of_the_contract():
     from experiments.commands.study import threads_apply
     from experiments.commands.sweep_spec import RunSpec
@@ -220,3 +251,5 @@ def test_threads_do_not_apply_to_controllers_of_the_contract():
     pd = load_scenario(overrides=["control.method=pd"])
     assert not threads_apply(RunSpec("pd", (), {}, pd))
     assert threads_apply(RunSpec("paper", (), {}, load_scenario()))
+    fr = load_scenario(overrides=['grasp.model="friction"'])
+    assert threads_apply(RunSpec("friction", (), {}, fr))  # the compiled loop judges the grasp

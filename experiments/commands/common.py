@@ -84,8 +84,8 @@ def add_exec_args(p: argparse.ArgumentParser, max_runs: bool = True) -> None:
                    help="processes or threads (default: one per core)")  # fmt: skip
     p.add_argument("--executor", choices=("auto", "process", "thread"), default="auto",
                    help="N workers as a process pool or as threads in this process (auto, "
-                   "the default: threads where every run is a built-in method on the weld "
-                   "grasp, else processes; C controllers always run in worker processes)")
+                   "the default: threads where every run is a built-in method, else "
+                   "processes; C controllers always run in worker processes)")
     p.add_argument("--force", action="store_true", help="redo runs that are complete")
     p.add_argument("--retry-failed", action="store_true",
                    help="run again the runs that failed or whose worker died (default: kept "

@@ -10,7 +10,7 @@ executor gives byte-identical files:
   methods' runs step in the compiled loop of experiments/sim/native_loop.py with the GIL
   released, several at once; their outputs are written one at a time, under a lock).
   ``executor="auto"`` (the default) takes threads where every run can use them (a
-  built-in method on the weld grasp, no video) and the process pool otherwise: a C
+  built-in method, on either grasp, no video) and the process pool otherwise: a C
   controller must stay in a worker process (a crashing library costs one run), a Python
   law or controller holds the GIL;
 - ``scheduler="tcp://host:port"``: the runs as tasks on an existing Dask ``distributed``
@@ -306,12 +306,12 @@ def run_isolated(scenario, t_end: float | None = None):
 
 def threads_apply(spec: RunSpec) -> bool:
     """True if the run can share a process with others on threads: a built-in method (not
-    the contract's "pd" and no user controller) on the weld grasp, whose whole run is the
-    compiled loop with the GIL released (experiments/sim/native_loop.py); not a mechanism
-    of system.mjcf (its numerical law is Python)."""
+    the contract's "pd" and no user controller), on the weld or the frictional grasp, whose
+    whole run is the compiled loop with the GIL released (experiments/sim/native_loop.py);
+    not a mechanism of system.mjcf (its numerical law is Python)."""
     sc = spec.scenario
     return (sc.control.controller is None and sc.control.method != "pd"
-            and sc.grasp.model == "weld" and sc.system.mjcf is None)  # fmt: skip
+            and sc.system.mjcf is None)  # fmt: skip
 
 
 def _executor_threads(todo, root, outputs: Outputs, done, workers: int) -> None:

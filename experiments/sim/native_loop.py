@@ -1,7 +1,8 @@
 """A built-in method's whole MuJoCo run in one compiled loop: no Python per step.
 
 :func:`drive_loop` is run_mujoco's driver for the compiled law of every built-in method
-(controller/compiled/fast.py) on the weld grasp, both for the law at every integrator stage
+(controller/compiled/fast.py), on the weld grasp and on the frictional one, both for the law at
+every integrator stage
 (control.rate_hz = 0) and for the law on a controller clock (zero-order hold, delay,
 sensors: controller/realtime/discrete.py). It runs the same calls, in the same order, as
 :func:`experiments.sim.simulate._drive_native` (the Python loop around MuJoCo with the native
@@ -13,8 +14,10 @@ address, as experiments/plugins/c_native.py does for C controllers:
   output row), ``mj_checkAcc`` and the integrator (``mj_RungeKutta(m, d, 4)`` for RK4);
 * the law through MuJoCo's own ``mjcb_control``: the native callback of
   controller/compiled/native.py, which finds this run's context by its mjData;
-* after each step the kernel's status and the per-step verdict
-  (controller.compiled.monitor.step_verdict: the health check, then the ASC monitor).
+* after each step the kernel's status, the frictional grasp's judge of the state the step
+  started from (experiments.sim.gripper.grasp_judge: slip, margin, a drop stops the run) and
+  the per-step verdict (controller.compiled.monitor.step_verdict: the health check, then the
+  ASC monitor); at a sample the grasp judged and recorded after the sample's forward.
 
 So the RunResult equals _drive_native's bit for bit (tests/test_native_loop.py compares
 every column and the summary). The loop returns to Python every :data:`CHUNK_STEPS` steps
@@ -27,7 +30,7 @@ shared rather than owned: the run lock (experiments.sim.model.RUN_LOCK) is held 
 shared side, the control callback is the one native callback for every run, and the warning
 hook files each warning under the thread that raised it (MuJoCo calls it in that thread).
 Several runs so step at once in one process; the Python drivers (a Python law, a Python
-callback, the frictional grasp, C controllers) hold the lock's exclusive side and wait.
+callback, C controllers) hold the lock's exclusive side and wait.
 """
 
 from __future__ import annotations
@@ -54,20 +57,24 @@ CHUNK_STEPS = 8000
 
 # integer state of the loop (int64 array ic)
 IC_K, IC_NSTEPS, IC_EVERY, IC_INTEG, IC_NSAMP, IC_CODE, IC_SW, IC_ASCV = range(8)
-IC_SIZE = 8
+IC_GRASP, IC_GN, IC_GDROP = range(8, 11)
+"""The frictional grasp: judged (1) or not (0, the weld); the judge's samples recorded; the
+judge's last return (1: a gripper has dropped the object)."""
+IC_SIZE = 11
 # addresses (int64 array fa), as experiments/plugins/c_native.py's
 FA_M, FA_D, FA_CHECKPOS, FA_CHECKVEL, FA_FORWARD, FA_CHECKACC, FA_MJSTEP, FA_INTEGRATE = range(8)
 FA_SIZE = 8
 # integrators (ic[IC_INTEG]): experiments.sim.mj_c's INTEG_*
 
 # what the loop returns
-ST_CHUNK, ST_DONE, ST_LAW_SAMPLE, ST_LAW_STEP, ST_PLANT, ST_ASC = range(6)
+ST_CHUNK, ST_DONE, ST_LAW_SAMPLE, ST_LAW_STEP, ST_PLANT, ST_ASC, ST_DROP = range(7)
 
 if AVAILABLE:
     from experiments.sim.mj_c import call_md as _call_md
     from experiments.sim.mj_c import call_mdi as _call_mdi
 
     _copy_sample = _jit(copy_sample)
+    from experiments.sim.gripper import grasp_judge as _grasp_judge
 
 _stop = threading.Event()
 
@@ -111,16 +118,20 @@ def _make_loop(deps: int):
 
     def _run_loop(ic, fa, k_stop, now, qpos, qvel, ctrl, sens, xpos, xmat, warn, ctx, buf, row,
                   s_t, s_q, s_dq, s_sens, s_xpos, s_xmat, s_ctrl, s_law, qadr, vadr, sadr, sid,
-                  act, qadr_arr, limit, mp, mwin, mst):  # fmt: skip
+                  act, qadr_arr, limit, gadr, gpar, gstart, gcur, gpeak, greason, grows, gdt,
+                  mp, mwin, mst):  # fmt: skip
         """Steps k (ic[IC_K]) until k_stop (exclusive), the run's end or a stop: the steps,
         samples and verdicts of simulate._drive_native. now: a view of mjData.time; ctx:
         the native callback's context (its status slot); buf, row: the kernel's buffer and
-        its output floats. Returns ST_*; the state stays in ic."""
+        its output floats; gadr ... grows: the frictional grasp's monitor arrays
+        (experiments.sim.gripper.GraspMonitor; gdt: the time step), unused on the weld grasp.
+        Returns ST_*; the state stays in ic."""
         if deps == 0:  # never: deps only keys numba's cache
             return ST_DONE
         k, n, every = ic[IC_K], ic[IC_NSTEPS], ic[IC_EVERY]
         integ, nsamp = ic[IC_INTEG], ic[IC_NSAMP]
         state_window, asc_verdict = ic[IC_SW] != 0, ic[IC_ASCV] != 0
+        grasp, gn, dt = ic[IC_GRASP] != 0, ic[IC_GN], gdt[0]
         m_addr, d_addr = fa[FA_M], fa[FA_D]
         status = ST_CHUNK
         while k < k_stop:
@@ -131,6 +142,12 @@ def _make_loop(deps: int):
                     _call_md(fa[FA_CHECKPOS], m_addr, d_addr)
                     _call_md(fa[FA_CHECKVEL], m_addr, d_addr)
                 _call_md(fa[FA_FORWARD], m_addr, d_addr)
+                if grasp:  # this state's grasp, judged and sampled (as _Run.sample)
+                    ic[IC_GDROP] = _grasp_judge(now[0], sens, gadr, gpar, gstart, gcur, gpeak,
+                                                greason)  # fmt: skip
+                    if gn < grows.shape[0]:
+                        grows[gn] = gcur
+                        gn += 1
                 if ctx[CTX_STATUS] != 0:
                     status = ST_LAW_SAMPLE
                     break
@@ -156,6 +173,12 @@ def _make_loop(deps: int):
             if ctx[CTX_STATUS] != 0:
                 status = ST_LAW_STEP
                 break
+            if grasp:  # the state the step started from (the sensors of the step's forward)
+                ic[IC_GDROP] = _grasp_judge(now[0] - dt, sens, gadr, gpar, gstart, gcur, gpeak,
+                                            greason)  # fmt: skip
+                if ic[IC_GDROP] != 0:
+                    status = ST_DROP
+                    break
             active = state_window and buf[BUF_ACTIVE] != 0.0
             code = step_verdict(now[0], qpos, qvel, warn, qadr_arr, limit, mp, mwin, mst, active)
             if code == CHECK_OK:
@@ -167,7 +190,7 @@ def _make_loop(deps: int):
             if asc_verdict:
                 status = ST_ASC
                 break
-        ic[IC_K], ic[IC_NSAMP] = k, nsamp
+        ic[IC_K], ic[IC_NSAMP], ic[IC_GN] = k, nsamp, gn
         return status
 
     return _run_loop
@@ -177,11 +200,12 @@ def _dependency_hash() -> int:
     """A nonzero int from the sources of the compiled functions the loop calls."""
     from controller.compiled import fast, monitor
     from controller.compiled.cache import functions_hash
-    from experiments.sim import mj_c
+    from experiments.sim import gripper, mj_c
 
     funcs = (monitor.step_verdict, monitor.monitor_step, monitor.passive_sine, monitor._point,
              monitor.covered, monitor._wrap, fast.state_check, copy_sample,
-             mj_c.call_md, mj_c.call_mdi)  # fmt: skip
+             mj_c.call_md, mj_c.call_mdi, gripper.grasp_judge, gripper.used_fraction,
+             gripper._frame, gripper._in_object)  # fmt: skip
     return functions_hash(funcs)
 
 
@@ -203,9 +227,8 @@ def available() -> bool:
 
 def applies(run) -> bool:
     """True if the loop can drive this run (experiments.sim.simulate._Run): the compiled
-    law as the native callback (run.nctx), the weld grasp (the frictional grasp's judge is
-    Python: its runs stay on the Python loop) and the loop available."""
-    return run.nctx is not None and run.grasp is None and available()
+    law as the native callback (run.nctx), on either grasp, and the loop available."""
+    return run.nctx is not None and available()
 
 
 def drive_loop(run) -> None:
@@ -229,6 +252,15 @@ def drive_loop(run) -> None:
     ic = np.zeros(IC_SIZE, dtype=np.int64)
     ic[IC_NSTEPS], ic[IC_EVERY], ic[IC_INTEG] = run.n_steps, run.every, kind
     ic[IC_SW], ic[IC_ASCV] = int(run.state_window), int(bool(run.law.asc_verdict))
+    g = run.grasp
+    if g is not None:  # the monitor's own arrays, judged and recorded in place
+        ic[IC_GRASP], ic[IC_GN], ic[IC_GDROP] = 1, g.n, g.dropped
+        gargs = (g.adr, g.par, g.start_, g.cur, g.peak, g.reason, g.rows,
+                 np.array([run.dt], dtype=np.float64))  # fmt: skip
+    else:  # unused: arrays of the same types, so that one compiled loop serves both
+        gargs = (np.zeros(10, dtype=np.int64), np.zeros(5), np.zeros((2, 7)), np.zeros((2, 9)),
+                 np.zeros((2, 11)), np.zeros(2, dtype=np.int64), np.zeros((1, 2, 9)),
+                 np.zeros(1))  # fmt: skip
     from experiments.sim.native_control import mjdata_time_offset
 
     off = mjdata_time_offset(data)
@@ -238,8 +270,8 @@ def drive_loop(run) -> None:
     args = (now, data.qpos, data.qvel, data.ctrl, data.sensordata, data.site_xpos,
             data.site_xmat, data.warning.number, nctx.ctx, buf, buf[:BUF_OUT], smp.t, smp.q,
             smp.dq, smp.sens, smp.xpos, smp.xmat, smp.ctrl, smp.law, smp.qadr, smp.vadr,
-            smp.sadr, smp.site_ids, smp.act, run.qadr_arr, stops.WORKSPACE_LIMIT_M, None, None,
-            None)  # fmt: skip
+            smp.sadr, smp.site_ids, smp.act, run.qadr_arr, stops.WORKSPACE_LIMIT_M, *gargs,
+            None, None, None)  # fmt: skip
     seen: list[str] = []
     state["warnings"] = seen
     me = threading.get_ident()
@@ -280,6 +312,8 @@ def drive_loop(run) -> None:
     run.wall1 = time.perf_counter()
     run.loop_used = True
     smp.n = int(ic[IC_NSAMP])
+    if g is not None:
+        g.n, g.dropped = int(ic[IC_GN]), int(ic[IC_GDROP])
     n = smp.n
     run.rec_out = [None] * n
     if status in (ST_LAW_SAMPLE, ST_LAW_STEP):
@@ -290,6 +324,8 @@ def drive_loop(run) -> None:
             clocked = run.discrete is not None
             t_stop = nctx.failure()[1] if clocked and nctx.status else data.time
             run.error = stops._stopped(data, state, t_stop)
+    elif status == ST_DROP:
+        run.error = g.error
     elif status == ST_PLANT:
         run.error = stops._health_error(int(ic[IC_CODE]), data, seen, run.warn)
     elif status == ST_ASC:

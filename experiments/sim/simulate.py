@@ -13,7 +13,7 @@ subclass of a law, or without numba, the Python law.
 One setup (:class:`_Run`: the model, the law and its kernel, the motors, the monitor, the
 samples, and the parts of a step every mode takes) and one short driver per mode: the
 compiled loop of experiments/sim/native_loop.py (the default wherever the native callback
-runs on the weld grasp: the whole run in one numba function calling MuJoCo's C functions, the
+runs, on either grasp: the whole run in one numba function calling MuJoCo's C functions, the
 GIL released, equal bit for bit to :func:`_drive_native`; ``native_loop=False`` for the
 latter), :func:`_drive_native` (the kernel, or the kernel on its clock, as the native C
 callback, in a Python loop),
@@ -154,8 +154,8 @@ def run_mujoco(
             the kernel (same results).
         native_loop: with the native callback, drive the whole run in one compiled loop
             (experiments/sim/native_loop.py: no Python per step, the GIL released, runs on
-            threads at once) where it applies (the weld grasp); False: the Python loop
-            around the native callback (same results, bit for bit).
+            threads at once) where it applies (the native callback, either grasp); False:
+            the Python loop around the native callback (same results, bit for bit).
         timing: if given, filled with wall_s (the stepping loop), sample_s (recording samples:
             copies of the state, sensors, law output), result_s (building the RunResult) and
             steps, and native_loop (1.0: the compiled loop drove the run).

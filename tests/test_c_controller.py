@@ -301,7 +301,14 @@ def _assert_same_result(x, y):
     for k in x.extra:
         assert np.array_equal(x.extra[k], y.extra[k], equal_nan=True), k
     assert (x.completed, x.error) == (y.completed, y.error)
-    assert x.summary() == y.summary()
+    assert _plain(x.summary()) == _plain(y.summary())
+
+
+def _plain(x):
+    """A summary with NaN made comparable (NaN != NaN under ==; JSON keeps every float)."""
+    import json
+
+    return json.loads(json.dumps(x, default=str).replace("NaN", '"nan"'))
 
 
 def test_native_loop_equals_python_loop_bit_for_bit(libs):
@@ -318,6 +325,31 @@ def test_native_loop_equals_python_loop_bit_for_bit(libs):
     assert native.completed and native.summary()["controller_ticks"] == 3301
     assert native.summary()["saturated_fraction"]["L1"] > 0  # the clip is exercised
     assert np.any(native.extra["diag_active"] == 1.0)
+    _assert_same_result(native, python)
+
+
+@pytest.mark.parametrize("extra", [(), ("grasp.grip_force_N=20", "grasp.drop_slip_m=0.003")],
+                         ids=["held", "drops"])  # fmt: skip
+def test_native_loop_judges_the_frictional_grasp_as_the_python_loop(libs, extra):
+    """The frictional grasp's judge inside the compiled loop (samples and every step; a drop
+    stops the run): the grasp's columns, summary and verdict of the Python loop, bit for bit."""
+    from conftest import from_time
+
+    from experiments.plugins.c_native import run_c_native
+    from experiments.sim.contract_run import run_contract
+
+    sc = _paper_c_scenario(libs["paper"], 'grasp.model="friction"', *extra,
+                           *from_time(2.6, 0.4))  # fmt: skip
+    timing: dict[str, float] = {}
+    native = run_c_native(sc, timing=timing)
+    assert timing["native"] == 1.0
+    python = run_contract(sc)
+    s = native.summary()
+    assert "grasp_slip_L_m" in native.extra and s["max_slip_m"] > 0.0
+    if extra:
+        assert not native.completed and "gripper dropped the object" in native.error
+    else:
+        assert native.completed and not s["slipped"], native.error
     _assert_same_result(native, python)
 
 

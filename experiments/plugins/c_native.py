@@ -13,7 +13,8 @@ that calls C directly:
   :func:`controller.realtime.sensors.measure_joints`,
   :func:`experiments.sim.contract_run.wrist_reading`, the clip and peaks of
   :func:`controller.verdict.clip_and_count`, :func:`experiments.sim.sampling.copy_sample`,
-  :func:`experiments.sim.contract_run.judge_force` and
+  :func:`experiments.sim.contract_run.judge_force`, the frictional grasp's
+  :func:`experiments.sim.gripper.grasp_judge` and
   :func:`controller.compiled.monitor.step_verdict` at every step.
 
 So the calls into MuJoCo and the controller are the same, in the same order, with the same
@@ -74,14 +75,17 @@ CHUNK_TICKS = 2000
 IC_K, IC_NSTEPS, IC_D, IC_L, IC_EVERY, IC_PRIV, IC_INTEG, IC_NSAMP, IC_CODE, IC_TICK = range(10)
 IC_ACTIVE = 10
 """The index of the controller's "active" diagnostic (-1: none)."""
-IC_SIZE = 11
+IC_GRASP, IC_GN, IC_GDROP = 11, 12, 13
+"""The frictional grasp: judged (1) or not (the weld); its samples recorded; the judge's last
+return (1: a gripper has dropped the object)."""
+IC_SIZE = 14
 # addresses (int64 array fa)
 FA_STEP, FA_INST, FA_M, FA_D, FA_CHECKPOS, FA_CHECKVEL, FA_FORWARD, FA_CHECKACC = range(8)
 FA_MJSTEP, FA_INTEGRATE = 8, 9
 FA_SIZE = 10
 # integrators (ic[IC_INTEG]): experiments.sim.mj_c's INTEG_*
 # what the loop returns
-ST_CHUNK, ST_DONE, ST_CTRL_CODE, ST_CTRL_NONFINITE, ST_PLANT = 0, 1, 2, 3, 4
+ST_CHUNK, ST_DONE, ST_CTRL_CODE, ST_CTRL_NONFINITE, ST_PLANT, ST_DROP = 0, 1, 2, 3, 4, 5
 
 _loop = None
 
@@ -91,6 +95,7 @@ if AVAILABLE:
     from numba import types
     from numba.extending import intrinsic
 
+    from experiments.sim.gripper import grasp_judge as _grasp_judge
     from experiments.sim.mj_c import call_md as _call_md
     from experiments.sim.mj_c import call_mdi as _call_mdi
 
@@ -126,12 +131,15 @@ def _make_loop(deps: int):
                      site_xmat, jargs, warn, jq, jv, act, sadr6, lim, sp, sst, jnoise, wnoise,
                      obs, q_true, dq_true, q_meas, dq_meas, wrench, tau, tau_app, diag, ring,
                      tick_cmd, tick_diag, stats, fpk, s_t, s_q, s_dq, s_sens, s_xpos, s_xmat,
-                     s_ctrl, s_law, law_row, s_f0, qadr, vadr, sadr, sid, qadr_arr, limit, mp,
-                     mwin, mst):  # fmt: skip
+                     s_ctrl, s_law, law_row, s_f0, qadr, vadr, sadr, sid, qadr_arr, limit,
+                     gadr, gpar, gstart, gcur, gpeak, greason, grows, gdt, mp, mwin,
+                     mst):  # fmt: skip
         """Ticks until tick_stop (exclusive), the run's end or a stop: MujocoPlant.observe, the
         controller's step, MujocoPlant.advance (the same calls in the same order). now: a view
-        of mjData.time; jargs: judge_force's arguments after sensordata. Returns ST_*; the state
-        stays in ic (k, samples, code, tick) and fpk."""
+        of mjData.time; jargs: judge_force's arguments after sensordata; gadr ... gdt: the
+        frictional grasp's monitor arrays (experiments.sim.gripper.GraspMonitor, gdt the time
+        step; unused on the weld). Returns ST_*; the state stays in ic (k, samples, code, tick,
+        the grasp's) and fpk."""
         if deps == 0:  # never: deps only keys numba's cache (see _make_loop)
             return ST_DONE
         k = ic[IC_K]
@@ -142,6 +150,7 @@ def _make_loop(deps: int):
         R = ring.shape[0]
         o_dq, o_w, o_tau = 2 + nj, 2 + 2 * nj, 8 + 2 * nj
         fpeak = fpk[0]
+        grasp, gn, dt = ic[IC_GRASP] != 0, ic[IC_GN], gdt[0]
         status = ST_CHUNK
         while True:
             if k > n_steps:
@@ -228,6 +237,12 @@ def _make_loop(deps: int):
                                  sadr, sid, act, s_q, s_dq, s_sens, s_xpos, s_xmat, s_ctrl, law_row,
                                  s_law)  # fmt: skip
                     s_f0[nsamp] = judge_force(sens, *jargs)
+                    if grasp:  # this state's grasp, judged and sampled (MujocoPlant._steps)
+                        ic[IC_GDROP] = _grasp_judge(now[0], sens, gadr, gpar, gstart, gcur,
+                                                    gpeak, greason)  # fmt: skip
+                        if gn < grows.shape[0]:
+                            grows[gn] = gcur
+                            gn += 1
                     nsamp += 1
                     if last:
                         k += 1
@@ -246,6 +261,13 @@ def _make_loop(deps: int):
                 f = abs(judge_force(sens, *jargs))
                 if f > fpeak and math.isfinite(f):
                     fpeak = f
+                if grasp:  # the state the step started from
+                    ic[IC_GDROP] = _grasp_judge(now[0] - dt, sens, gadr, gpar, gstart, gcur,
+                                                gpeak, greason)  # fmt: skip
+                    if ic[IC_GDROP] != 0:
+                        status = ST_DROP
+                        failed = True
+                        break
                 code = step_verdict(now[0], qpos, qvel, warn, qadr_arr, limit, mp, mwin, mst,
                                     active)  # fmt: skip
                 if code != CHECK_OK and code != CHECK_ASC:
@@ -253,9 +275,10 @@ def _make_loop(deps: int):
                     failed = True
                     break
             if failed:
-                status = ST_PLANT
+                if status != ST_DROP:
+                    status = ST_PLANT
                 break
-        ic[IC_K], ic[IC_NSAMP] = k, nsamp
+        ic[IC_K], ic[IC_NSAMP], ic[IC_GN] = k, nsamp, gn
         fpk[0] = fpeak
         return status
 
@@ -285,10 +308,12 @@ def _dependency_hash() -> int:
     from controller.compiled import fast, monitor
     from controller.compiled.cache import functions_hash
     from controller.realtime import sensors
+    from experiments.sim import gripper
 
     funcs = (sensors.measure_joints, cr.wrist_reading, cr.judge_force, monitor.step_verdict,
              monitor.monitor_step, monitor.passive_sine, monitor._point, monitor.covered,
-             monitor._wrap, fast.state_check, _copy_sample)  # fmt: skip
+             monitor._wrap, fast.state_check, _copy_sample, gripper.grasp_judge,
+             gripper.used_fraction, gripper._frame, gripper._in_object)  # fmt: skip
     return functions_hash(funcs)
 
 
@@ -326,9 +351,7 @@ def run_c_native(
     plant = cr.MujocoPlant(scenario, record_dt=record_dt, t_end=t_end)
     mj = _mujoco_functions() if AVAILABLE else None
     off = mjdata_time_offset(plant.data) if mj is not None else None
-    # the frictional grasp's judge runs in the Python loop (the compiled loop does not call
-    # it yet): the same results, at the Python loop's speed
-    if mj is None or off is None or scenario.grasp.model == "friction" or _build() is None:
+    if mj is None or off is None or _build() is None:
         if timing is not None:
             timing["native"] = 0.0
         return cr.run_contract(scenario, record_dt=record_dt, t_end=t_end, progress=progress,
@@ -364,6 +387,15 @@ def _drive_native(plant: cr.MujocoPlant, sup: CSupplier, mj: dict[str, int], off
     ic[IC_INTEG] = kind
     ai = getattr(plant, "active_index", None)
     ic[IC_ACTIVE] = -1 if ai is None else int(ai)
+    g = plant.grasp
+    if g is not None:  # the monitor's own arrays, judged and recorded in place
+        ic[IC_GRASP], ic[IC_GN], ic[IC_GDROP] = 1, g.n, g.dropped
+        gargs = (g.adr, g.par, g.start_, g.cur, g.peak, g.reason, g.rows,
+                 np.array([float(model.opt.timestep)]))  # fmt: skip
+    else:  # unused: arrays of the same types, so that one compiled loop serves both
+        gargs = (np.zeros(10, dtype=np.int64), np.zeros(5), np.zeros((2, 7)), np.zeros((2, 9)),
+                 np.zeros((2, 11)), np.zeros(2, dtype=np.int64), np.zeros((1, 2, 9)),
+                 np.zeros(1))  # fmt: skip
     jargs = _judge_args(plant)
     fa = np.zeros(FA_SIZE, dtype=np.int64)
     fa[FA_STEP], fa[FA_INST] = sup.step_address, sup.instance
@@ -388,7 +420,7 @@ def _drive_native(plant: cr.MujocoPlant, sup: CSupplier, mj: dict[str, int], off
             plant.ring, plant.tick_cmd, plant.tick_diag, plant.stats, fpk, smp.t, smp.q, smp.dq,
             smp.sens, smp.xpos, smp.xmat, smp.ctrl, smp.law, smp._none, plant.sample_f0,
             smp.qadr, smp.vadr, smp.sadr, smp.site_ids, plant.qadr_arr, cr.WORKSPACE_LIMIT_M,
-            plant.mon.params, plant.mon.win, plant.mon.state)  # fmt: skip
+            *gargs, plant.mon.params, plant.mon.win, plant.mon.state)  # fmt: skip
     while status == ST_CHUNK:
         stop = int(ic[IC_K]) // plant.D + CHUNK_TICKS
         # as MujocoPlant.advance: mjcb_control and the warning hook are process-global; the
@@ -405,6 +437,8 @@ def _drive_native(plant: cr.MujocoPlant, sup: CSupplier, mj: dict[str, int], off
     plant.k = int(ic[IC_K])
     smp.n = int(ic[IC_NSAMP])
     plant.f_peak = float(fpk[0])
+    if g is not None:
+        g.n, g.dropped = int(ic[IC_GN]), int(ic[IC_GDROP])
     if status == ST_CTRL_CODE or status == ST_CTRL_NONFINITE:
         tick = int(ic[IC_TICK])
         t = tick * period
@@ -417,6 +451,8 @@ def _drive_native(plant: cr.MujocoPlant, sup: CSupplier, mj: dict[str, int], off
             except ControllerError as exc:
                 msg = str(exc)
         plant.fail(f"{msg} ({plant.simulator} run stopped at t = {plant.time:.4f} s)")
+    elif status == ST_DROP:
+        plant.error = g.error
     elif status == ST_PLANT:
         plant.error = cr._health_error(int(ic[IC_CODE]), data, seen or [], data.warning.number)
     wall1, cpu1 = time.perf_counter(), time.process_time()

@@ -221,12 +221,16 @@ def test_slip_measure_equals_the_kinematics_of_the_recorded_state():
 
 def test_strong_grasp_gives_the_weld_run():
     """At 2000 N the grasp holds with margin 0.98; what remains is MuJoCo's velocity-level
-    drift (0.8 mm in the passage, docs/grasp.md), which moves the path by ~1 %: 2 %."""
+    drift (0.8 mm in the passage, docs/grasp.md), which moves the path by ~1 %: 2 %. The
+    motion's first 3.6 s: the passage, where every peak of the 10 s run falls (measured: the
+    same peaks, margin and ratios to the last digit, 2026-12-25)."""
     from experiments.sim.simulate import run_mujoco
 
-    weld = run_mujoco(load_scenario(overrides=["sim.timestep=0.0001",
-                                               "sim.solref=[0.0002, 1]"])).summary()
-    fr = run_mujoco(load_scenario(overrides=[FRICTION, "grasp.grip_force_N=2000"])).summary()
+    short = "trajectory.duration=3.6"
+    weld = run_mujoco(load_scenario(overrides=["sim.timestep=0.0001", "sim.solref=[0.0002, 1]",
+                                               short])).summary()  # fmt: skip
+    fr = run_mujoco(load_scenario(overrides=[FRICTION, "grasp.grip_force_N=2000",
+                                             short])).summary()  # fmt: skip
     assert fr["completed"] and fr["min_grasp_margin"] > 0.9 and not fr["slipped"]
     for j, v in weld["max_abs_torque_Nm"].items():
         assert fr["max_abs_torque_Nm"][j] == pytest.approx(v, rel=0.02)

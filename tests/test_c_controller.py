@@ -353,6 +353,19 @@ def test_native_loop_judges_the_frictional_grasp_as_the_python_loop(libs, extra)
     _assert_same_result(native, python)
 
 
+def test_a_run_cut_while_F0_rises_keeps_the_final_states_peak(libs):
+    """t_end mid-motion, |F0| still rising: the final sample's |F0| is the run's peak in both
+    loops (a review found the compiled loop leaving it out: 3.702815 against 3.703043 N)."""
+    from experiments.plugins.c_native import run_c_native
+    from experiments.sim.contract_run import run_contract
+
+    sc = _paper_c_scenario(libs["paper"])
+    native, python = run_c_native(sc, t_end=0.5371), run_contract(sc, t_end=0.5371)
+    f0 = np.abs(python.extra["F0_judge"]) if "F0_judge" in python.extra else np.abs(python.F0)
+    assert python.summary()["max_abs_F0_N"] == pytest.approx(f0[-1], rel=1e-12)  # the last
+    _assert_same_result(native, python)
+
+
 # -- (c) bad libraries: one line each ---------------------------------------------------------
 def _spec():
     from experiments.plugins.base import make_spec

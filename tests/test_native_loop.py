@@ -179,6 +179,26 @@ def test_a_python_callback_run_beside_compiled_loops():
     assert_same(got["p"], alone[1])
 
 
+def test_the_frictional_setup_forwards_under_the_run_lock(monkeypatch):
+    """The frictional grasp's setup forwards MuJoCo (the fingers settled), which calls
+    mjcb_control: it holds the run lock's shared side, so that no Python callback of another
+    thread's run (the exclusive side) is installed meanwhile (a review drove one with the
+    frictional run's mjData: its torques, peaks and law calls changed)."""
+    from experiments.sim import gripper
+    from experiments.sim.model import RUN_LOCK
+
+    seen = []
+    settle = gripper.settle_fingers
+
+    def watched(model, data, *a, **kw):
+        seen.append((RUN_LOCK._shared, RUN_LOCK._exclusive))
+        return settle(model, data, *a, **kw)
+
+    monkeypatch.setattr(gripper, "settle_fingers", watched)
+    run_mujoco(load_scenario(overrides=['grasp.model="friction"', "trajectory.duration=0.01"]))
+    assert seen and all(n >= 1 and not ex for n, ex in seen), seen
+
+
 def test_the_callback_table_frees_its_slots():
     from controller.compiled import native
 

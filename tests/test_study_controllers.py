@@ -118,7 +118,8 @@ def test_dead_worker_costs_one_run_and_resume_keeps_it(tmp_path, pd_file):
     assert f"lost with their worker: {dead[0]} (worker died: signal 9 (SIGKILL))" in p.stdout
     assert not list(out.glob(".*.tmp-*"))
     # a resume keeps the recorded failure; --retry-failed runs it again
-    p = _main(args)
+    p = _run(args)  # (its own process: while the flag exists a resume that ran the dead run
+    # again, in this process with one run to do, would kill the test session)
     assert p.returncode == 1 and "(0 run now, 3 complete already)" in p.stdout
     flag.unlink()
     p = _main([*args, "--retry-failed"])
@@ -133,11 +134,15 @@ def test_changed_controller_file_refuses_resume(tmp_path, pd_file):
     args = ["sweep", str(sw), "--out", str(out), "--workers", "1", "--no-record",
             "--no-figures", "--quiet"]  # fmt: skip
     assert _main(args).returncode == 0
-    pd_file.write_text(pd_file.read_text() + "\n# tuned\n")
+    summary = out / "F0star_50__control.params.kp_1" / "summary.json"
+    peak = json.loads(summary.read_text())["max_abs_torque_Nm"]
+    pd_file.write_text(pd_file.read_text().replace("0.3 * (", "0.6 * ("))  # tuned: kd
     p = _main(args)
     assert p.returncode == 2
     assert p.stderr.startswith("error: ") and "changed since this run was written" in p.stderr
     assert _main([*args, "--force"]).returncode == 0
+    # the edited file ran, not the module this process imported before (keyed by its bytes)
+    assert json.loads(summary.read_text())["max_abs_torque_Nm"] != peak
 
 
 def test_compare_and_robustness_take_controllers(tmp_path, pd_file):
@@ -366,8 +371,8 @@ def test_compare_keeps_a_users_files_in_a_rows_folder(tmp_path, pd_file):
     p = _main(["compare", "--methods", "none", "--controller", f"mine={mine / 'pd_law.py'}:PD",
               "--out", str(out), *common])  # fmt: skip
     assert p.returncode == 0, p.stderr
-    # (__pycache__: Python's bytecode of the controller, where it may be written)
-    assert sorted(f.name for f in mine.iterdir() if f.name != "__pycache__") == [
+    # (the controller is run from its source: no __pycache__ beside it)
+    assert sorted(f.name for f in mine.iterdir()) == [
         "notes.txt", "pd_law.py", "provenance.json", "scenario.toml", "summary.json",
         "timeseries.csv"]  # fmt: skip
     assert (mine / "notes.txt").read_text() == "keep"

@@ -40,8 +40,8 @@ def source_hash(root: Path = PACKAGE_ROOT) -> str:
 
 
 def functions_hash(funcs) -> int:
-    """A nonzero int (60 bits) of the sources of funcs (numba dispatchers or plain
-    functions): a key for a kernel made at run time that calls them (its closure does not
+    """A nonzero int (60 bits) of the sources of funcs (numba dispatchers, plain functions or
+    modules): a key for a kernel made at run time that calls them (its closure does not
     show them to numba's cache stamp)."""
     import inspect
 

@@ -149,7 +149,14 @@ def _import_python(ref: str):
         p = Path(path)
         if not p.is_file():
             raise ControllerLoadError(f"control.controller = {ref!r}: no file {p}")
-        mod_name = "asc_user_controller_" + hashlib.sha1(str(p.resolve()).encode()).hexdigest()[:12]
+        # keyed by the path and the file's bytes, and run from those bytes (not from
+        # __pycache__, whose check of mtime in seconds and size misses a same-size edit
+        # within the second, as a test's did): an edited file is imported anew in a process
+        # that imported it before (a study's in-process runs, a notebook), and no bytecode
+        # is written beside the user's file
+        source = p.read_bytes()
+        key = str(p.resolve()).encode() + b"\0" + source
+        mod_name = "asc_user_controller_" + hashlib.sha1(key).hexdigest()[:12]
         module = sys.modules.get(mod_name)
         if module is None:
             spec = importlib.util.spec_from_file_location(mod_name, p)
@@ -158,7 +165,7 @@ def _import_python(ref: str):
             # the file's folder first on the path, so that it can import its neighbours
             sys.path.insert(0, str(p.resolve().parent))
             try:
-                spec.loader.exec_module(module)
+                exec(compile(source, str(p), "exec"), module.__dict__)  # noqa: S102
             except Exception as exc:  # noqa: BLE001 - the user's code
                 del sys.modules[mod_name]
                 raise ControllerLoadError(

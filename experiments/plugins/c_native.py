@@ -237,6 +237,8 @@ def _make_loop(deps: int):
                                  sadr, sid, act, s_q, s_dq, s_sens, s_xpos, s_xmat, s_ctrl, law_row,
                                  s_law)  # fmt: skip
                     s_f0[nsamp] = judge_force(sens, *jargs)
+                    if last and abs(s_f0[nsamp]) > fpeak:  # the final state's too
+                        fpeak = abs(s_f0[nsamp])
                     if grasp:  # this state's grasp, judged and sampled (MujocoPlant._steps)
                         ic[IC_GDROP] = _grasp_judge(now[0], sens, gadr, gpar, gstart, gcur,
                                                     gpeak, greason)  # fmt: skip
@@ -314,7 +316,11 @@ def _dependency_hash() -> int:
              monitor.monitor_step, monitor.passive_sine, monitor._point, monitor.covered,
              monitor._wrap, fast.state_check, _copy_sample, gripper.grasp_judge,
              gripper.used_fraction, gripper._frame, gripper._in_object)  # fmt: skip
-    return functions_hash(funcs)
+    # and the whole source of the modules of experiments/ it calls into (their constants are
+    # frozen into the loop; KERNEL_HASH covers only controller/)
+    from experiments.sim import mj_c, sampling
+
+    return functions_hash((*funcs, gripper, sampling, mj_c, cr))
 
 
 def _build():

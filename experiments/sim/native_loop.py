@@ -200,13 +200,16 @@ def _dependency_hash() -> int:
     """A nonzero int from the sources of the compiled functions the loop calls."""
     from controller.compiled import fast, monitor
     from controller.compiled.cache import functions_hash
-    from experiments.sim import gripper, mj_c
+    from experiments.sim import gripper, mj_c, sampling
 
     funcs = (monitor.step_verdict, monitor.monitor_step, monitor.passive_sine, monitor._point,
              monitor.covered, monitor._wrap, fast.state_check, copy_sample,
              mj_c.call_md, mj_c.call_mdi, gripper.grasp_judge, gripper.used_fraction,
              gripper._frame, gripper._in_object)  # fmt: skip
-    return functions_hash(funcs)
+    # and the whole source of the modules of experiments/ it calls into: numba freezes their
+    # module constants (gripper's column indices) into the loop, and KERNEL_HASH covers only
+    # controller/ (a review found an edit of a constant there would leave a stale loop)
+    return functions_hash((*funcs, gripper, sampling, mj_c))
 
 
 def _build():

@@ -236,12 +236,17 @@ class _Run:
         self.state_window = bool(getattr(law, "state_window", False))
         self.integrate = _integrator(model)
 
-        start_state(model, data, scenario)  # the plant's own configuration at the planned pose
         self.grasp = None  # the frictional grasp's judge (experiments/sim/gripper.py)
-        if scenario.grasp.model == "friction":
-            mujoco.mj_forward(model, data)
-            self.grasp = GraspMonitor(model, scenario, n_steps // every + 2)
-            self.grasp.start(data)
+        # the shared side of the run lock: the frictional grasp's setup forwards MuJoCo (the
+        # fingers settled, 61 passes), which calls mjcb_control: no other thread's Python
+        # callback (it holds the exclusive side) may be installed meanwhile (a review found
+        # one driven with this run's mjData); the native callback ignores an unknown mjData
+        with _RUN_LOCK.shared():
+            start_state(model, data, scenario)  # the plant's own configuration at the plan
+            if scenario.grasp.model == "friction":
+                mujoco.mj_forward(model, data)
+                self.grasp = GraspMonitor(model, scenario, n_steps // every + 2)
+                self.grasp.start(data)
 
         self.state: dict[str, object] = {"out": None, "error": None}
         self.sampling = False  # a sample's forward (the Python callback keeps its output)

@@ -383,3 +383,21 @@ def test_compare_keeps_a_users_files_in_a_rows_folder(tmp_path, pd_file):
     p = _main(["compare", "--methods", "none", "--out", str(out), *common])
     assert p.returncode == 2 and "exists and is not a folder" in p.stderr, p.stderr
     assert (out / "none").read_text() == "a file"
+
+
+def test_compare_names_the_run_folders_of_an_earlier_compare(tmp_path):
+    """A compare into the folder of an earlier one with more rows leaves those rows' folders
+    as they were (nothing of the user's is deleted) and says so in one line: they are in
+    neither compare.csv nor compare.rrd, but `view` opens every recording below --out."""
+    out = tmp_path / "cmp"
+    common = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000",
+              "--no-record", "--quiet", "--out", str(out)]  # fmt: skip
+    p = _main(["compare", "--methods", "paper,none", *common])
+    assert p.returncode == 0 and "not rows of this compare" not in p.stdout, p.stdout
+    before = (out / "paper" / "summary.json").read_bytes()
+    p = _main(["compare", "--methods", "none", *common])
+    assert p.returncode == 0, p.stderr
+    line = [x for x in p.stdout.splitlines() if "not rows of this compare" in x]
+    assert len(line) == 1 and line[0].endswith(": paper/"), p.stdout
+    rows = [r["method"] for r in csv.DictReader((out / "compare.csv").open())]
+    assert rows == ["none"] and (out / "paper" / "summary.json").read_bytes() == before

@@ -485,7 +485,22 @@ def _cmd_compare_mechanism(args, base: Scenario, out: Path, video: bool) -> int:
     for m, why in skipped.items():
         print(f"  {m}: left out: {why}")
     print(f"{out / 'compare.csv'}; figure {out / 'compare.png'}; run folders {out}/<method>/")
+    _note_others(out, [r["method"] for r in rows])
     return 0
+
+
+def _note_others(out: Path, names) -> None:
+    """One line naming the run folders in out that are not rows of this compare (an earlier
+    compare's, left as they were: they are in neither compare.csv nor compare.rrd, but
+    ``asc-testbed view out`` opens their recordings too)."""
+    names = set(names)
+    others = sorted(d.name for d in Path(out).iterdir()
+                    if d.is_dir() and not d.name.startswith(".") and d.name not in names
+                    and (d / "summary.json").is_file())  # fmt: skip
+    if others:
+        print(f"  also in {out}, not rows of this compare (an earlier run's, left as they "
+              f"were; `asc-testbed view {out}` opens them too): "
+              + ", ".join(f"{n}/" for n in others))
 
 
 def _dead_row(method: str, reason: str) -> dict[str, object]:
@@ -605,4 +620,5 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for m, why in skipped.items():
         print(f"  {m}: left out: {why}")
     print(f"{out / 'compare.csv'}; figure {out / 'compare.png'}; run folders {out}/<method>/")
+    _note_others(out, [row["method"] for row in rows])
     return 0

@@ -454,7 +454,8 @@ def state_thresholds(scenario: Scenario) -> tuple[float, float]:
     c = scenario.control
     eps = c.epsilon
     if eps is None:
-        edges = [t for w in threshold_windows(scenario) for t in w]
+        T = scenario.trajectory.duration  # (an edge past the plan's end is taken at T)
+        edges = [min(t, T) for w in threshold_windows(scenario) for t in w]
         if edges:
             plan = PlannedMotion(scenario.system, scenario.trajectory)
             q = plan.joints(np.array(edges))[0]
@@ -495,13 +496,19 @@ def threshold_windows(scenario: Scenario, dt: float | None = None) -> list[tuple
     """Neighbourhoods where |F0| (eq. 57; for another 3-joint set its internal force f of
     eq. 57', controller/internal_force.py) on the planned motion exceeds F0*, in s.
 
-    Sampled on the simulation grid, each edge refined by bisection to 1e-9 s. Computed once
-    per process for each (system, motion, set, F0*, dt): the plant is not in it.
+    Sampled on the simulation grid, each edge refined by bisection to 1e-9 s; a window that
+    reaches the plan's end closes at T + END_MARGIN_S (beyond the roundoff of the clock).
+    Computed once per process for each (system, motion, set, F0*, dt): the plant is not in it.
     """
     dt = scenario.sim.plan_timestep if dt is None else dt
     return list(_threshold_windows(scenario.system, scenario.trajectory,
                                    tuple(scenario.control.actuated),
                                    float(scenario.control.F0_max), float(dt)))  # fmt: skip
+
+
+END_MARGIN_S = 1e-6
+"""How far past the plan's end a threshold window that reaches it closes, s: far above the
+roundoff of a clock summed from time steps (~1e-12 s over 10^5 steps), far below a step."""
 
 
 @functools.lru_cache(maxsize=256)
@@ -542,7 +549,11 @@ def _threshold_windows(system, trajectory, joints: tuple[str, ...], F0_max: floa
         while j + 1 < n and over[j + 1]:
             j += 1
         t0 = t[0] if i == 0 else edge(t[i - 1], t[i], True)
-        t1 = t[-1] if j == n - 1 else edge(t[j], t[j + 1], False)
+        # a window that reaches the plan's end closes END_MARGIN_S past it: the simulated
+        # clock, a sum of time steps, ends a few 1e-12 s either side of T, and a window
+        # closed at T exactly left the last step's law calls out of it (the unbounded F0
+        # of eq. 57 there: 373 N and 57 N m at the final state of a 3 s friction run)
+        t1 = t[-1] + END_MARGIN_S if j == n - 1 else edge(t[j], t[j + 1], False)
         out.append((float(t0), float(t1)))
         i = j + 1
     return tuple(out)

@@ -335,3 +335,22 @@ def test_the_grasp_docs_study_files_resolve():
     assert {r.scenario.grasp.grip_force_N for r in st.runs} == {30.0, 100.0}
     assert {(r.scenario.grasp.model, r.scenario.control.rate_hz) for r in st.runs} == {
         ("friction", 1000.0)}
+
+
+def test_a_motion_that_ends_in_the_neighbourhood_keeps_its_last_step_in_it():
+    """The paper motion cut at 3.0 s ends inside its neighbourhood [2.842, 3.0] s. At 0.1 ms
+    the simulated clock (a sum of 30,000 steps) ends 1.9e-12 s past 3.0: a window closed at T
+    exactly left the final state outside it, and its unbounded F0 (373 N, 57 N m, a margin of
+    -0.018 on a grasp that held) was the run's peak (a stranger's report). The window now
+    closes controller.law.END_MARGIN_S past the plan's end."""
+    from controller.law import END_MARGIN_S
+    from experiments.sim.simulate import run_mujoco
+
+    sc = load_scenario(overrides=[FRICTION, "trajectory.duration=3.0"])
+    r = run_mujoco(sc)
+    (w0, w1), = r.windows
+    assert w1 == pytest.approx(3.0 + END_MARGIN_S, abs=1e-12) and r.t[-1] > 3.0  # (its clock)
+    assert r.completed and bool(r.in_window[-1])
+    s = r.summary()
+    assert s["max_abs_F0_N"] <= 50.0 * (1 + 1e-9)  # bounded at every law call
+    assert max(s["max_abs_torque_Nm"].values()) < 15.0 and s["min_grasp_margin"] > 0.3

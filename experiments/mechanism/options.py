@@ -308,6 +308,8 @@ def threshold_windows(law: MechanismLaw) -> list[tuple[float, float]]:
                 lo = mid
         return 0.5 * (lo + hi)
 
+    from controller.law import END_MARGIN_S
+
     out, i, n = [], 0, len(t)
     while i < n:
         if not over[i]:
@@ -317,7 +319,8 @@ def threshold_windows(law: MechanismLaw) -> list[tuple[float, float]]:
         while j + 1 < n and over[j + 1]:
             j += 1
         t0 = float(t[0]) if i == 0 else edge(i - 1, True)
-        t1 = float(t[-1]) if j == n - 1 else edge(j, False)
+        # at the plan's end: END_MARGIN_S past it (controller.law._threshold_windows)
+        t1 = float(t[-1]) + END_MARGIN_S if j == n - 1 else edge(j, False)
         out.append((t0, t1))
         i = j + 1
     return out

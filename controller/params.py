@@ -128,7 +128,8 @@ class ControlParams:
     window: str | tuple[float, float] = "threshold"
     """"threshold": neighbourhood where |F0| (eq. 57) on the planned motion exceeds F0* (one
     that reaches the motion's end closes 1 µs past it, beyond the roundoff of the simulated
-    clock: controller.law.END_MARGIN_S); an explicit [t0, t1] in s; or "state": active while the ASC measure of the measured state
+    clock: controller.law.END_MARGIN_S); an explicit [t0, t1] in s; or "state": active while
+    the ASC measure of the measured state
     (controller.asc.asc_sine, |sin θ3R| near the L1-L2-R1 ASC) is below epsilon, with
     hysteresis (off again above epsilon_off). A mechanism of system.mjcf takes "threshold", [t0,
     t1] or "force" (wherever the law's |F0| exceeds F0*), its default when not given."""

@@ -390,10 +390,12 @@ def test_compare_names_the_run_folders_of_an_earlier_compare(tmp_path):
     as they were (nothing of the user's is deleted) and says so in one line: they are in
     neither compare.csv nor compare.rrd, but `view` opens every recording below --out."""
     out = tmp_path / "cmp"
-    common = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000",
-              "--no-record", "--quiet", "--out", str(out)]  # fmt: skip
-    p = _main(["compare", "--methods", "paper,none", *common])
+    sets = ["--set", "trajectory.duration=0.2", "--set", "control.rate_hz=1000", "--quiet",
+            "--out", str(out)]  # fmt: skip
+    common = [*sets, "--no-record"]
+    p = _main(["compare", "--methods", "paper,none", *sets])
     assert p.returncode == 0 and "not rows of this compare" not in p.stdout, p.stdout
+    assert (out / "compare.rrd").is_file()  # recorded: the overlay of paper and none
     before = (out / "paper" / "summary.json").read_bytes()
     p = _main(["compare", "--methods", "none", *common])
     assert p.returncode == 0, p.stderr
@@ -401,3 +403,5 @@ def test_compare_names_the_run_folders_of_an_earlier_compare(tmp_path):
     assert len(line) == 1 and line[0].endswith(": paper/"), p.stdout
     rows = [r["method"] for r in csv.DictReader((out / "compare.csv").open())]
     assert rows == ["none"] and (out / "paper" / "summary.json").read_bytes() == before
+    # --no-record: the earlier overlay (paper and none) is not left beside the new table
+    assert not (out / "compare.rrd").exists()

@@ -266,6 +266,8 @@ def compare(
         write_json(out / "compare.json", {"rows": details, "skipped": skipped})
         write_figure(results, out / "compare.png")
         _promote(stage, final)
+        if not record:  # an earlier compare's overlay would show rows this one does not have
+            (final / "compare.rrd").unlink(missing_ok=True)
     finally:
         bar.close()
         shutil.rmtree(stage, ignore_errors=True)
@@ -447,6 +449,10 @@ def compare_mechanism(base: Scenario, out: Path, methods=MECH_METHODS, record: b
             write_mechanism_overlay([(m, out / m) for m in runs], out / "compare.rrd",
                                     "compare", F0_ref=float(base.control.F0_max),
                                     kind="compare")  # fmt: skip
+    if not (runs and record):  # none of an earlier compare's overlay (or figure) stays
+        (out / "compare.rrd").unlink(missing_ok=True)
+        if not runs:
+            (out / "compare.png").unlink(missing_ok=True)
     return rows, runs, skipped
 
 

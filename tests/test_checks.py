@@ -136,3 +136,7 @@ def test_checks_line_counts_only_the_limits_that_apply():
     # a run that stopped: its peaks are those before the stop (not a pass of the whole run)
     line = checks_line([ok, done], "joint", completed=False)
     assert line.startswith("  checks: 1 of 1 limits passed by the peaks before the run stopped")
+    assert "require_completed is the run's completion" in line
+    # require_completed = false (not among the checks): the line says so, not the default
+    line = checks_line([ok], "joint", completed=False)
+    assert "require_completed = false" in line and "run's completion" not in line

@@ -211,8 +211,11 @@ def checks_line(checks: list[dict], per: str, completed: bool = True) -> str | N
         return f"  checks: no limit applies to this run ({', '.join(na)})"
     n_ok = sum(c["passed"] is True for c in applied)
     stopped = "" if completed else " by the peaks before the run stopped"
+    # require_completed is in checks only where it is true (false: not checked at all)
+    done = ("require_completed is the run's completion" if any(
+        c["name"] == "require_completed" for c in checks) else "require_completed = false")
     return (f"  checks: {n_ok} of {len(applied)} limits passed{stopped} (one per {per} for a "
-            "torque limit; require_completed is the run's completion)"
+            f"torque limit; {done})"
             + ("" if n_ok == len(applied) else "; the failures on stderr") + rest)
 
 

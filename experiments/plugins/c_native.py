@@ -394,14 +394,11 @@ def _drive_native(plant: cr.MujocoPlant, sup: CSupplier, mj: dict[str, int], off
     ai = getattr(plant, "active_index", None)
     ic[IC_ACTIVE] = -1 if ai is None else int(ai)
     g = plant.grasp
-    if g is not None:  # the monitor's own arrays, judged and recorded in place
+    if g is not None:
         ic[IC_GRASP], ic[IC_GN], ic[IC_GDROP] = 1, g.n, g.dropped
-        gargs = (g.adr, g.par, g.start_, g.cur, g.peak, g.reason, g.rows,
-                 np.array([float(model.opt.timestep)]))  # fmt: skip
-    else:  # unused: arrays of the same types, so that one compiled loop serves both
-        gargs = (np.zeros(10, dtype=np.int64), np.zeros(5), np.zeros((2, 7)), np.zeros((2, 9)),
-                 np.zeros((2, 11)), np.zeros(2, dtype=np.int64), np.zeros((1, 2, 9)),
-                 np.zeros(1))  # fmt: skip
+    from experiments.sim.gripper import loop_arrays
+
+    gargs = loop_arrays(g, model.opt.timestep)
     jargs = _judge_args(plant)
     fa = np.zeros(FA_SIZE, dtype=np.int64)
     fa[FA_STEP], fa[FA_INST] = sup.step_address, sup.instance

@@ -390,6 +390,20 @@ if AVAILABLE:
 GRIPPERS: tuple[str, ...] = ("L", "R")
 
 
+def loop_arrays(monitor: GraspMonitor | None, dt: float) -> tuple[np.ndarray, ...]:
+    """grasp_judge's arrays for a compiled whole-run loop (experiments/sim/native_loop.py,
+    experiments/plugins/c_native.py): the monitor's own (judged and recorded in place: adr,
+    par, start, cur, peak, reason, rows) and the time step; without a frictional grasp
+    (None) arrays of the same types, so that one compiled loop serves both grasps."""
+    if monitor is not None:
+        m = monitor
+        return (m.adr, m.par, m.start_, m.cur, m.peak, m.reason, m.rows,
+                np.array([float(dt)]))  # fmt: skip
+    return (np.zeros(10, dtype=np.int64), np.zeros(5), np.zeros((2, 7)), np.zeros((2, 9)),
+            np.zeros((2, 11)), np.zeros(2, dtype=np.int64), np.zeros((1, 2, 9)),
+            np.zeros(1))  # fmt: skip
+
+
 class GraspMonitor:
     """The frictional grasp judged at every forward pass of a run (:func:`grasp_judge`),
     with the samples of its current values for the recordings.

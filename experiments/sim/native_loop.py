@@ -256,14 +256,11 @@ def drive_loop(run) -> None:
     ic[IC_NSTEPS], ic[IC_EVERY], ic[IC_INTEG] = run.n_steps, run.every, kind
     ic[IC_SW], ic[IC_ASCV] = int(run.state_window), int(bool(run.law.asc_verdict))
     g = run.grasp
-    if g is not None:  # the monitor's own arrays, judged and recorded in place
+    if g is not None:
         ic[IC_GRASP], ic[IC_GN], ic[IC_GDROP] = 1, g.n, g.dropped
-        gargs = (g.adr, g.par, g.start_, g.cur, g.peak, g.reason, g.rows,
-                 np.array([run.dt], dtype=np.float64))  # fmt: skip
-    else:  # unused: arrays of the same types, so that one compiled loop serves both
-        gargs = (np.zeros(10, dtype=np.int64), np.zeros(5), np.zeros((2, 7)), np.zeros((2, 9)),
-                 np.zeros((2, 11)), np.zeros(2, dtype=np.int64), np.zeros((1, 2, 9)),
-                 np.zeros(1))  # fmt: skip
+    from experiments.sim.gripper import loop_arrays
+
+    gargs = loop_arrays(g, run.dt)
     from experiments.sim.native_control import mjdata_time_offset
 
     off = mjdata_time_offset(data)
